@@ -1,0 +1,24 @@
+"""Teach-by-zooming error signals and control laws, pure numpy."""
+
+from tbz_drake.control.controller import DEFAULT_GAINS, TbzController, TickDiagnostics
+from tbz_drake.control.rotation import (
+    L_w,
+    angle_axis,
+    beta0,
+    predicted_rotation_rate,
+    rotation_error,
+    rotation_law,
+)
+from tbz_drake.control.translation import (
+    L_v,
+    L_vw,
+    camera_twist_from_end_effector_twist,
+    translation_error,
+    translation_law,
+)
+
+__all__ = [
+    "DEFAULT_GAINS", "L_v", "L_vw", "L_w", "TbzController", "TickDiagnostics", "angle_axis",
+    "beta0", "camera_twist_from_end_effector_twist", "predicted_rotation_rate",
+    "rotation_error", "rotation_law", "translation_error", "translation_law",
+]

@@ -1,0 +1,354 @@
+"""Projective and Euclidean homographies of the teach-by-zooming paper, eqs. (17)-(28).
+
+Conventions
+-----------
+* ``G`` maps the *from* image to the *to* image: ``p_to ~ G p_from``. In the controller, *from*
+  is the desired image and *to* the current one, so ``p_i ~ G p*_i`` (eq. 18).
+* A Euclidean homography ``H = R + x_h n^T`` (eq. 21) maps normalised coordinates of the from
+  frame to the to frame, ``m_to = alpha H m_from``; ``R`` is the rotation of the from frame in
+  the to frame (``R_CD`` for current C and desired D), ``n`` the unit plane normal in the from
+  frame and ``x_h`` the translation divided by the plane distance, so ``n^T m_from > 0`` for
+  points in front of the from camera.
+* "Normalised" ``H`` has middle singular value 1 and positive determinant.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from tbz_drake._checks import finite_array, homogeneous_points
+from tbz_drake.vision.camera import check_intrinsics
+
+#: Relative singular-value gap under which a DLT system counts as rank deficient.
+RANK_TOL = 1e-10
+#: Triangle area (in Hartley-normalised units, mean radius sqrt 2) under which 3 points are
+#: collinear.
+COLLINEAR_TOL = 1e-9
+#: Distance (in Hartley-normalised units) under which two points are duplicates.
+DUPLICATE_TOL = 1e-9
+
+
+class Decomposition(NamedTuple):
+    """One solution of ``H = R + x_h n^T`` (eq. 21)."""
+
+    R: np.ndarray
+    """(3, 3) rotation of the from frame in the to frame."""
+    x_h: np.ndarray
+    """(3,) translation over plane distance, in the to frame [1]."""
+    n: np.ndarray
+    """(3,) unit plane normal in the from frame."""
+
+
+def _hartley_transform(p):
+    """Similarity ``T`` that moves the points' centroid to 0 and their mean radius to sqrt(2);
+    ``p`` is ``(N, 3)`` homogeneous with no point at infinity."""
+    xy = p[:, :2] / p[:, 2:3]
+    centroid = xy.mean(axis=0)
+    radius = np.sqrt(((xy - centroid) ** 2).sum(axis=1)).mean()
+    s = np.sqrt(2.0) / radius if radius > 0.0 else 1.0
+    return np.array([[s, 0.0, -s * centroid[0]], [0.0, s, -s * centroid[1]], [0.0, 0.0, 1.0]])
+
+
+def _check_configuration(p, name):
+    """Reject duplicates, and 3 collinear points out of 4; ``p`` is Hartley-normalised."""
+    unit = p / np.linalg.norm(p, axis=1, keepdims=True)
+    n = len(p)
+    i, j = np.triu_indices(n, 1)
+    # Points equal up to scale have a vanishing cross product.
+    gaps = np.linalg.norm(np.cross(unit[i], unit[j]), axis=1)
+    hit = np.flatnonzero(gaps < DUPLICATE_TOL)
+    if hit.size:
+        raise ValueError(f"{name} has duplicate points (rows {i[hit[0]]} and {j[hit[0]]})")
+    if n == 4:
+        for skip in range(4):
+            rows = [k for k in range(4) if k != skip]
+            if abs(np.linalg.det(unit[rows])) < COLLINEAR_TOL:
+                raise ValueError(f"{name} has 3 collinear points (rows {rows})")
+
+
+def _dlt_rows(a, b):
+    """The two DLT equations ``b x (G a) = 0`` per correspondence, as a ``(2N, 9)`` array."""
+    zeros = np.zeros_like(a)
+    top = np.hstack([zeros, -b[:, 2:3] * a, b[:, 1:2] * a])
+    bottom = np.hstack([b[:, 2:3] * a, zeros, -b[:, 0:1] * a])
+    return np.vstack([top, bottom])
+
+
+def _refine_reprojection(G, a, b, iterations=30):
+    """Levenberg-Marquardt on the to-image reprojection error of finite points ``a -> b``."""
+    h = G.ravel() / np.linalg.norm(G)
+    target = b[:, :2] / b[:, 2:3]
+
+    def residual(h):
+        q = a @ h.reshape(3, 3).T
+        return (q[:, :2] / q[:, 2:3] - target).ravel(), q
+
+    r, q = residual(h)
+    cost = r @ r
+    mu = 1e-3
+    for _ in range(iterations):
+        w = q[:, 2:3]
+        proj = q[:, :2] / w
+        J = np.zeros((2 * len(a), 9))
+        J[0::2, 0:3] = a / w
+        J[1::2, 3:6] = a / w
+        J[0::2, 6:9] = -proj[:, 0:1] * a / w
+        J[1::2, 6:9] = -proj[:, 1:2] * a / w
+        JtJ = J.T @ J
+        g = J.T @ r
+        improved = False
+        while mu < 1e12:
+            step = np.linalg.lstsq(JtJ + mu * np.diag(np.diag(JtJ)), -g, rcond=None)[0]
+            h_new = h + step
+            h_new /= np.linalg.norm(h_new)
+            r_new, q_new = residual(h_new)
+            cost_new = r_new @ r_new
+            if cost_new < cost:
+                improved = cost - cost_new > 1e-15 * cost
+                h, r, q, cost = h_new, r_new, q_new, cost_new
+                mu = max(mu / 10.0, 1e-12)
+                break
+            mu *= 10.0
+        if not improved:
+            break
+    return h.reshape(3, 3)
+
+
+CONDITIONINGS = ("hartley", "unit_rows")
+
+
+def estimate_homography(p_from, p_to, refine=True, conditioning="hartley"):
+    """Projective homography ``G`` with ``p_to ~ G p_from`` (eq. 18), by Hartley-normalised DLT.
+
+    Parameters
+    ----------
+    p_from, p_to : (N, 2) or (N, 3) array_like
+        Corresponding pixels (or homogeneous image points, e.g. vanishing points), N >= 4.
+    refine : bool
+        With N > 4 points, polish the least-squares DLT solution by minimising the
+        reprojection error in the to image (Levenberg-Marquardt), as OpenCV's method 0 does.
+        Only with ``"hartley"`` conditioning.
+    conditioning : {"hartley", "unit_rows"}
+        ``"hartley"`` (points with no point at infinity): translate and scale each image so the
+        centroid is 0 and the mean radius sqrt(2). ``"unit_rows"``: scale each homogeneous row
+        to unit length only, for rays or vanishing points that may lie at infinity.
+
+    Returns
+    -------
+    G : (3, 3) ndarray
+        Scaled to unit Frobenius norm with ``G[2, 2] >= 0``.
+
+    Raises
+    ------
+    ValueError
+        Fewer than 4 points, mismatched shapes, non-finite values, duplicate points, 3 of 4
+        points collinear, or a rank-deficient system (no unique solution).
+    """
+    a = homogeneous_points(p_from, "p_from", min_count=4)
+    b = homogeneous_points(p_to, "p_to", min_count=4)
+    if a.shape != b.shape:
+        raise ValueError(f"p_from and p_to must have the same shape, got {a.shape} and {b.shape}")
+    if conditioning not in CONDITIONINGS:
+        raise ValueError(f"conditioning must be one of {CONDITIONINGS}, got {conditioning!r}")
+    hartley = conditioning == "hartley"
+    if hartley:
+        for name, p in (("p_from", a), ("p_to", b)):
+            if np.any(p[:, 2] == 0.0):
+                raise ValueError(f"{name} has a point at infinity; use conditioning='unit_rows'")
+        T_a, T_b = _hartley_transform(a), _hartley_transform(b)
+    else:
+        T_a = T_b = np.eye(3)
+    a_n = a @ T_a.T
+    b_n = b @ T_b.T
+    a_n /= np.linalg.norm(a_n, axis=1, keepdims=True)
+    b_n /= np.linalg.norm(b_n, axis=1, keepdims=True)
+    _check_configuration(a_n, "p_from")
+    _check_configuration(b_n, "p_to")
+    M = _dlt_rows(a_n, b_n)
+    _, s, Vt = np.linalg.svd(M, full_matrices=True)
+    if s[7] < RANK_TOL * s[0]:
+        raise ValueError("the DLT system is rank deficient: the points do not fix a homography")
+    G_n = Vt[8].reshape(3, 3)
+    if refine and hartley and len(a) > 4:
+        G_n = _refine_reprojection(G_n, a_n, b_n)
+    G = np.linalg.solve(T_b, G_n @ T_a)
+    G /= np.linalg.norm(G)
+    return -G if G[2, 2] < 0 else G
+
+
+def euclidean_homography(G, A_hat):
+    """Estimated Euclidean homography ``H_hat = A_hat^-1 G A_hat`` of eqs. (22)-(23).
+
+    With ``G = A H_d A^-1`` this equals ``A_tilde H_d A_tilde^-1``, ``A_tilde = A_hat^-1 A``.
+    ``A_hat`` is used on both sides by design (eqs. 11, 13). The result keeps ``G``'s scale.
+    """
+    G = finite_array(G, "G", shape=(3, 3))
+    A_hat = check_intrinsics(A_hat, "A_hat")
+    return np.linalg.solve(A_hat, G @ A_hat)
+
+
+def normalize_homography(H):
+    """Scale ``H`` so that its middle singular value is 1 and its determinant positive.
+
+    A physical ``H = R + x_h n^T`` has ``det H = d / d* > 0`` (the camera stays on one side of
+    the plane), which fixes the sign.
+    """
+    H = finite_array(H, "H", shape=(3, 3))
+    s = np.linalg.svd(H, compute_uv=False)
+    if s[1] <= 0.0:
+        raise ValueError("H is rank deficient (middle singular value 0)")
+    H = H / s[1]
+    return -H if np.linalg.det(H) < 0 else H
+
+
+def decompose_homography(H, tol=1e-9):
+    """Every ``(R, x_h, n)`` with ``H = R + x_h n^T``, R in SO(3) and ``|n| = 1`` (eq. 21).
+
+    The SVD method of Faugeras as given by Ma, Soatto, Kosecka and Sastry, *An Invitation to 3-D
+    Vision*, section 5.3. ``H`` is normalised first (:func:`normalize_homography`). The generic
+    case has four solutions, in two pairs ``(R, x_h, n)`` and ``(R, -x_h, -n)``; the points'
+    visibility (``n^T m_from > 0``), applied by :func:`select_decomposition`, keeps two.
+
+    When ``H`` is a rotation (``x_h = 0``) the normal is unobservable: one solution is returned
+    with ``x_h = 0`` and ``n = [0, 0, 1]`` as a placeholder that callers should not trust.
+
+    Returns
+    -------
+    list of Decomposition
+    """
+    H = normalize_homography(H)
+    _, s2, Vt = np.linalg.svd(H.T @ H)
+    V = Vt.T
+    if np.linalg.det(V) < 0:
+        V[:, 2] = -V[:, 2]
+    s1, s3 = s2[0], s2[2]
+    if s1 - s3 < tol:
+        U, _, Wt = np.linalg.svd(H)
+        R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Wt)]) @ Wt
+        return [Decomposition(R, np.zeros(3), np.array([0.0, 0.0, 1.0]))]
+    v1, v2, v3 = V[:, 0], V[:, 1], V[:, 2]
+    a = np.sqrt(max(1.0 - s3, 0.0))
+    b = np.sqrt(max(s1 - 1.0, 0.0))
+    c = np.sqrt(s1 - s3)
+    solutions = []
+    for sign in (1.0, -1.0):
+        u = (a * v1 + sign * b * v3) / c
+        U = np.column_stack([v2, u, np.cross(v2, u)])
+        Hv2, Hu = H @ v2, H @ u
+        W = np.column_stack([Hv2, Hu, np.cross(Hv2, Hu)])
+        R = W @ U.T
+        n = np.cross(v2, u)
+        x_h = (H - R) @ n
+        solutions.append(Decomposition(R, x_h, n))
+        solutions.append(Decomposition(R, -x_h, -n))
+    # When s1 or s3 equals 1 the two pairs coincide.
+    unique = []
+    for sol in solutions:
+        if not any(np.allclose(sol.R, u.R, atol=1e-9) and np.allclose(sol.n, u.n, atol=1e-9)
+                   for u in unique):
+            unique.append(sol)
+    return unique
+
+
+def select_decomposition(solutions, m_from=None, n_held=(0.0, 0.0, 1.0)):
+    """Choose the physical decomposition: visible points, then the normal nearest ``n_held``.
+
+    Parameters
+    ----------
+    solutions : list of Decomposition
+        From :func:`decompose_homography`.
+    m_from : (N, 3) array_like, optional
+        Normalised coordinates of the plane's points in the from frame. A solution is kept only
+        if every point lies in front of the plane's camera side, ``n^T m_from > 0``.
+    n_held : (3,) array_like
+        The plane normal held from earlier ticks, or the prior ``[0, 0, 1]`` (target roughly
+        facing the from camera, see DESIGN.md section 2, step 4).
+
+    Raises
+    ------
+    ValueError
+        If no solution keeps the points visible.
+    """
+    n_held = finite_array(n_held, "n_held", shape=(3,))
+    candidates = list(solutions)
+    if m_from is not None:
+        m_from = finite_array(m_from, "m_from", shape=(None, 3))
+        candidates = [s for s in candidates if np.all(m_from @ s.n > 0.0)]
+        if not candidates:
+            raise ValueError("no decomposition keeps every point in front of the camera")
+    return max(candidates, key=lambda s: float(s.n @ n_held))
+
+
+def normal_constrained_rotation(H, n):
+    """Rotation estimate from ``H`` given the plane normal ``n`` (DESIGN.md section 2, step 4).
+
+    For in-plane directions ``v`` (``n^T v = 0``) eq. (21) gives ``H v = R v``. With ``v1, v2``
+    orthonormal and orthogonal to ``n``, ``M = [H v1, H v2, H v1 x H v2] [v1, v2, n]^T`` is
+    projected onto SO(3) by an SVD. Unlike the analytic decomposition this stays well
+    conditioned as ``H -> I``, so the rotation error does not chatter near convergence.
+
+    ``H`` should be normalised (:func:`normalize_homography`); ``n`` is a unit normal in the from
+    frame.
+    """
+    H = finite_array(H, "H", shape=(3, 3))
+    n = finite_array(n, "n", shape=(3,))
+    norm = np.linalg.norm(n)
+    if norm < 1e-12:
+        raise ValueError("n must be a non-zero normal")
+    n = n / norm
+    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
+    v1 = np.cross(n, helper)
+    v1 /= np.linalg.norm(v1)
+    v2 = np.cross(n, v1)
+    Hv1, Hv2 = H @ v1, H @ v2
+    M = np.column_stack([Hv1, Hv2, np.cross(Hv1, Hv2)]) @ np.vstack([v1, v2, n])
+    U, _, Vt = np.linalg.svd(M)
+    return U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+
+
+def rotation_from_vanishing_points(q_from, q_to, A_hat):
+    """``R_hat_d = A_hat^-1 G_inf A_hat / det(.)^(1/3)`` from vanishing points (section 3).
+
+    ``q_from``, ``q_to`` are ``(N, 2)`` or homogeneous ``(N, 3)`` vanishing points of N >= 4
+    directions, no 3 coplanar (their vanishing points would be collinear). The result is similar
+    to the true rotation, ``A_tilde R_d A_tilde^-1`` (eq. 25), **only when one camera took both
+    images** (teach by showing): under zoom the vanishing points scale with the focal length and
+    the result is not similar to a rotation (DESIGN.md section 2, step 4).
+    """
+    A_hat = check_intrinsics(A_hat, "A_hat")
+    # On the rays A_hat^-1 q the DLT is well conditioned and returns A_hat^-1 G_inf A_hat.
+    rays_from = np.linalg.solve(A_hat, homogeneous_points(q_from, "q_from", 4).T).T
+    rays_to = np.linalg.solve(A_hat, homogeneous_points(q_to, "q_to", 4).T).T
+    R_hat = estimate_homography(rays_from, rays_to, refine=False, conditioning="unit_rows")
+    return R_hat / np.cbrt(np.linalg.det(R_hat))
+
+
+def normalize_by_rotation(H_hat, R_hat):
+    """Scale ``H_hat`` by the repeated eigenvalue of ``H_hat R_hat^-1`` (vanishing-point mode).
+
+    ``H R^-1 = I + x_h (R n)^T`` has eigenvalues 1, 1 and ``1 + n^T R^T x_h``, and similarity by
+    ``A_tilde`` keeps them, so the repeated one is the scale of ``H_hat``.
+    """
+    H_hat = finite_array(H_hat, "H_hat", shape=(3, 3))
+    R_hat = finite_array(R_hat, "R_hat", shape=(3, 3))
+    ev = np.linalg.eigvals(np.linalg.solve(R_hat.T, H_hat.T).T)
+    gaps = [abs(ev[i] - ev[j]) for i, j in ((0, 1), (0, 2), (1, 2))]
+    i, j = ((0, 1), (0, 2), (1, 2))[int(np.argmin(gaps))]
+    scale = float(np.real(ev[i] + ev[j]) / 2.0)
+    if scale == 0.0:
+        raise ValueError("H_hat R_hat^-1 has a zero repeated eigenvalue")
+    return H_hat / scale
+
+
+def depth_ratios(H_n, m_from):
+    """Depth ratios ``alpha_i = Z_from_i / Z_to_i`` from ``m_to = alpha_i H_n m_from`` (eq. 22).
+
+    ``m_from`` is ``(N, 3)`` with third coordinate 1 and the ``m_to`` have third coordinate 1,
+    so ``alpha_i = 1 / (H_n m_from_i)_z``. In the controller ``alpha_1 = Z1* / Z1`` (eq. 57).
+    """
+    H_n = finite_array(H_n, "H_n", shape=(3, 3))
+    m_from = finite_array(m_from, "m_from", shape=(None, 3))
+    w = m_from @ H_n[2]
+    if np.any(w <= 0.0):
+        raise ValueError("a point maps behind the camera (non-positive depth ratio)")
+    return 1.0 / w

@@ -1,0 +1,78 @@
+"""Camera model, eq. (9), and projection, eqs. (2) and (5)."""
+
+import numpy as np
+import pytest
+
+from tbz_drake.geometry import look_at, pose
+from tbz_drake.vision.camera import (
+    intrinsic_matrix,
+    intrinsic_parameters,
+    normalized_to_pixels,
+    pixels_to_normalized,
+    project_points,
+)
+
+
+def test_intrinsic_matrix_is_eq_9():
+    A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
+    expected = [[868.0, -868.0 / np.tan(1.53), 345.0], [0.0, 878.0 / np.sin(1.53), 245.0],
+                [0.0, 0.0, 1.0]]
+    np.testing.assert_allclose(A, expected, rtol=0, atol=1e-12)
+    no_skew = intrinsic_matrix(500.0, 510.0, 320.0, 240.0, np.pi / 2)
+    assert abs(no_skew[0, 1]) < 1e-12 and no_skew[1, 1] == pytest.approx(510.0)
+
+
+def test_intrinsic_parameters_round_trip():
+    params = (868.0, 878.0, 345.0, 245.0, 1.53)
+    np.testing.assert_allclose(intrinsic_parameters(intrinsic_matrix(*params)), params,
+                               rtol=1e-12)
+
+
+@pytest.mark.parametrize("args, match", [
+    ((0.0, 800.0, 320.0, 240.0, 1.5), "focal terms must be positive"),
+    ((800.0, -1.0, 320.0, 240.0, 1.5), "focal terms must be positive"),
+    ((800.0, 800.0, 320.0, 240.0, 0.0), r"phi must lie in \(0, pi\)"),
+    ((800.0, 800.0, 320.0, 240.0, np.pi), r"phi must lie in \(0, pi\)"),
+    ((800.0, 800.0, 320.0, 240.0, -0.3), r"phi must lie in \(0, pi\)"),
+    ((np.nan, 800.0, 320.0, 240.0, 1.5), "l1 contains a non-finite value"),
+    ((800.0, 800.0, np.inf, 240.0, 1.5), "u0 contains a non-finite value"),
+])
+def test_intrinsic_matrix_rejects_bad_values(args, match):
+    with pytest.raises(ValueError, match=match):
+        intrinsic_matrix(*args)
+
+
+def test_projection_matches_pinhole_by_hand():
+    A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
+    X_WC = look_at([0.1, -0.2, 0.6], [0.0, 0.0, 0.0])
+    p_W = np.array([[0.0, 0.0, 0.0], [0.05, 0.02, 0.01], [-0.03, 0.04, 0.0]])
+    pixels, depths = project_points(p_W, X_WC, A)
+    for k, point in enumerate(p_W):
+        p_C = X_WC[:3, :3].T @ (point - X_WC[:3, 3])
+        m = p_C / p_C[2]
+        np.testing.assert_allclose(pixels[k], (A @ m)[:2], atol=1e-10)
+        assert depths[k] == pytest.approx(p_C[2], abs=1e-14)
+    m = pixels_to_normalized(pixels, A)
+    np.testing.assert_allclose(normalized_to_pixels(m, A), pixels, atol=1e-10)
+    np.testing.assert_allclose(m[:, 2], 1.0)
+
+
+def test_projection_names_the_point_behind_the_camera():
+    A = intrinsic_matrix(800.0, 800.0, 320.0, 240.0, np.pi / 2)
+    p_W = np.array([[0.0, 0.0, 1.0], [0.1, 0.0, 2.0], [0.0, 0.0, -0.5]])
+    with pytest.raises(ValueError, match=r"point 2 is at or behind the camera \(depth -0.5 m\)"):
+        project_points(p_W, pose(), A)
+    with pytest.raises(ValueError, match="point 0 is at or behind the camera"):
+        project_points([[0.1, 0.0, 0.0]], pose(), A)
+
+
+def test_projection_rejects_bad_arguments():
+    A = intrinsic_matrix(800.0, 800.0, 320.0, 240.0, np.pi / 2)
+    with pytest.raises(ValueError, match=r"p_WP must have shape \(N, 3\)"):
+        project_points(np.zeros((3, 2)), pose(), A)
+    with pytest.raises(ValueError, match="X_WC rotation block is not a rotation matrix"):
+        project_points([[0.0, 0.0, 1.0]], np.diag([2.0, 1.0, 1.0, 1.0]), A)
+    with pytest.raises(ValueError, match="p_WP contains a non-finite value"):
+        project_points([[0.0, np.nan, 1.0]], pose(), A)
+    with pytest.raises(ValueError, match="A must be upper triangular"):
+        project_points([[0.0, 0.0, 1.0]], pose(), np.ones((3, 3)))
