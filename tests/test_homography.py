@@ -206,7 +206,7 @@ def test_other_bad_inputs():
         depth_ratios(np.diag([1.0, 1.0, -1.0]), np.array([[0.0, 0.0, 1.0]]))
     with pytest.raises(ValueError, match="conditioning must be one of"):
         estimate_homography(GOOD, GOOD, conditioning="none")
-    at_infinity = np.column_stack([GOOD, [1.0, 1.0, 0.0, 1.0]])
+    at_infinity = np.column_stack([GOOD / 100.0, [1.0, 1.0, 0.0, 1.0]])
     with pytest.raises(ValueError, match="p_from has a point at infinity"):
         estimate_homography(at_infinity, at_infinity)
     G = estimate_homography(at_infinity, at_infinity, conditioning="unit_rows")
