@@ -66,12 +66,15 @@ def _check_configuration(p, name):
                 raise ValueError(f"{name} has 3 collinear points (rows {rows})")
 
 
-def _dlt_rows(a, b):
-    """The two DLT equations ``b x (G a) = 0`` per correspondence, as a ``(2N, 9)`` array."""
+def _dlt_rows(a, b, all_rows=False):
+    """The DLT equations ``b x (G a) = 0``: two per correspondence, ``(2N, 9)``, which need
+    ``b_z != 0``; or all three, ``(3N, 9)``, which also hold for ``b`` at infinity."""
     zeros = np.zeros_like(a)
-    top = np.hstack([zeros, -b[:, 2:3] * a, b[:, 1:2] * a])
-    bottom = np.hstack([b[:, 2:3] * a, zeros, -b[:, 0:1] * a])
-    return np.vstack([top, bottom])
+    rows = [np.hstack([zeros, -b[:, 2:3] * a, b[:, 1:2] * a]),
+            np.hstack([b[:, 2:3] * a, zeros, -b[:, 0:1] * a])]
+    if all_rows:
+        rows.append(np.hstack([-b[:, 1:2] * a, b[:, 0:1] * a, zeros]))
+    return np.vstack(rows)
 
 
 def _refine_reprojection(G, a, b, iterations=30):
@@ -164,7 +167,7 @@ def estimate_homography(p_from, p_to, refine=True, conditioning="hartley"):
     b_n /= np.linalg.norm(b_n, axis=1, keepdims=True)
     _check_configuration(a_n, "p_from")
     _check_configuration(b_n, "p_to")
-    M = _dlt_rows(a_n, b_n)
+    M = _dlt_rows(a_n, b_n, all_rows=not hartley)
     _, s, Vt = np.linalg.svd(M, full_matrices=True)
     if s[7] < RANK_TOL * s[0]:
         raise ValueError("the DLT system is rank deficient: the points do not fix a homography")
