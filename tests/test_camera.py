@@ -76,3 +76,15 @@ def test_projection_rejects_bad_arguments():
         project_points([[0.0, np.nan, 1.0]], pose(), A)
     with pytest.raises(ValueError, match="A must be upper triangular"):
         project_points([[0.0, 0.0, 1.0]], pose(), np.ones((3, 3)))
+
+
+def test_pose_and_intrinsics_checks():
+    A = intrinsic_matrix(800.0, 800.0, 320.0, 240.0, np.pi / 2)
+    X = pose()
+    X[3, 0] = 1.0
+    with pytest.raises(ValueError, match=r"X_WC must have last row \[0, 0, 0, 1\]"):
+        project_points([[0.0, 0.0, 1.0]], X, A)
+    bad = A.copy()
+    bad[0, 0] = -800.0
+    with pytest.raises(ValueError, match="A must have positive focal terms"):
+        pixels_to_normalized([[1.0, 2.0]], bad)

@@ -19,7 +19,8 @@ DIRECTIONS = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [1.0, 1.0, 1.0]])
 
 
 def controller(**kwargs):
-    return TbzController(A_hat=A_HAT, R_EC_hat=R_EC_HAT, Z1_star_hat=0.4, **kwargs)
+    kwargs.setdefault("A_hat", A_HAT)
+    return TbzController(R_EC_hat=R_EC_HAT, Z1_star_hat=0.4, **kwargs)
 
 
 def teach_by_showing(ctrl, duration, **kwargs):
@@ -34,6 +35,8 @@ def teach_by_showing(ctrl, duration, **kwargs):
     (dict(mode="ibvs"), "mode must be one of"),
     (dict(normal_policy="best"), "normal_policy must be one of"),
     (dict(n_prior=(0.0, 0.0, 0.0)), "n_prior must be non-zero"),
+    (dict(reestimate_threshold=0.0), "reestimate_threshold must be positive"),
+    (dict(A_hat=np.ones((3, 3))), "A_hat must be upper triangular"),
 ])
 def test_constructor_rejects_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):

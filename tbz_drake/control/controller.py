@@ -5,11 +5,13 @@ The pipeline is DESIGN.md section 2: homography (eq. 18), estimated Euclidean ho
 translation error (eq. 53), rotation law (eq. 42) and translation law (eqs. 60-61).
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
+from tbz_drake.control import _tick
 from tbz_drake.control.rotation import rotation_error, rotation_law
 from tbz_drake.control.translation import translation_error, translation_law
 from tbz_drake.vision.camera import check_intrinsics
@@ -34,7 +36,7 @@ STATUS_OK = "ok"
 STATUS_DEGENERATE = "degenerate"
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class TickDiagnostics:
     """What one controller tick computed besides the twist."""
 
@@ -48,12 +50,22 @@ class TickDiagnostics:
     """Rotation estimate (eq. 25)."""
     n: np.ndarray
     """Plane normal in use, in the desired frame (planar mode), else ``nan``."""
-    G: np.ndarray
-    """Projective homography with ``p ~ G p*`` (eq. 18)."""
+    H_n: np.ndarray
+    """Normalised estimated Euclidean homography ``A_hat^-1 G A_hat`` (eq. 23)."""
     status: str
     """``"ok"``, or ``"degenerate"`` when the features do not fix a homography."""
     message: str = ""
     """Why the tick was not ``"ok"``."""
+    A_hat: np.ndarray = None
+    """The intrinsics that turn ``H_n`` back into ``G``."""
+
+    @property
+    def G(self):
+        """Projective homography with ``p ~ G p*`` (eq. 18), unit Frobenius norm, ``G[2,2] >= 0``."""
+        if self.A_hat is None:
+            return np.full((3, 3), np.nan)
+        G = self.A_hat @ np.linalg.solve(self.A_hat.T, np.asarray(self.H_n).T).T
+        return G / math.copysign(np.linalg.norm(G), G[2, 2])
 
 
 class TbzController:
@@ -80,10 +92,17 @@ class TbzController:
     n_prior : (3,) array_like
         Prior plane normal in the desired frame; ``[0, 0, 1]`` means the target faces the
         desired view, and is invariant under ``A_tilde^-T`` (eq. 27).
+    reestimate_threshold : float
+        ``|x_h . n|`` above which the ``"reestimate"`` policy decomposes again.
+    fast : bool
+        With 4 points in planar mode, run the tick on the closed-form scalar kernel of
+        :mod:`tbz_drake.control._tick` (about 20x faster than the numpy path, and equal to it
+        within 1e-9, as the tests check). ``False`` always takes the numpy path.
     """
 
     def __init__(self, *, A_hat, R_EC_hat, Z1_star_hat, gains=None, mode="planar",
-                 normal_policy="prior", n_prior=(0.0, 0.0, 1.0), reestimate_threshold=0.02):
+                 normal_policy="prior", n_prior=(0.0, 0.0, 1.0), reestimate_threshold=0.02,
+                 fast=True):
         self.A_hat = check_intrinsics(A_hat, "A_hat")
         self.R_EC_hat = rotation_matrix(R_EC_hat, "R_EC_hat")
         self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
@@ -104,11 +123,16 @@ class TbzController:
         self.n_prior = n_prior / np.linalg.norm(n_prior)
         self.reestimate_threshold = positive_scalar(reestimate_threshold, "reestimate_threshold")
         self._A_hat_inv = np.linalg.inv(self.A_hat)
+        self.fast = bool(fast)
+        self._A_inv_rows = self._A_hat_inv[:2].tolist()
+        self._R_rows = self.R_EC_hat.tolist()
         self.reset()
 
     def reset(self):
         """Forget the held plane normal."""
         self._n_held = None
+        self._n_prior_list = self.n_prior.tolist()
+        self._prior_basis = _tick.plane_basis(self._n_prior_list)
 
     def _held_normal(self, H_n, m_d):
         if self.normal_policy == "prior":
@@ -136,12 +160,70 @@ class TbzController:
             degenerate.
         diagnostics : TickDiagnostics
         """
-        p = finite_array(p, "p", shape=(None, 2))
-        p_star = finite_array(p_star, "p_star", shape=(None, 2))
-        if p.shape != p_star.shape:
+        p = np.asarray(p, dtype=float)
+        p_star = np.asarray(p_star, dtype=float)
+        if p.shape != p_star.shape or p.ndim != 2 or p.shape[1] != 2:
+            finite_array(p, "p", shape=(None, 2))
+            finite_array(p_star, "p_star", shape=(None, 2))
             raise ValueError(f"p and p_star must have the same shape, got {p.shape} and {p_star.shape}")
-        if self.mode == "vanishing_points" and (q is None or q_star is None):
-            raise ValueError("vanishing_points mode needs q and q_star")
+        if self.mode == "vanishing_points":
+            if q is None or q_star is None:
+                raise ValueError("vanishing_points mode needs q and q_star")
+        elif self.fast and len(p) == 4:
+            result = self._step_kernel(p.tolist(), p_star.tolist())
+            if result is not None:
+                return result
+        finite_array(p, "p")
+        finite_array(p_star, "p_star")
+        return self._step_numpy(p, p_star, q, q_star)
+
+    def _step_kernel(self, p, p_star):
+        """The planar 4-point tick on :mod:`_tick`; None sends it to :meth:`_step_numpy`."""
+        (u0, v0), (u1, v1), (u2, v2), (u3, v3) = p
+        (s0, t0), (s1, t1), (s2, t2), (s3, t3) = p_star
+        if not math.isfinite(u0 + v0 + u1 + v1 + u2 + v2 + u3 + v3
+                             + s0 + t0 + s1 + t1 + s2 + t2 + s3 + t3):
+            return None
+        (a, b, c), (_, d, e) = self._A_inv_rows
+        m = [[a * u0 + b * v0 + c, d * v0 + e, 1.0], [a * u1 + b * v1 + c, d * v1 + e, 1.0],
+             [a * u2 + b * v2 + c, d * v2 + e, 1.0], [a * u3 + b * v3 + c, d * v3 + e, 1.0]]
+        m_d = [[a * s0 + b * t0 + c, d * t0 + e, 1.0], [a * s1 + b * t1 + c, d * t1 + e, 1.0],
+               [a * s2 + b * t2 + c, d * t2 + e, 1.0], [a * s3 + b * t3 + c, d * t3 + e, 1.0]]
+        H = _tick.four_point_homography(m_d, m)
+        H_n = None if H is None else _tick.normalize(H)
+        if H_n is None:
+            return None
+        if self.normal_policy == "prior":
+            n, basis = self._n_prior_list, self._prior_basis
+        else:
+            n = self._held_normal(np.array(H_n), np.array(m_d)).tolist()
+            basis = _tick.plane_basis(n)
+        R = _tick.normal_constrained_rotation(H_n, n, basis)
+        e_w = _tick.rotation_log(R)
+        h = H_n[2]
+        depth = h[0] * m_d[0][0] + h[1] * m_d[0][1] + h[2]
+        if e_w is None or depth <= 0.0:
+            return None
+        alpha_1 = 1.0 / depth
+        x, y = m[0][0], m[0][1]
+        e_v = [x - m_d[0][0], y - m_d[0][1], math.log(depth)]
+        Z = self.Z1_star_hat / alpha_1
+        Z2 = Z * Z
+        g = self.gains
+        gain = (g["k_n0"] + Z2 / (1.0 + x * x + y * y) + g["k_n1"] * Z2
+                + g["k_n2"] * Z2 * (e_v[0] ** 2 + e_v[1] ** 2 + e_v[2] ** 2))
+        Lt_e = [-e_v[0] / Z, -e_v[1] / Z, (x * e_v[0] + y * e_v[1] - e_v[2]) / Z]
+        R_EC = self._R_rows
+        lw = g["lambda_w"]
+        ew0, ew1, ew2 = e_w
+        l0, l1, l2 = Lt_e
+        w_E = np.array([lw * (r0 * ew0 + r1 * ew1 + r2 * ew2) for r0, r1, r2 in R_EC])
+        v_E = np.array([-gain * (r0 * l0 + r1 * l1 + r2 * l2) for r0, r1, r2 in R_EC])
+        return w_E, v_E, TickDiagnostics(np.array(e_w), np.array(e_v), alpha_1, np.array(R),
+                                         np.array(n), H_n, STATUS_OK, "", self.A_hat)
+
+    def _step_numpy(self, p, p_star, q, q_star):
+        """The general tick: any N >= 4, both modes, exact error messages."""
         try:
             G = estimate_homography(p_star, p)
             m = np.column_stack([p, np.ones(len(p))]) @ self._A_hat_inv.T
@@ -157,15 +239,15 @@ class TbzController:
                 n = np.full(3, np.nan)
             alpha_1 = float(depth_ratios(H_n, m_d[:1])[0])
         except ValueError as error:
-            zero = np.zeros(3)
-            diag = TickDiagnostics(zero, zero, float("nan"), np.full((3, 3), np.nan),
-                                   np.full(3, np.nan), np.full((3, 3), np.nan),
-                                   STATUS_DEGENERATE, str(error))
-            return zero, zero, diag
+            nan3 = np.full((3, 3), np.nan)
+            diag = TickDiagnostics(np.zeros(3), np.zeros(3), float("nan"), nan3,
+                                   np.full(3, np.nan), nan3, STATUS_DEGENERATE, str(error))
+            return np.zeros(3), np.zeros(3), diag
         e_w = rotation_error(R_hat_d)
         e_v = translation_error(m[0], m_d[0], alpha_1)
         Z1_hat = self.Z1_star_hat / alpha_1
         g = self.gains
         w_E = rotation_law(e_w, self.R_EC_hat, g["lambda_w"])
         v_E = translation_law(e_v, m[0], Z1_hat, self.R_EC_hat, g["k_n0"], g["k_n1"], g["k_n2"])
-        return w_E, v_E, TickDiagnostics(e_w, e_v, alpha_1, R_hat_d, n, G, STATUS_OK)
+        return w_E, v_E, TickDiagnostics(e_w, e_v, alpha_1, R_hat_d, n, H_n, STATUS_OK, "",
+                                         self.A_hat)

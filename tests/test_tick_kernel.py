@@ -1,0 +1,87 @@
+"""The scalar 4-point kernel agrees with the numpy math layer it mirrors."""
+
+import numpy as np
+import pytest
+
+from synthetic import perturbed_intrinsics, plane_scene, random_rotation
+from tbz_drake.control import TbzController, _tick, rotation_error
+from tbz_drake.vision.homography import (
+    estimate_homography,
+    normal_constrained_rotation,
+    normalize_homography,
+)
+
+
+def homogeneous(p):
+    return np.column_stack([p, np.ones(len(p))]).tolist()
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_four_point_homography_equals_the_dlt(seed):
+    scene = plane_scene(np.random.default_rng(seed))
+    H = np.array(_tick.four_point_homography(homogeneous(scene.p_D), homogeneous(scene.p_C)))
+    G = estimate_homography(scene.p_D, scene.p_C)
+    H /= np.linalg.norm(H) * np.sign(H[2, 2])
+    np.testing.assert_allclose(H, G, atol=1e-11)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_normalize_and_rotation_equal_numpy(seed):
+    rng = np.random.default_rng(seed)
+    scale = [1.0, 1e-3, 1e4][seed % 3]
+    H = (random_rotation(rng) + np.outer(rng.normal(size=3), rng.normal(size=3))
+         * [0.0, 1e-9, 0.3, 1.0][seed % 4]) * scale * (-1) ** seed
+    np.testing.assert_allclose(_tick.normalize(H.tolist()), normalize_homography(H), atol=1e-9)
+    H_n = normalize_homography(H)
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    R = _tick.normal_constrained_rotation(H_n.tolist(), n.tolist(), _tick.plane_basis(n.tolist()))
+    np.testing.assert_allclose(R, normal_constrained_rotation(H_n, n), atol=1e-9)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-3, 1.0, 3.0, np.pi - 1e-2])
+def test_rotation_log_equals_rotation_error(angle):
+    rng = np.random.default_rng(int(angle * 100))
+    axis = rng.normal(size=3)
+    from tbz_drake.geometry import rotation_from_axis_angle
+
+    R = rotation_from_axis_angle(axis, angle)
+    np.testing.assert_allclose(_tick.rotation_log(R.tolist()), rotation_error(R), atol=1e-12)
+    assert _tick.rotation_log(rotation_from_axis_angle(axis, np.pi - 1e-5).tolist()) is None
+
+
+def controllers(rng, A, **kwargs):
+    A_hat = perturbed_intrinsics(A, rng)
+    R_EC_hat = random_rotation(rng)
+    return [TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=0.5, fast=fast, **kwargs)
+            for fast in (True, False)]
+
+
+@pytest.mark.parametrize("policy", ["prior", "first", "reestimate"])
+@pytest.mark.parametrize("seed", range(8))
+def test_controller_kernel_equals_numpy_path(seed, policy):
+    rng = np.random.default_rng(seed)
+    scene = plane_scene(rng)
+    fast, slow = controllers(rng, scene.A, normal_policy=policy)
+    for _ in range(3):  # several ticks, so held normals are exercised
+        out_fast, out_slow = fast.step(scene.p_C, scene.p_D), slow.step(scene.p_C, scene.p_D)
+        for a, b in zip(out_fast[:2], out_slow[:2]):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+        d_fast, d_slow = out_fast[2], out_slow[2]
+        for name in ("e_w", "e_v", "alpha_1", "R_hat_d", "n", "G"):
+            np.testing.assert_allclose(getattr(d_fast, name), getattr(d_slow, name), atol=1e-9,
+                                       err_msg=name)
+        assert d_fast.status == d_slow.status == "ok"
+
+
+def test_near_degenerate_points_take_the_numpy_path_and_its_message():
+    rng = np.random.default_rng(0)
+    scene = plane_scene(rng)
+    fast, _ = controllers(rng, scene.A)
+    p = scene.p_C.copy()
+    p[2] = p[0] + 1e-9 * (p[1] - p[0])  # rows 0, 1, 2 collinear
+    w_E, v_E, diag = fast.step(p, scene.p_D)
+    assert diag.status == "degenerate" and "collinear" in diag.message
+    assert not w_E.any() and not v_E.any()
+    with pytest.raises(ValueError, match="p contains a non-finite value"):
+        fast.step(np.full((4, 2), np.inf), scene.p_D)
