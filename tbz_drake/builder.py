@@ -1,0 +1,193 @@
+"""Assemble the teach-by-zooming Diagram from a :class:`~tbz_drake.scenario.Scenario`.
+
+fixed (zooming) camera -> desired-image recorder; on-board camera -> homography estimator ->
+rotation and translation controllers -> twist to joint velocity -> joint-velocity integrator ->
+InverseDynamicsController -> arm (MultibodyPlant) -> body poses back to the cameras
+(DESIGN.md section 4).
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import MeshcatVisualizer
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput
+
+from tbz_drake.systems import (
+    DesiredImageRecorder,
+    EndEffectorTwistToJointVelocity,
+    HomographyEstimator,
+    IdealPointCamera,
+    JointVelocityIntegrator,
+    RotationController,
+    TranslationController,
+    ZoomSchedule,
+)
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+ARM_URL = "package://tbz_drake_models/iiwa_like.urdf"
+FLANGE = "iiwa_link_ee"
+#: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
+KP, KI, KD = 400.0, 0.0, 40.0
+
+
+@dataclass
+class TbzDiagram:
+    """The built diagram and handles to what a caller needs to read."""
+
+    diagram: object
+    plant: object
+    arm: object
+    loggers: dict
+    """Name -> VectorLogSink: ``e_w, e_v, w_E, v_E, q, pixels, p_star, status``."""
+
+
+def add_parser(plant):
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS / "package.xml"))
+    return parser
+
+
+def add_arm(plant):
+    """The iiwa-like arm, base welded to the world; returns its model instance."""
+    arm = add_parser(plant).AddModels(url=ARM_URL)[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
+    return arm
+
+
+def make_control_plant():
+    """An arm-only plant for the controllers (Jacobians, inverse dynamics)."""
+    plant = MultibodyPlant(0.0)
+    add_arm(plant)
+    plant.Finalize()
+    return plant
+
+
+def body_poses_at(plant, q):
+    """The plant's body poses (world frame) with the arm at ``q``."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    return [plant.EvalBodyPoseInWorld(context, plant.get_body(BodyIndex(index)))
+            for index in range(plant.num_bodies())]
+
+
+def build_diagram(scenario, meshcat=None):
+    """The named teach-by-zooming Diagram for ``scenario``; optional ``meshcat`` visualisation.
+
+    Returns a :class:`TbzDiagram`. Every subsystem is named (``fixed_camera``,
+    ``onboard_camera``, ``desired_image``, ``homography_estimator``, ``rotation_controller``,
+    ``translation_controller``, ``twist_to_joint_velocity``, ``joint_velocity_integrator``,
+    ``arm_controller``, ``plant``, ``scene_graph``; ``teach_camera`` in teach by showing).
+    """
+    scenario.check()
+    s = scenario
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, s.time_step)
+    arm = add_arm(plant)
+    parser = add_parser(plant)
+    target = parser.AddModels(url="package://tbz_drake_models/target.sdf")[0]
+    stand = parser.AddModels(url="package://tbz_drake_models/stand.sdf")[0]
+    X_WT = s.X_WT.transform()
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", target), X_WT)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", stand),
+                     X_WT @ RigidTransform([0.0, 0.0, -0.01]))
+    plant.Finalize()
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+
+    control_plant = make_control_plant()
+    n = len(s.markers_T)
+    plate = plant.GetBodyByName("plate", target).index()
+    flange = plant.GetBodyByName(FLANGE, arm).index()
+    A, A_hat = s.A.matrix(), s.A_hat.matrix()
+    X_EC_hat = s.X_EC_hat.matrix()
+    camera_args = dict(marker_body=plate, p_BM=s.markers_T, width=s.image_width,
+                       height=s.image_height, rate_hz=s.camera_rate_hz, noise_px=s.noise_px,
+                       quantize=s.quantize)
+    onboard = builder.AddNamedSystem("onboard_camera", IdealPointCamera(
+        schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=flange,
+        seed=s.seed, **camera_args))
+    builder.Connect(plant.get_body_poses_output_port(), onboard.get_input_port())
+
+    if s.mode == "tbz":
+        teacher = builder.AddNamedSystem("fixed_camera", IdealPointCamera(
+            schedule=ZoomSchedule(s.A_f.matrix(), s.A_star.matrix(), s.zoom_start, s.zoom_end),
+            X_PC=s.X_WF.transform(), seed=s.seed + 1, **camera_args))
+        builder.Connect(plant.get_body_poses_output_port(), teacher.get_input_port())
+        record_time = s.zoom_end
+    else:
+        # Teach by showing: the on-board camera's model, with the arm at the teach pose.
+        teacher = builder.AddNamedSystem("teach_camera", IdealPointCamera(
+            schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=flange,
+            seed=s.seed + 1, **camera_args))
+        poses = builder.AddNamedSystem("teach_pose", ConstantValueSource(
+            AbstractValue.Make(body_poses_at(plant, s.q_teach))))
+        builder.Connect(poses.get_output_port(), teacher.get_input_port())
+        record_time = 0.0
+    recorder = builder.AddNamedSystem("desired_image", DesiredImageRecorder(
+        num_markers=n, record_time=record_time, rate_hz=s.camera_rate_hz))
+    builder.Connect(teacher.GetOutputPort("pixels"), recorder.GetInputPort("pixels"))
+    builder.Connect(teacher.GetOutputPort("valid"), recorder.GetInputPort("valid"))
+
+    estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
+        num_markers=n, A_hat=A_hat, rate_hz=s.camera_rate_hz))
+    builder.Connect(onboard.GetOutputPort("pixels"), estimator.GetInputPort("pixels"))
+    builder.Connect(onboard.GetOutputPort("valid"), estimator.GetInputPort("valid"))
+    builder.Connect(recorder.GetOutputPort("p_star"), estimator.GetInputPort("p_star"))
+    builder.Connect(recorder.GetOutputPort("recorded"), estimator.GetInputPort("recorded"))
+
+    rotation = builder.AddNamedSystem("rotation_controller", RotationController(
+        R_EC_hat=X_EC_hat[:3, :3], lambda_w=s.gains.lambda_w))
+    builder.Connect(estimator.GetOutputPort("R_hat_d"), rotation.GetInputPort("R_hat_d"))
+    builder.Connect(estimator.GetOutputPort("status"), rotation.GetInputPort("status"))
+    translation = builder.AddNamedSystem("translation_controller", TranslationController(
+        num_markers=n, A_hat=A_hat, R_EC_hat=X_EC_hat[:3, :3], Z1_star_hat=s.Z1_star_hat,
+        gains=s.gains.as_dict()))
+    builder.Connect(onboard.GetOutputPort("pixels"), translation.GetInputPort("pixels"))
+    builder.Connect(recorder.GetOutputPort("p_star"), translation.GetInputPort("p_star"))
+    builder.Connect(estimator.GetOutputPort("alpha_1"), translation.GetInputPort("alpha_1"))
+    builder.Connect(estimator.GetOutputPort("status"), translation.GetInputPort("status"))
+
+    mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
+        plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE)))
+    builder.Connect(rotation.GetOutputPort("w_E"), mapper.GetInputPort("w_E"))
+    builder.Connect(translation.GetOutputPort("v_E"), mapper.GetInputPort("v_E"))
+    builder.Connect(plant.get_state_output_port(arm), mapper.GetInputPort("state"))
+    integrator = builder.AddNamedSystem("joint_velocity_integrator", JointVelocityIntegrator(
+        q0=s.q0, q_lower=control_plant.GetPositionLowerLimits(),
+        q_upper=control_plant.GetPositionUpperLimits(), rate_hz=s.control_rate_hz))
+    builder.Connect(mapper.get_output_port(), integrator.get_input_port())
+    nq = control_plant.num_positions()
+    arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
+        control_plant, np.full(nq, KP), np.full(nq, KI), np.full(nq, KD), False))
+    builder.Connect(integrator.get_output_port(), arm_controller.get_input_port_desired_state())
+    builder.Connect(plant.get_state_output_port(arm),
+                    arm_controller.get_input_port_estimated_state())
+    builder.Connect(arm_controller.get_output_port_control(),
+                    plant.get_actuation_input_port(arm))
+
+    period = 1.0 / s.camera_rate_hz
+    loggers = {
+        "e_w": LogVectorOutput(rotation.GetOutputPort("e_w"), builder, period),
+        "w_E": LogVectorOutput(rotation.GetOutputPort("w_E"), builder, period),
+        "e_v": LogVectorOutput(translation.GetOutputPort("e_v"), builder, period),
+        "v_E": LogVectorOutput(translation.GetOutputPort("v_E"), builder, period),
+        "pixels": LogVectorOutput(onboard.GetOutputPort("pixels"), builder, period),
+        "p_star": LogVectorOutput(recorder.GetOutputPort("p_star"), builder, period),
+        "status": LogVectorOutput(estimator.GetOutputPort("status"), builder, period),
+        "q": LogVectorOutput(plant.get_state_output_port(arm), builder, period),
+    }
+    for name, logger in loggers.items():
+        logger.set_name(f"log_{name}")
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+    diagram = builder.Build()
+    diagram.set_name("teach_by_zooming" if s.mode == "tbz" else "teach_by_showing")
+    return TbzDiagram(diagram, plant, arm, loggers)

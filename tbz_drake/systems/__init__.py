@@ -1,0 +1,19 @@
+"""Drake LeafSystems of the teach-by-zooming loop: thin wrappers over the numpy math core.
+
+Vector ports carry pixels flattened row-major, ``[u1, v1, u2, v2, ...]``, and 3x3 matrices
+flattened row-major.
+"""
+
+from tbz_drake.systems.desired_image import DesiredImageRecorder
+from tbz_drake.systems.homography_estimator import STATUS, HomographyEstimator
+from tbz_drake.systems.ideal_camera import IdealPointCamera, ZoomSchedule
+from tbz_drake.systems.joint_velocity_integrator import JointVelocityIntegrator
+from tbz_drake.systems.rotation_controller import RotationController
+from tbz_drake.systems.translation_controller import TranslationController
+from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
+
+__all__ = [
+    "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
+    "IdealPointCamera", "JointVelocityIntegrator", "RotationController", "STATUS",
+    "TranslationController", "ZoomSchedule",
+]

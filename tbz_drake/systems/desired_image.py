@@ -1,0 +1,51 @@
+"""The teach step: hold one camera's features as the desired image."""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from tbz_drake._checks import positive_scalar
+
+
+class DesiredImageRecorder(LeafSystem):
+    """Records the desired pixels ``p*`` once, at the first frame at or after ``record_time``
+    where every marker is valid, and holds them.
+
+    .. pydrake_system::
+
+        name: DesiredImageRecorder
+        input_ports:
+        - pixels
+        - valid
+        output_ports:
+        - p_star
+        - recorded
+
+    In teach by zooming the input is the fixed camera, and ``record_time`` the end of its zoom.
+    In teach by showing it is the on-board camera at the teach pose. ``recorded`` is 1 once the
+    image is held.
+    """
+
+    def __init__(self, *, num_markers, record_time=0.0, rate_hz=30.0):
+        super().__init__()
+        n = int(num_markers)
+        self._record_time = float(record_time)
+        self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
+        self._valid_in = self.DeclareVectorInputPort("valid", n)
+        self._p_star = self.DeclareDiscreteState(2 * n)
+        self._recorded = self.DeclareDiscreteState(1)
+        self.DeclareStateOutputPort("p_star", self._p_star)
+        self.DeclareStateOutputPort("recorded", self._recorded)
+        period = 1.0 / positive_scalar(rate_hz, "rate_hz")
+        # A small offset, so the frame taken at the same instant is already in the input.
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 1e-3 * period, self._update)
+
+    def _update(self, context, discrete_state):
+        if context.get_discrete_state(self._recorded).get_value()[0] > 0.5:
+            return
+        if context.get_time() + 1e-9 < self._record_time:
+            return
+        valid = self._valid_in.Eval(context)
+        if np.all(valid > 0.5):
+            discrete_state.get_mutable_vector(self._p_star).SetFromVector(
+                self._pixels_in.Eval(context))
+            discrete_state.get_mutable_vector(self._recorded).SetFromVector([1.0])

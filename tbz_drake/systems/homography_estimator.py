@@ -1,0 +1,79 @@
+"""Homography estimation and rotation estimate at the camera's frame rate (eqs. 18-28)."""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from tbz_drake._checks import positive_scalar
+from tbz_drake.control.controller import TbzController
+
+#: Codes of the ``status`` port.
+STATUS = {"ok": 0.0, "waiting_for_desired_image": 1.0, "features_invalid": 2.0,
+          "degenerate": 3.0}
+
+
+class HomographyEstimator(LeafSystem):
+    """Estimates ``G`` (eq. 18), ``R_hat_d`` (eq. 25), ``alpha_1`` (eq. 57) and the plane normal
+    in use, once a frame, from the current and desired pixels.
+
+    .. pydrake_system::
+
+        name: HomographyEstimator
+        input_ports:
+        - pixels
+        - valid
+        - p_star
+        - recorded
+        output_ports:
+        - R_hat_d
+        - alpha_1
+        - normal
+        - G
+        - status
+
+    Matrices are 9-vectors, row-major. ``status`` is a :data:`STATUS` code; when it is not
+    ``ok`` the other outputs hold their last good values (identity and 1 at the start). The
+    math is :class:`tbz_drake.control.TbzController`'s (planar mode, held normal).
+    """
+
+    def __init__(self, *, num_markers, A_hat, rate_hz=30.0, normal_policy="prior"):
+        super().__init__()
+        n = int(num_markers)
+        # The controller's laws are not used here; only its estimation half.
+        self._ctrl = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=1.0,
+                                   normal_policy=normal_policy)
+        self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
+        self._valid_in = self.DeclareVectorInputPort("valid", n)
+        self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
+        self._recorded_in = self.DeclareVectorInputPort("recorded", 1)
+        self._R = self.DeclareDiscreteState(np.eye(3).ravel())
+        self._alpha = self.DeclareDiscreteState([1.0])
+        self._normal = self.DeclareDiscreteState(self._ctrl.n_prior)
+        self._G = self.DeclareDiscreteState(np.eye(3).ravel())
+        self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
+        for name, index in (("R_hat_d", self._R), ("alpha_1", self._alpha),
+                            ("normal", self._normal), ("G", self._G), ("status", self._status)):
+            self.DeclareStateOutputPort(name, index)
+        period = 1.0 / positive_scalar(rate_hz, "rate_hz")
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 2e-3 * period, self._update)
+
+    def estimate(self, pixels, valid, p_star, recorded):
+        """``(status, diagnostics or None)`` for flattened inputs."""
+        if recorded < 0.5:
+            return STATUS["waiting_for_desired_image"], None
+        if not np.all(valid > 0.5):
+            return STATUS["features_invalid"], None
+        _, _, diag = self._ctrl.step(pixels.reshape(-1, 2), p_star.reshape(-1, 2))
+        if diag.status != "ok":
+            return STATUS["degenerate"], diag
+        return STATUS["ok"], diag
+
+    def _update(self, context, discrete_state):
+        status, diag = self.estimate(self._pixels_in.Eval(context), self._valid_in.Eval(context),
+                                     self._p_star_in.Eval(context),
+                                     self._recorded_in.Eval(context)[0])
+        discrete_state.get_mutable_vector(self._status).SetFromVector([status])
+        if status == STATUS["ok"]:
+            discrete_state.get_mutable_vector(self._R).SetFromVector(diag.R_hat_d.ravel())
+            discrete_state.get_mutable_vector(self._alpha).SetFromVector([diag.alpha_1])
+            discrete_state.get_mutable_vector(self._normal).SetFromVector(diag.n)
+            discrete_state.get_mutable_vector(self._G).SetFromVector(diag.G.ravel())

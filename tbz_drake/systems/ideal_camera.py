@@ -1,0 +1,120 @@
+"""An ideal point camera: exact projection of known marker points (eqs. 2, 5), plus noise."""
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from tbz_drake._checks import positive_scalar
+from tbz_drake.vision.camera import check_intrinsics
+
+
+@dataclass(frozen=True)
+class ZoomSchedule:
+    """Intrinsics over time: ``A_f`` until ``t_start``, then linear to ``A_star`` at ``t_end``.
+
+    A fixed camera with no zoom is ``ZoomSchedule(A, A)``.
+    """
+
+    A_f: np.ndarray
+    A_star: np.ndarray
+    t_start: float = 0.0
+    t_end: float = 0.0
+
+    def __post_init__(self):
+        check_intrinsics(self.A_f, "A_f")
+        check_intrinsics(self.A_star, "A_star")
+        if self.t_end < self.t_start:
+            raise ValueError("zoom t_end must not be before t_start")
+
+    def __call__(self, t):
+        """The intrinsic matrix at time ``t`` [s]."""
+        if self.t_end == self.t_start:
+            s = 1.0 if t >= self.t_start else 0.0
+        else:
+            s = min(1.0, max(0.0, (t - self.t_start) / (self.t_end - self.t_start)))
+        return (1.0 - s) * np.asarray(self.A_f) + s * np.asarray(self.A_star)
+
+
+class IdealPointCamera(LeafSystem):
+    """Projects marker points with the camera's true intrinsics at a frame rate.
+
+    .. pydrake_system::
+
+        name: IdealPointCamera
+        input_ports:
+        - body_poses
+        output_ports:
+        - pixels
+        - valid
+        - intrinsics
+
+    ``body_poses`` is the plant's ``body_poses`` output. Each frame (a periodic discrete update,
+    held between frames) the markers ``p_BM`` on body ``marker_body`` are projected through the
+    camera at ``X_PC`` on body ``parent_body`` (``None``: the world) with the intrinsics
+    ``schedule(t)``. ``pixels`` is ``2N`` (row-major ``u, v``); ``valid`` is ``N`` flags, 0 for
+    a marker behind the camera or outside the ``width x height`` image; ``intrinsics`` is the
+    9 entries of ``A`` at the last frame.
+
+    Noise is zero-mean Gaussian with ``noise_px`` standard deviation, drawn from a generator
+    seeded by ``(seed, frame index)``, so runs repeat exactly. ``quantize`` rounds to the pixel
+    grid.
+    """
+
+    def __init__(self, *, marker_body, p_BM, schedule, X_PC, parent_body=None, width=640,
+                 height=480, rate_hz=30.0, noise_px=0.0, quantize=False, seed=0):
+        super().__init__()
+        self._p_BM = np.asarray(p_BM, dtype=float)
+        self._n = len(self._p_BM)
+        self._marker_index = int(marker_body)
+        self._parent_index = None if parent_body is None else int(parent_body)
+        self._X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+        self._schedule = schedule
+        self._width, self._height = int(width), int(height)
+        self._period = 1.0 / positive_scalar(rate_hz, "rate_hz")
+        self._noise = float(noise_px)
+        self._quantize = bool(quantize)
+        self._seed = int(seed)
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()]))
+        n = self._n
+        self._pixels = self.DeclareDiscreteState(2 * n)
+        self._valid = self.DeclareDiscreteState(n)
+        self._A = self.DeclareDiscreteState(np.asarray(schedule(0.0)).ravel())
+        self.DeclareStateOutputPort("pixels", self._pixels)
+        self.DeclareStateOutputPort("valid", self._valid)
+        self.DeclareStateOutputPort("intrinsics", self._A)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+
+    @property
+    def period(self):
+        return self._period
+
+    def project(self, body_poses, t):
+        """``(pixels (N, 2), valid (N,), A)`` for the given body poses at time ``t``."""
+        X_WB = body_poses[self._marker_index]
+        X_WP = RigidTransform() if self._parent_index is None else body_poses[self._parent_index]
+        X_CW = (X_WP @ self._X_PC).inverse()
+        p_CM = (X_CW @ X_WB).multiply(self._p_BM.T).T
+        A = np.asarray(self._schedule(t))
+        depth = p_CM[:, 2]
+        in_front = depth > 1e-9
+        m = p_CM / np.where(in_front, depth, 1.0)[:, None]
+        pixels = (m @ A.T)[:, :2]
+        if self._noise > 0.0:
+            frame = int(round(t / self._period))
+            rng = np.random.default_rng([self._seed, frame])
+            pixels = pixels + rng.normal(scale=self._noise, size=pixels.shape)
+        if self._quantize:
+            pixels = np.round(pixels)
+        inside = ((pixels[:, 0] >= 0) & (pixels[:, 0] <= self._width)
+                  & (pixels[:, 1] >= 0) & (pixels[:, 1] <= self._height))
+        return pixels, (in_front & inside).astype(float), A
+
+    def _update(self, context, discrete_state):
+        pixels, valid, A = self.project(self._poses.Eval(context), context.get_time())
+        discrete_state.get_mutable_vector(self._pixels).SetFromVector(pixels.ravel())
+        discrete_state.get_mutable_vector(self._valid).SetFromVector(valid)
+        discrete_state.get_mutable_vector(self._A).SetFromVector(A.ravel())
