@@ -1,0 +1,72 @@
+"""``tbz-drake``: run a scenario's diagram from the command line.
+
+    tbz-drake run [SCENARIO.yaml] [--scenario_text YAML] [--out DIR]
+
+Writes ``DIR/results.json``. Exit status 0 when the run converged, 1 when it did not, 2 for bad
+input (one line on stderr naming the problem).
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from tbz_drake.scenario import load_scenario
+
+
+def _load(args):
+    try:
+        return load_scenario(args.scenario, args.scenario_text)
+    except (ValueError, RuntimeError, OSError) as error:
+        # yaml_load_typed reports unknown keys and type errors as RuntimeError.
+        message = " ".join(str(error).split())
+        raise SystemExit(f"tbz-drake: bad scenario: {message}") from None
+
+
+def _run(args):
+    from tbz_drake.run import run
+
+    scenario = _load(args)
+    results = run(scenario=scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.json"
+    path.write_text(json.dumps(results))
+    final = results["final"]
+    rtf = scenario.duration / results["wall_time_s"]
+    print(f"converged: {final['converged']}  status: {final['status']}")
+    print(f"|e_w| = {np.linalg.norm(final['e_w']):.2e} rad   |e_v| = "
+          f"{np.linalg.norm(final['e_v']):.2e}")
+    print("pixel error per marker: "
+          + " / ".join(f"{e:.3f}" for e in final["pixel_error"]) + " px   (realizability "
+          f"residual {results['truth']['realizability_residual_px']:.3f} px RMS)")
+    print(f"beta0 = {results['truth']['beta0']:.3f}   wall time {results['wall_time_s']:.2f} s"
+          f"   real-time factor {rtf:.1f}")
+    print(f"wrote {path}")
+    return 0 if final["converged"] else 1
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="tbz-drake", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run_parser = sub.add_parser("run", help="simulate a scenario and write results.json")
+    run_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: built-in TBZ)")
+    run_parser.add_argument("--scenario_text", help="inline YAML overriding the file")
+    run_parser.add_argument("--out", default="out", help="output directory (default: out)")
+    args = parser.parse_args(argv)
+    if args.scenario is not None and not Path(args.scenario).is_file():
+        print(f"tbz-drake: no scenario file {args.scenario}", file=sys.stderr)
+        return 2
+    try:
+        return _run(args)
+    except SystemExit as exit_:
+        if isinstance(exit_.code, str):
+            print(exit_.code, file=sys.stderr)
+            return 2
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,114 @@
+"""The whole diagram with ideal cameras: named subsystems, scenario errors, closed loops."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tbz_drake.builder import build_diagram, make_control_plant
+from tbz_drake.cli import main
+from tbz_drake.geometry import pose_error
+from tbz_drake.run import run
+from tbz_drake.scenario import Scenario, load_scenario
+
+
+def test_every_subsystem_is_named():
+    diagram = build_diagram(Scenario()).diagram
+    assert diagram.get_name() == "teach_by_zooming"
+    for name in ("fixed_camera", "onboard_camera", "desired_image", "homography_estimator",
+                 "rotation_controller", "translation_controller", "twist_to_joint_velocity",
+                 "joint_velocity_integrator", "arm_controller", "plant", "scene_graph"):
+        assert diagram.HasSubsystemNamed(name), name
+    tbs = build_diagram(Scenario(mode="tbs")).diagram
+    assert tbs.HasSubsystemNamed("teach_camera") and not tbs.HasSubsystemNamed("fixed_camera")
+
+
+@pytest.mark.parametrize("text, error, match", [
+    ("{mode: tbx}", ValueError, "mode: must be 'tbz' or 'tbs'"),
+    ("{mdoe: tbs}", RuntimeError, r"The fields \['mdoe'\] were unknown"),
+    ("{duration: -1.0}", ValueError, "duration: must be a positive finite number"),
+    ("{A: {l1: -5.0}}", ValueError, "A: focal terms must be positive"),
+    ("{A_hat: {phi: 3.5}}", ValueError, r"A_hat: phi must lie in \(0, pi\)"),
+    ("{rotation_estimate: vanishing_points}", ValueError,
+     "invalid in teach by zooming: the desired image came from another camera"),
+    ("{q0: [0.0, 1.0]}", ValueError, "q0: needs 7 joint angles"),
+])
+def test_bad_scenarios_are_refused_with_the_field_named(text, error, match):
+    with pytest.raises(error, match=match):
+        load_scenario(text=text)
+
+
+def test_cli_reports_bad_input_in_one_line(capsys):
+    assert main(["run", "--scenario_text", "{mode: tbx}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tbz-drake: bad scenario: mode:") and "\n" not in err
+    assert main(["run", "no/such/file.yaml"]) == 2
+
+
+@pytest.fixture(scope="module")
+def tbs():
+    return run(scenario=load_scenario(text="{mode: tbs, duration: 20.0}"))
+
+
+@pytest.fixture(scope="module")
+def tbz():
+    return run(scenario=load_scenario(text="{mode: tbz, duration: 20.0}"))
+
+
+def test_teach_by_showing_returns_to_the_teach_pose(tbs):
+    distance, angle = pose_error(np.array(tbs["final"]["X_WC"]),
+                                 np.array(tbs["truth"]["X_WC_teach"]))
+    assert distance < 1e-3
+    assert np.degrees(angle) < 0.1
+    assert tbs["final"]["converged"] and tbs["final"]["status"] == "ok"
+    assert max(tbs["final"]["pixel_error"]) < 0.01
+
+
+def test_teach_by_zooming_reaches_the_equilibrium(tbz):
+    final = tbz["final"]
+    assert np.linalg.norm(final["e_w"]) < 1e-5
+    assert np.linalg.norm(final["e_v"]) < 1e-5
+    assert final["pixel_error"][0] < 0.01
+    # The other markers keep the residual of an image the on-board camera cannot reproduce
+    # (DESIGN.md section 3); with the target facing the fixed camera it is about 1-2 px.
+    assert max(final["pixel_error"][1:]) < 2.0
+    assert 0.0 < tbz["truth"]["realizability_residual_px"] < 1.0
+    assert tbz["truth"]["beta0"] > 0.0
+
+
+@pytest.mark.parametrize("run_name", ["tbs", "tbz"])
+def test_errors_decay_exponentially(run_name, request):
+    results = request.getfixturevalue(run_name)
+    t = np.array(results["t"])
+    for key in ("e_w", "e_v"):
+        e = np.linalg.norm(np.array(results[key]), axis=1)
+        window = (t > 1.5) & (e > 1e-5)  # after the teach step, above the noise floor
+        assert window.sum() > 60
+        slope = np.polyfit(t[window], np.log(e[window]), 1)[0]
+        assert slope < -0.5, key
+
+
+@pytest.mark.parametrize("run_name", ["tbs", "tbz"])
+def test_arm_limits_hold(run_name, request):
+    results = request.getfixturevalue(run_name)
+    plant = make_control_plant()
+    q, qdot = np.array(results["q"]), np.array(results["qdot"])
+    assert np.all(q <= plant.GetPositionUpperLimits()) and np.all(
+        q >= plant.GetPositionLowerLimits())
+    assert np.all(np.abs(qdot) <= plant.GetVelocityUpperLimits())
+
+
+def test_results_json_contract(tmp_path):
+    assert main(["run", "--scenario_text", "{mode: tbs, duration: 3.0}", "--out",
+                 str(tmp_path)]) in (0, 1)
+    results = json.loads((tmp_path / "results.json").read_text())
+    for key in ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "final", "truth"):
+        assert key in results
+    for key in ("X_WC", "pixel_error", "e_w", "e_v", "converged", "status"):
+        assert key in results["final"]
+    for key in ("A", "A_hat", "A_f", "A_star", "X_EC", "X_EC_hat", "X_WF", "p_W_markers",
+                "X_WC_initial", "X_WC_teach", "Z1_star_hat", "gains", "beta0",
+                "realizability_residual_px"):
+        assert key in results["truth"]
+    assert set(results["truth"]["gains"]) == {"lambda_w", "k_n0", "k_n1", "k_n2"}
+    assert np.array(results["final"]["X_WC"]).shape == (4, 4)
