@@ -112,3 +112,12 @@ def test_results_json_contract(tmp_path):
         assert key in results["truth"]
     assert set(results["truth"]["gains"]) == {"lambda_w", "k_n0", "k_n1", "k_n2"}
     assert np.array(results["final"]["X_WC"]).shape == (4, 4)
+
+
+def test_meshcat_is_accepted():
+    from pydrake.geometry import StartMeshcat
+
+    meshcat = StartMeshcat()
+    results = run(scenario=load_scenario(text="{mode: tbs, duration: 0.2}"), meshcat=meshcat)
+    assert len(results["t"]) > 3
+    assert meshcat.web_url().startswith("http://")

@@ -1,0 +1,47 @@
+"""Real-time factor of the teach-by-zooming diagram with ideal cameras.
+
+Times a TBZ run (default 20 s of simulated time) and, as a peer measured in the same run, the
+same diagram with the controllers' output held at zero (the arm and its inverse-dynamics
+controller only), so the ratio shows what the vision and control systems cost.
+
+    python benchmarks/bench_sim.py [--duration 20]
+"""
+
+import argparse
+import time
+
+from pydrake.systems.analysis import Simulator
+
+from tbz_drake.builder import build_diagram
+from tbz_drake.scenario import Scenario
+
+
+def wall_time(scenario):
+    built = build_diagram(scenario)
+    simulator = Simulator(built.diagram)
+    context = simulator.get_mutable_context()
+    built.plant.SetPositions(built.plant.GetMyContextFromRoot(context), built.arm, scenario.q0)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(scenario.duration)
+    return time.perf_counter() - start
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=20.0)
+    args = parser.parse_args()
+    tbz = Scenario(mode="tbz", duration=args.duration)
+    # The peer: the desired image is never recorded, so the controllers output zero twist.
+    idle = Scenario(mode="tbz", duration=args.duration, zoom_start=2 * args.duration,
+                    zoom_end=2 * args.duration)
+    rows = [("TBZ run, ideal cameras", wall_time(tbz)),
+            ("same diagram, controllers idle", wall_time(idle))]
+    print(f"{'':34s} {'wall s':>8s} {'RTF':>7s} {'ratio':>7s}")
+    for name, wall in rows:
+        print(f"{name:34s} {wall:8.2f} {args.duration / wall:7.1f} {wall / rows[1][1]:7.2f}")
+    print("target: RTF >= 20 for the TBZ run")
+
+
+if __name__ == "__main__":
+    main()
