@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.vision.camera import check_intrinsics
