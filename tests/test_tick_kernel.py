@@ -85,3 +85,20 @@ def test_near_degenerate_points_take_the_numpy_path_and_its_message():
     assert not w_E.any() and not v_E.any()
     with pytest.raises(ValueError, match="p contains a non-finite value"):
         fast.step(np.full((4, 2), np.inf), scene.p_D)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_estimate_is_the_estimation_half_of_step(seed):
+    rng = np.random.default_rng(seed)
+    scene = plane_scene(rng)
+    for ctrl in controllers(rng, scene.A):
+        est = ctrl.estimate(scene.p_C, scene.p_D)
+        _, _, diag = ctrl.step(scene.p_C, scene.p_D)
+        assert est.status == diag.status == "ok"
+        for name in ("R_hat_d", "alpha_1", "n", "G"):
+            np.testing.assert_allclose(getattr(est, name), getattr(diag, name), atol=1e-12)
+        np.testing.assert_allclose(est.m1, np.linalg.solve(ctrl.A_hat, [*scene.p_C[0], 1.0]))
+        np.testing.assert_allclose(est.m1d, np.linalg.solve(ctrl.A_hat, [*scene.p_D[0], 1.0]))
+    collinear = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 5.0]])
+    est = ctrl.estimate(collinear, scene.p_D)
+    assert est.status == "degenerate" and "collinear" in est.message

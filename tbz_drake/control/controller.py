@@ -36,6 +36,42 @@ STATUS_OK = "ok"
 STATUS_DEGENERATE = "degenerate"
 
 
+def _G_from(H_n, A_hat):
+    """``G = A_hat H_n A_hat^-1`` (eq. 23 inverted), unit Frobenius norm, ``G[2, 2] >= 0``."""
+    if A_hat is None:
+        return np.full((3, 3), np.nan)
+    G = A_hat @ np.linalg.solve(A_hat.T, np.asarray(H_n).T).T
+    return G / math.copysign(np.linalg.norm(G), G[2, 2])
+
+
+@dataclass(slots=True)
+class Estimate:
+    """The estimation half of a tick (:meth:`TbzController.estimate`)."""
+
+    R_hat_d: np.ndarray
+    """Rotation estimate (eq. 25)."""
+    alpha_1: float
+    """Depth ratio ``Z1* / Z1`` of point 1 (eq. 57)."""
+    n: np.ndarray
+    """Plane normal in use, in the desired frame (planar mode), else ``nan``."""
+    H_n: np.ndarray
+    """Normalised estimated Euclidean homography ``A_hat^-1 G A_hat`` (eq. 23)."""
+    status: str
+    """``"ok"``, or ``"degenerate"`` when the features do not fix a homography."""
+    message: str
+    """Why the estimate was not ``"ok"``."""
+    m1: np.ndarray
+    """``A_hat^-1 p_1`` (eq. 11)."""
+    m1d: np.ndarray
+    """``A_hat^-1 p*_1`` (eq. 13)."""
+    A_hat: np.ndarray = None
+
+    @property
+    def G(self):
+        """Projective homography with ``p ~ G p*`` (eq. 18)."""
+        return _G_from(self.H_n, self.A_hat)
+
+
 @dataclass(slots=True)
 class TickDiagnostics:
     """What one controller tick computed besides the twist."""
@@ -62,10 +98,7 @@ class TickDiagnostics:
     @property
     def G(self):
         """Projective homography with ``p ~ G p*`` (eq. 18), unit Frobenius norm, ``G[2,2] >= 0``."""
-        if self.A_hat is None:
-            return np.full((3, 3), np.nan)
-        G = self.A_hat @ np.linalg.solve(self.A_hat.T, np.asarray(self.H_n).T).T
-        return G / math.copysign(np.linalg.norm(G), G[2, 2])
+        return _G_from(self.H_n, self.A_hat)
 
 
 class TbzController:
@@ -147,6 +180,36 @@ class TbzController:
             self._n_held = select_decomposition(solutions, m_d, prior).n
         return self._n_held
 
+    def _checked(self, p, p_star, q, q_star):
+        p = np.asarray(p, dtype=float)
+        p_star = np.asarray(p_star, dtype=float)
+        if p.shape != p_star.shape or p.ndim != 2 or p.shape[1] != 2:
+            finite_array(p, "p", shape=(None, 2))
+            finite_array(p_star, "p_star", shape=(None, 2))
+            raise ValueError(f"p and p_star must have the same shape, got {p.shape} and {p_star.shape}")
+        if self.mode == "vanishing_points" and (q is None or q_star is None):
+            raise ValueError("vanishing_points mode needs q and q_star")
+        return p, p_star
+
+    def _kernel_applies(self, p):
+        return self.fast and self.mode == "planar" and len(p) == 4
+
+    def estimate(self, p, p_star, q=None, q_star=None):
+        """The estimation half of a tick: homography (eq. 18), ``H_hat`` (eq. 23), ``R_hat_d``
+        (eq. 25) and ``alpha_1`` (eq. 57), with no control law. Arguments as :meth:`step`.
+
+        Returns an :class:`Estimate`; its ``status`` is ``"degenerate"`` when the features do
+        not fix a homography.
+        """
+        p, p_star = self._checked(p, p_star, q, q_star)
+        if self._kernel_applies(p):
+            raw = self._estimate_kernel(p.tolist(), p_star.tolist())
+            if raw is not None:
+                R, H_n, n, alpha_1, m1, m1d = raw
+                return Estimate(np.array(R), alpha_1, np.array(n), np.array(H_n), STATUS_OK, "",
+                                np.array(m1), np.array(m1d), self.A_hat)
+        return self._estimate_numpy(p, p_star, q, q_star)
+
     def step(self, p, p_star, q=None, q_star=None):
         """One tick: current pixels ``p`` and desired pixels ``p_star``, both ``(N, 2)``, N >= 4.
 
@@ -160,25 +223,28 @@ class TbzController:
             degenerate.
         diagnostics : TickDiagnostics
         """
-        p = np.asarray(p, dtype=float)
-        p_star = np.asarray(p_star, dtype=float)
-        if p.shape != p_star.shape or p.ndim != 2 or p.shape[1] != 2:
-            finite_array(p, "p", shape=(None, 2))
-            finite_array(p_star, "p_star", shape=(None, 2))
-            raise ValueError(f"p and p_star must have the same shape, got {p.shape} and {p_star.shape}")
-        if self.mode == "vanishing_points":
-            if q is None or q_star is None:
-                raise ValueError("vanishing_points mode needs q and q_star")
-        elif self.fast and len(p) == 4:
-            result = self._step_kernel(p.tolist(), p_star.tolist())
-            if result is not None:
-                return result
-        finite_array(p, "p")
-        finite_array(p_star, "p_star")
-        return self._step_numpy(p, p_star, q, q_star)
+        p, p_star = self._checked(p, p_star, q, q_star)
+        if self._kernel_applies(p):
+            raw = self._estimate_kernel(p.tolist(), p_star.tolist())
+            if raw is not None:
+                return self._laws_kernel(*raw)
+        est = self._estimate_numpy(p, p_star, q, q_star)
+        if est.status != STATUS_OK:
+            return np.zeros(3), np.zeros(3), TickDiagnostics(
+                np.zeros(3), np.zeros(3), est.alpha_1, est.R_hat_d, est.n, est.H_n, est.status,
+                est.message)
+        e_w = rotation_error(est.R_hat_d)
+        e_v = translation_error(est.m1, est.m1d, est.alpha_1)
+        g = self.gains
+        w_E = rotation_law(e_w, self.R_EC_hat, g["lambda_w"])
+        v_E = translation_law(e_v, est.m1, self.Z1_star_hat / est.alpha_1, self.R_EC_hat,
+                              g["k_n0"], g["k_n1"], g["k_n2"])
+        return w_E, v_E, TickDiagnostics(e_w, e_v, est.alpha_1, est.R_hat_d, est.n, est.H_n,
+                                         STATUS_OK, "", self.A_hat)
 
-    def _step_kernel(self, p, p_star):
-        """The planar 4-point tick on :mod:`_tick`; None sends it to :meth:`_step_numpy`."""
+    def _estimate_kernel(self, p, p_star):
+        """The planar 4-point estimate on :mod:`_tick` as lists
+        ``(R, H_n, n, alpha_1, m1, m1d)``; None sends the tick to the numpy path."""
         (u0, v0), (u1, v1), (u2, v2), (u3, v3) = p
         (s0, t0), (s1, t1), (s2, t2), (s3, t3) = p_star
         if not math.isfinite(u0 + v0 + u1 + v1 + u2 + v2 + u3 + v3
@@ -193,42 +259,47 @@ class TbzController:
         H_n = None if H is None else _tick.normalize(H)
         if H_n is None:
             return None
+        h = H_n[2]
+        depth = h[0] * m_d[0][0] + h[1] * m_d[0][1] + h[2]
+        if depth <= 0.0:
+            return None
         if self.normal_policy == "prior":
             n, basis = self._n_prior_list, self._prior_basis
         else:
             n = self._held_normal(np.array(H_n), np.array(m_d)).tolist()
             basis = _tick.plane_basis(n)
         R = _tick.normal_constrained_rotation(H_n, n, basis)
+        return R, H_n, n, 1.0 / depth, m[0], m_d[0]
+
+    def _laws_kernel(self, R, H_n, n, alpha_1, m1, m1d):
+        """Eqs. (38)-(42) and (53)-(61) on floats, from :meth:`_estimate_kernel`'s output."""
         e_w = _tick.rotation_log(R)
-        h = H_n[2]
-        depth = h[0] * m_d[0][0] + h[1] * m_d[0][1] + h[2]
-        if e_w is None or depth <= 0.0:
-            return None
-        alpha_1 = 1.0 / depth
-        x, y = m[0][0], m[0][1]
-        e_v = [x - m_d[0][0], y - m_d[0][1], math.log(depth)]
+        if e_w is None:  # theta near pi: the general angle-axis
+            e_w = rotation_error(np.array(R)).tolist()
+        x, y = m1[0], m1[1]
+        e_v = [x - m1d[0], y - m1d[1], -math.log(alpha_1)]
         Z = self.Z1_star_hat / alpha_1
         Z2 = Z * Z
         g = self.gains
         gain = (g["k_n0"] + Z2 / (1.0 + x * x + y * y) + g["k_n1"] * Z2
                 + g["k_n2"] * Z2 * (e_v[0] ** 2 + e_v[1] ** 2 + e_v[2] ** 2))
-        Lt_e = [-e_v[0] / Z, -e_v[1] / Z, (x * e_v[0] + y * e_v[1] - e_v[2]) / Z]
-        R_EC = self._R_rows
+        l0, l1, l2 = -e_v[0] / Z, -e_v[1] / Z, (x * e_v[0] + y * e_v[1] - e_v[2]) / Z
         lw = g["lambda_w"]
         ew0, ew1, ew2 = e_w
-        l0, l1, l2 = Lt_e
+        R_EC = self._R_rows
         w_E = np.array([lw * (r0 * ew0 + r1 * ew1 + r2 * ew2) for r0, r1, r2 in R_EC])
         v_E = np.array([-gain * (r0 * l0 + r1 * l1 + r2 * l2) for r0, r1, r2 in R_EC])
         return w_E, v_E, TickDiagnostics(np.array(e_w), np.array(e_v), alpha_1, np.array(R),
                                          np.array(n), H_n, STATUS_OK, "", self.A_hat)
 
-    def _step_numpy(self, p, p_star, q, q_star):
-        """The general tick: any N >= 4, both modes, exact error messages."""
+    def _estimate_numpy(self, p, p_star, q, q_star):
+        """The general estimate: any N >= 4, both modes, exact error messages."""
+        finite_array(p, "p")
+        finite_array(p_star, "p_star")
+        m = np.column_stack([p, np.ones(len(p))]) @ self._A_hat_inv.T
+        m_d = np.column_stack([p_star, np.ones(len(p))]) @ self._A_hat_inv.T
         try:
-            G = estimate_homography(p_star, p)
-            m = np.column_stack([p, np.ones(len(p))]) @ self._A_hat_inv.T
-            m_d = np.column_stack([p_star, np.ones(len(p))]) @ self._A_hat_inv.T
-            H_hat = self._A_hat_inv @ G @ self.A_hat
+            H_hat = self._A_hat_inv @ estimate_homography(p_star, p) @ self.A_hat
             if self.mode == "planar":
                 H_n = normalize_homography(H_hat)
                 n = self._held_normal(H_n, m_d)
@@ -240,14 +311,6 @@ class TbzController:
             alpha_1 = float(depth_ratios(H_n, m_d[:1])[0])
         except ValueError as error:
             nan3 = np.full((3, 3), np.nan)
-            diag = TickDiagnostics(np.zeros(3), np.zeros(3), float("nan"), nan3,
-                                   np.full(3, np.nan), nan3, STATUS_DEGENERATE, str(error))
-            return np.zeros(3), np.zeros(3), diag
-        e_w = rotation_error(R_hat_d)
-        e_v = translation_error(m[0], m_d[0], alpha_1)
-        Z1_hat = self.Z1_star_hat / alpha_1
-        g = self.gains
-        w_E = rotation_law(e_w, self.R_EC_hat, g["lambda_w"])
-        v_E = translation_law(e_v, m[0], Z1_hat, self.R_EC_hat, g["k_n0"], g["k_n1"], g["k_n2"])
-        return w_E, v_E, TickDiagnostics(e_w, e_v, alpha_1, R_hat_d, n, H_n, STATUS_OK, "",
-                                         self.A_hat)
+            return Estimate(nan3, float("nan"), np.full(3, np.nan), nan3, STATUS_DEGENERATE,
+                            str(error), m[0], m_d[0])
+        return Estimate(R_hat_d, alpha_1, n, H_n, STATUS_OK, "", m[0], m_d[0], self.A_hat)

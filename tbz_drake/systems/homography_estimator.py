@@ -38,7 +38,7 @@ class HomographyEstimator(LeafSystem):
     def __init__(self, *, num_markers, A_hat, rate_hz=30.0, normal_policy="prior"):
         super().__init__()
         n = int(num_markers)
-        # The controller's laws are not used here; only its estimation half.
+        # Only the controller's estimation half is used here (its gains are irrelevant).
         self._ctrl = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=1.0,
                                    normal_policy=normal_policy)
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
@@ -57,15 +57,13 @@ class HomographyEstimator(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 2e-3 * period, self._update)
 
     def estimate(self, pixels, valid, p_star, recorded):
-        """``(status, diagnostics or None)`` for flattened inputs."""
+        """``(status, Estimate or None)`` for flattened inputs."""
         if recorded < 0.5:
             return STATUS["waiting_for_desired_image"], None
         if not np.all(valid > 0.5):
             return STATUS["features_invalid"], None
-        _, _, diag = self._ctrl.step(pixels.reshape(-1, 2), p_star.reshape(-1, 2))
-        if diag.status != "ok":
-            return STATUS["degenerate"], diag
-        return STATUS["ok"], diag
+        est = self._ctrl.estimate(pixels.reshape(-1, 2), p_star.reshape(-1, 2))
+        return STATUS["ok" if est.status == "ok" else "degenerate"], est
 
     def _update(self, context, discrete_state):
         status, diag = self.estimate(self._pixels_in.Eval(context), self._valid_in.Eval(context),
