@@ -15,6 +15,7 @@ from tbz_drake.vision.homography import (
     normal_constrained_rotation,
     normalize_by_rotation,
     normalize_homography,
+    normalize_in_plane,
     rotation_from_vanishing_points,
     select_decomposition,
 )
@@ -116,6 +117,16 @@ def test_depth_ratios_are_depth_over_depth():
     H_n = normalize_homography(euclidean_homography(estimate_homography(scene.p_D, scene.p_C),
                                                     scene.A))
     np.testing.assert_allclose(depth_ratios(H_n, m_D), scene.Z_D / scene.Z_C, rtol=1e-9)
+
+
+def test_normalize_in_plane_recovers_the_euclidean_scale():
+    for seed in range(10):
+        scene = plane_scene(np.random.default_rng(300 + seed))
+        for scale in (0.01, 1.0, 70.0):
+            np.testing.assert_allclose(normalize_in_plane(scale * scene.H, scene.n), scene.H,
+                                       atol=1e-12)
+    with pytest.raises(ValueError, match="H maps the plane's directions to zero"):
+        normalize_in_plane(np.outer([1.0, 0, 0], [0, 0, 1.0]), [0.0, 0.0, 1.0])
 
 
 def test_normal_constrained_rotation_is_exact_with_the_true_normal():

@@ -9,6 +9,7 @@ from tbz_drake.vision.homography import (
     estimate_homography,
     normal_constrained_rotation,
     normalize_homography,
+    normalize_in_plane,
 )
 
 
@@ -35,8 +36,10 @@ def test_normalize_and_rotation_equal_numpy(seed):
     H_n = normalize_homography(H)
     n = rng.normal(size=3)
     n /= np.linalg.norm(n)
-    R = _tick.normal_constrained_rotation(H_n.tolist(), n.tolist(), _tick.plane_basis(n.tolist()))
+    R, scale = _tick.normal_constrained_rotation(H_n.tolist(), n.tolist(),
+                                                 _tick.plane_basis(n.tolist()))
     np.testing.assert_allclose(R, normal_constrained_rotation(H_n, n), atol=1e-9)
+    np.testing.assert_allclose(H_n / scale, normalize_in_plane(H_n, n), atol=1e-9)
 
 
 @pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-3, 1.0, 3.0, np.pi - 1e-2])

@@ -10,7 +10,8 @@ math layer and is tested against it (``tests/test_tick_kernel.py``):
   singular value from the trigonometric eigenvalues of the symmetric ``H^T H``;
 * :func:`normal_constrained_rotation` is its namesake in the homography module, with the SO(3)
   projection done in closed form: the columns ``[H v1, H v2, H v1 x H v2]`` are block diagonal
-  in the frame of ``H v1, H v2`` and their normal, so the polar factor is a 2D rotation;
+  in the frame of ``H v1, H v2`` and their normal, so the polar factor is a 2D rotation. It
+  also returns the scale of ``normalize_in_plane``;
 * :func:`rotation_log` is :func:`tbz_drake.control.rotation.rotation_error` for a true rotation.
 
 Each returns ``None`` where its closed form is not trustworthy (near-degenerate points, a
@@ -124,7 +125,8 @@ def plane_basis(n):
 
 
 def normal_constrained_rotation(H, n, basis):
-    """Closed-form twin of the homography module's ``normal_constrained_rotation``.
+    """Closed-form twin of the homography module's ``normal_constrained_rotation``; returns
+    ``(R, s)`` where ``s`` is the in-plane scale of ``normalize_in_plane`` (``H / s``).
 
     With ``a = H v1``, ``b = H v2``, ``c = a x b`` and the orthonormal frame ``e1 = a/|a|``,
     ``e3 = c/|c|``, ``e2 = e3 x e1``, the matrix ``[a b c]`` is ``[e1 e2 e3] K`` with
@@ -140,8 +142,10 @@ def normal_constrained_rotation(H, n, basis):
     b1 = h10 * v20 + h11 * v21 + h12 * v22
     b2 = h20 * v20 + h21 * v21 + h22 * v22
     c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-    norm_a = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    norm_a2 = a0 * a0 + a1 * a1 + a2 * a2
+    norm_a = math.sqrt(norm_a2)
     norm_c = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    scale = math.sqrt(0.5 * (norm_a2 + b0 * b0 + b1 * b1 + b2 * b2))
     e10, e11, e12 = a0 / norm_a, a1 / norm_a, a2 / norm_a
     e30, e31, e32 = c0 / norm_c, c1 / norm_c, c2 / norm_c
     e20, e21, e22 = e31 * e12 - e32 * e11, e32 * e10 - e30 * e12, e30 * e11 - e31 * e10
@@ -151,8 +155,9 @@ def normal_constrained_rotation(H, n, basis):
     r2 = (cs * e20 - sn * e10, cs * e21 - sn * e11, cs * e22 - sn * e12)
     r3 = (e30, e31, e32)
     n0, n1, n2 = n
-    return [[r1[i] * v10 + r2[i] * v20 + r3[i] * n0, r1[i] * v11 + r2[i] * v21 + r3[i] * n1,
-             r1[i] * v12 + r2[i] * v22 + r3[i] * n2] for i in range(3)]
+    R = [[r1[i] * v10 + r2[i] * v20 + r3[i] * n0, r1[i] * v11 + r2[i] * v21 + r3[i] * n1,
+          r1[i] * v12 + r2[i] * v22 + r3[i] * n2] for i in range(3)]
+    return R, scale
 
 
 def rotation_log(R):

@@ -22,6 +22,7 @@ from tbz_drake.vision.homography import (
     normal_constrained_rotation,
     normalize_by_rotation,
     normalize_homography,
+    normalize_in_plane,
     rotation_from_vanishing_points,
     select_decomposition,
 )
@@ -259,16 +260,17 @@ class TbzController:
         H_n = None if H is None else _tick.normalize(H)
         if H_n is None:
             return None
-        h = H_n[2]
-        depth = h[0] * m_d[0][0] + h[1] * m_d[0][1] + h[2]
-        if depth <= 0.0:
-            return None
         if self.normal_policy == "prior":
             n, basis = self._n_prior_list, self._prior_basis
         else:
             n = self._held_normal(np.array(H_n), np.array(m_d)).tolist()
             basis = _tick.plane_basis(n)
-        R = _tick.normal_constrained_rotation(H_n, n, basis)
+        R, scale = _tick.normal_constrained_rotation(H_n, n, basis)
+        H_n = [[h / scale for h in row] for row in H_n]
+        h = H_n[2]
+        depth = h[0] * m_d[0][0] + h[1] * m_d[0][1] + h[2]
+        if depth <= 0.0:
+            return None
         return R, H_n, n, 1.0 / depth, m[0], m_d[0]
 
     def _laws_kernel(self, R, H_n, n, alpha_1, m1, m1d):
@@ -304,6 +306,7 @@ class TbzController:
                 H_n = normalize_homography(H_hat)
                 n = self._held_normal(H_n, m_d)
                 R_hat_d = normal_constrained_rotation(H_n, n)
+                H_n = normalize_in_plane(H_n, n)
             else:
                 R_hat_d = rotation_from_vanishing_points(q_star, q, self.A_hat)
                 H_n = normalize_by_rotation(H_hat, R_hat_d)

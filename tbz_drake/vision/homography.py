@@ -204,6 +204,32 @@ def normalize_homography(H):
     return -H if np.linalg.det(H) < 0 else H
 
 
+def plane_basis(n):
+    """Unit ``v1, v2`` with ``(v1, v2, n)`` a right-handed orthonormal frame, for a unit ``n``."""
+    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
+    v1 = np.cross(n, helper)
+    v1 /= np.linalg.norm(v1)
+    return v1, np.cross(n, v1)
+
+
+def normalize_in_plane(H, n):
+    """Scale ``H`` so that it keeps the length of in-plane directions on average:
+    ``(|H v1|^2 + |H v2|^2) / 2 = 1`` for the plane basis ``v1, v2`` of the unit normal ``n``.
+
+    For ``H = R + x_h n^T`` (eq. 21) ``H v = R v`` when ``n^T v = 0``, so this is the scale of
+    eq. (21) exactly, like the middle singular value. Unlike the middle singular value it is
+    smooth: at the teach-by-zooming equilibrium two singular values of ``H_hat`` meet, and
+    normalising by the middle one there made ``alpha_1`` (eq. 57) kink and ``e_v`` stall on a
+    plateau for tens of seconds. ``H`` should already have a positive determinant.
+    """
+    H = finite_array(H, "H", shape=(3, 3))
+    v1, v2 = plane_basis(finite_array(n, "n", shape=(3,)) / np.linalg.norm(n))
+    scale = np.sqrt(0.5 * (np.sum((H @ v1) ** 2) + np.sum((H @ v2) ** 2)))
+    if scale == 0.0:
+        raise ValueError("H maps the plane's directions to zero")
+    return H / scale
+
+
 def decompose_homography(H, tol=1e-9):
     """Every ``(R, x_h, n)`` with ``H = R + x_h n^T``, R in SO(3) and ``|n| = 1`` (eq. 21).
 
@@ -299,10 +325,7 @@ def normal_constrained_rotation(H, n):
     if norm < 1e-12:
         raise ValueError("n must be a non-zero normal")
     n = n / norm
-    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
-    v1 = np.cross(n, helper)
-    v1 /= np.linalg.norm(v1)
-    v2 = np.cross(n, v1)
+    v1, v2 = plane_basis(n)
     Hv1, Hv2 = H @ v1, H @ v2
     M = np.column_stack([Hv1, Hv2, np.cross(Hv1, Hv2)]) @ np.vstack([v1, v2, n])
     U, _, Vt = np.linalg.svd(M)
