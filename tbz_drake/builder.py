@@ -18,7 +18,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput
+from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, Multiplexer
 
 from tbz_drake.systems import (
     DesiredImageRecorder,
@@ -36,6 +36,9 @@ ARM_URL = "package://tbz_drake_models/iiwa_like.urdf"
 FLANGE = "iiwa_link_ee"
 #: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
 KP, KI, KD = 400.0, 0.0, 40.0
+#: Within a camera frame the systems update in order: camera, then recorder and estimator, then
+#: the controllers, each this fraction of the frame period after the one before.
+STAGE = 1e-3
 
 
 @dataclass
@@ -45,8 +48,18 @@ class TbzDiagram:
     diagram: object
     plant: object
     arm: object
-    loggers: dict
-    """Name -> VectorLogSink: ``e_w, e_v, w_E, v_E, q, pixels, p_star, status``."""
+    logger: object
+    """One VectorLogSink of every logged signal, side by side (one sink is much cheaper than
+    one per signal); :meth:`logs` splits it."""
+    log_slices: dict
+    """Name -> slice of the logged vector: ``e_w, w_E, e_v, v_E, pixels, p_star, status,
+    state`` (the arm's ``[q, v]``)."""
+
+    def logs(self, root_context):
+        """``(t, {name: (T, k) array})`` of the logged signals, sampled once a camera frame."""
+        log = self.logger.FindLog(root_context)
+        data = log.data().T
+        return log.sample_times(), {name: data[:, sl] for name, sl in self.log_slices.items()}
 
 
 def add_parser(plant):
@@ -131,29 +144,29 @@ def build_diagram(scenario, meshcat=None):
             AbstractValue.Make(body_poses_at(plant, s.q_teach))))
         builder.Connect(poses.get_output_port(), teacher.get_input_port())
         record_time = 0.0
+    frame = 1.0 / s.camera_rate_hz
     recorder = builder.AddNamedSystem("desired_image", DesiredImageRecorder(
-        num_markers=n, record_time=record_time, rate_hz=s.camera_rate_hz))
+        num_markers=n, record_time=record_time, rate_hz=s.camera_rate_hz, offset=STAGE * frame))
     builder.Connect(teacher.GetOutputPort("pixels"), recorder.GetInputPort("pixels"))
     builder.Connect(teacher.GetOutputPort("valid"), recorder.GetInputPort("valid"))
 
     estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
-        num_markers=n, A_hat=A_hat, rate_hz=s.camera_rate_hz))
+        num_markers=n, A_hat=A_hat, rate_hz=s.camera_rate_hz, offset=2 * STAGE * frame))
     builder.Connect(onboard.GetOutputPort("pixels"), estimator.GetInputPort("pixels"))
     builder.Connect(onboard.GetOutputPort("valid"), estimator.GetInputPort("valid"))
     builder.Connect(recorder.GetOutputPort("p_star"), estimator.GetInputPort("p_star"))
     builder.Connect(recorder.GetOutputPort("recorded"), estimator.GetInputPort("recorded"))
 
     rotation = builder.AddNamedSystem("rotation_controller", RotationController(
-        R_EC_hat=X_EC_hat[:3, :3], lambda_w=s.gains.lambda_w))
+        R_EC_hat=X_EC_hat[:3, :3], lambda_w=s.gains.lambda_w, rate_hz=s.camera_rate_hz,
+        offset=3 * STAGE * frame))
     builder.Connect(estimator.GetOutputPort("R_hat_d"), rotation.GetInputPort("R_hat_d"))
     builder.Connect(estimator.GetOutputPort("status"), rotation.GetInputPort("status"))
     translation = builder.AddNamedSystem("translation_controller", TranslationController(
-        num_markers=n, A_hat=A_hat, R_EC_hat=X_EC_hat[:3, :3], Z1_star_hat=s.Z1_star_hat,
-        gains=s.gains.as_dict()))
-    builder.Connect(onboard.GetOutputPort("pixels"), translation.GetInputPort("pixels"))
-    builder.Connect(recorder.GetOutputPort("p_star"), translation.GetInputPort("p_star"))
-    builder.Connect(estimator.GetOutputPort("alpha_1"), translation.GetInputPort("alpha_1"))
-    builder.Connect(estimator.GetOutputPort("status"), translation.GetInputPort("status"))
+        R_EC_hat=X_EC_hat[:3, :3], Z1_star_hat=s.Z1_star_hat, gains=s.gains.as_dict(),
+        rate_hz=s.camera_rate_hz, offset=3 * STAGE * frame))
+    for name in ("m1_hat", "m1d_hat", "alpha_1", "status"):
+        builder.Connect(estimator.GetOutputPort(name), translation.GetInputPort(name))
 
     mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
         plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE)))
@@ -162,7 +175,8 @@ def build_diagram(scenario, meshcat=None):
     builder.Connect(plant.get_state_output_port(arm), mapper.GetInputPort("state"))
     integrator = builder.AddNamedSystem("joint_velocity_integrator", JointVelocityIntegrator(
         q0=s.q0, q_lower=control_plant.GetPositionLowerLimits(),
-        q_upper=control_plant.GetPositionUpperLimits(), rate_hz=s.control_rate_hz))
+        q_upper=control_plant.GetPositionUpperLimits(), rate_hz=s.control_rate_hz,
+        time_step=s.time_step))
     builder.Connect(mapper.get_output_port(), integrator.get_input_port())
     nq = control_plant.num_positions()
     arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
@@ -173,21 +187,23 @@ def build_diagram(scenario, meshcat=None):
     builder.Connect(arm_controller.get_output_port_control(),
                     plant.get_actuation_input_port(arm))
 
-    period = 1.0 / s.camera_rate_hz
-    loggers = {
-        "e_w": LogVectorOutput(rotation.GetOutputPort("e_w"), builder, period),
-        "w_E": LogVectorOutput(rotation.GetOutputPort("w_E"), builder, period),
-        "e_v": LogVectorOutput(translation.GetOutputPort("e_v"), builder, period),
-        "v_E": LogVectorOutput(translation.GetOutputPort("v_E"), builder, period),
-        "pixels": LogVectorOutput(onboard.GetOutputPort("pixels"), builder, period),
-        "p_star": LogVectorOutput(recorder.GetOutputPort("p_star"), builder, period),
-        "status": LogVectorOutput(estimator.GetOutputPort("status"), builder, period),
-        "q": LogVectorOutput(plant.get_state_output_port(arm), builder, period),
-    }
-    for name, logger in loggers.items():
-        logger.set_name(f"log_{name}")
+    logged = [("e_w", rotation.GetOutputPort("e_w")), ("w_E", rotation.GetOutputPort("w_E")),
+              ("e_v", translation.GetOutputPort("e_v")), ("v_E", translation.GetOutputPort("v_E")),
+              ("pixels", onboard.GetOutputPort("pixels")),
+              ("p_star", recorder.GetOutputPort("p_star")),
+              ("status", estimator.GetOutputPort("status")),
+              ("state", plant.get_state_output_port(arm))]
+    sizes = [port.size() for _, port in logged]
+    mux = builder.AddNamedSystem("log_signals", Multiplexer(sizes))
+    log_slices, start = {}, 0
+    for k, ((name, port), size) in enumerate(zip(logged, sizes)):
+        builder.Connect(port, mux.get_input_port(k))
+        log_slices[name] = slice(start, start + size)
+        start += size
+    logger = LogVectorOutput(mux.get_output_port(), builder, frame)
+    logger.set_name("log")
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     diagram = builder.Build()
     diagram.set_name("teach_by_zooming" if s.mode == "tbz" else "teach_by_showing")
-    return TbzDiagram(diagram, plant, arm, loggers)
+    return TbzDiagram(diagram, plant, arm, logger, log_slices)

@@ -82,9 +82,7 @@ def run(*, scenario, meshcat=None, monitor=None):
     simulator.AdvanceTo(scenario.duration)
     wall = time.perf_counter() - start
 
-    logs = {name: logger.FindLog(context) for name, logger in built.loggers.items()}
-    t = logs["e_w"].sample_times()
-    series = {name: logs[name].data().T for name in logs}
+    t, series = built.logs(context)
     nq = built.plant.num_positions(built.arm)
     pixels, p_star = series["pixels"], series["p_star"]
     e_p = pixels[:, :2] - p_star[:, :2]
@@ -99,8 +97,8 @@ def run(*, scenario, meshcat=None, monitor=None):
     status = next(name for name, code in STATUS.items() if code == status_code)
     results = {
         "t": t, "e_w": series["e_w"], "e_v": series["e_v"], "e_p": e_p,
-        "w_E": series["w_E"], "v_E": series["v_E"], "q": series["q"][:, :nq],
-        "qdot": series["q"][:, nq:],
+        "w_E": series["w_E"], "v_E": series["v_E"], "q": series["state"][:, :nq],
+        "qdot": series["state"][:, nq:],
         "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
                   "converged": converged, "status": status},
         "truth": truth(scenario, built.plant, built.arm),

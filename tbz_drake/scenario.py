@@ -97,9 +97,9 @@ class Scenario:
     quantize: bool = False
     seed: int = 0
     camera_rate_hz: float = 30.0
-    control_rate_hz: float = 100.0
+    control_rate_hz: float = 30.0
     duration: float = 20.0
-    time_step: float = 1e-3
+    time_step: float = 2e-3
 
     def check(self):
         """Raise ``ValueError`` naming the first invalid field."""

@@ -114,6 +114,10 @@ def test_homography_estimator_matches_the_controller_and_reports_status():
     np.testing.assert_allclose(dut.GetOutputPort("alpha_1").Eval(context), [diag.alpha_1])
     np.testing.assert_allclose(dut.GetOutputPort("G").Eval(context), diag.G.ravel())
     np.testing.assert_allclose(dut.GetOutputPort("normal").Eval(context), [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(dut.GetOutputPort("m1_hat").Eval(context),
+                               np.linalg.solve(A_hat, [*p[0], 1.0]))
+    np.testing.assert_allclose(dut.GetOutputPort("m1d_hat").Eval(context),
+                               np.linalg.solve(A_hat, [*p_star[0], 1.0]))
     dut.GetInputPort("valid").FixValue(context, [1.0, 1.0, 0.0, 1.0])
     discrete_update(dut, context)
     assert dut.GetOutputPort("status").Eval(context)[0] == STATUS["features_invalid"]
@@ -132,29 +136,33 @@ def test_rotation_and_translation_controllers_are_eqs_42_and_60():
     ctx = rot.CreateDefaultContext()
     rot.GetInputPort("R_hat_d").FixValue(ctx, R_hat.ravel())
     rot.GetInputPort("status").FixValue(ctx, [0.0])
+    np.testing.assert_array_equal(rot.GetOutputPort("w_E").Eval(ctx), np.zeros(3))  # held
+    discrete_update(rot, ctx)
     np.testing.assert_allclose(rot.GetOutputPort("e_w").Eval(ctx), rotation_error(R_hat))
     np.testing.assert_allclose(rot.GetOutputPort("w_E").Eval(ctx),
                                rotation_law(rotation_error(R_hat), R_EC_hat, 2.0))
     rot.GetInputPort("status").FixValue(ctx, [STATUS["features_invalid"]])
+    discrete_update(rot, ctx)
     np.testing.assert_array_equal(rot.GetOutputPort("w_E").Eval(ctx), np.zeros(3))
 
     A_hat = intrinsic_matrix(900.0, 850.0, 335.0, 255.0, 1.55)
     gains = {"k_n0": 1.0, "k_n1": 0.5, "k_n2": 0.5}
-    tra = TranslationController(num_markers=4, A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=0.6,
-                                gains=gains)
+    tra = TranslationController(R_EC_hat=R_EC_hat, Z1_star_hat=0.6, gains=gains)
     ctx = tra.CreateDefaultContext()
     p, p_star = scene_pixels()
-    tra.GetInputPort("pixels").FixValue(ctx, p.ravel())
-    tra.GetInputPort("p_star").FixValue(ctx, p_star.ravel())
-    tra.GetInputPort("alpha_1").FixValue(ctx, [0.9])
-    tra.GetInputPort("status").FixValue(ctx, [0.0])
     m1 = np.linalg.solve(A_hat, [*p[0], 1.0])
     m1d = np.linalg.solve(A_hat, [*p_star[0], 1.0])
+    tra.GetInputPort("m1_hat").FixValue(ctx, m1)
+    tra.GetInputPort("m1d_hat").FixValue(ctx, m1d)
+    tra.GetInputPort("alpha_1").FixValue(ctx, [0.9])
+    tra.GetInputPort("status").FixValue(ctx, [0.0])
+    discrete_update(tra, ctx)
     e_v = np.array([m1[0] - m1d[0], m1[1] - m1d[1], -np.log(0.9)])
     np.testing.assert_allclose(tra.GetOutputPort("e_v").Eval(ctx), e_v)
     np.testing.assert_allclose(tra.GetOutputPort("v_E").Eval(ctx),
                                translation_law(e_v, m1, 0.6 / 0.9, R_EC_hat, 1.0, 0.5, 0.5))
     tra.GetInputPort("status").FixValue(ctx, [STATUS["degenerate"]])
+    discrete_update(tra, ctx)
     np.testing.assert_array_equal(tra.GetOutputPort("v_E").Eval(ctx), np.zeros(3))
 
 
@@ -197,17 +205,21 @@ def test_twist_to_joint_velocity_is_damped_least_squares_within_limits(control_p
 
 
 def test_joint_velocity_integrator_integrates_and_clamps():
+    from pydrake.systems.analysis import Simulator
+
     dut = JointVelocityIntegrator(q0=[0.0, 0.9], q_lower=[-1.0, -1.0], q_upper=[1.0, 1.0],
-                                  rate_hz=100.0, margin=0.0)
+                                  rate_hz=100.0, time_step=1e-3, margin=0.0)
     context = dut.CreateDefaultContext()
+    np.testing.assert_allclose(dut.get_output_port().Eval(context), [0.0, 0.9, 0.0, 0.0])
     dut.get_input_port().FixValue(context, [0.5, 1.0])
-    discrete_update(dut, context)
-    context.SetTime(0.05)
-    np.testing.assert_allclose(dut.get_output_port().Eval(context), [0.025, 0.95, 0.5, 1.0])
-    context.SetTime(0.2)
-    np.testing.assert_allclose(dut.get_output_port().Eval(context)[:2], [0.1, 1.0])
-    discrete_update(dut, context)
-    np.testing.assert_allclose(dut.get_output_port().Eval(context), [0.1, 1.0, 0.5, 0.0])
+    simulator = Simulator(dut, context)
+    simulator.AdvanceTo(0.05)
+    # The integral runs one time step behind the sample taken at t = 0.
+    np.testing.assert_allclose(dut.get_output_port().Eval(context),
+                               [0.5 * 0.049, 0.9 + 0.049, 0.5, 1.0], atol=1e-12)
+    simulator.AdvanceTo(0.2)
+    np.testing.assert_allclose(dut.get_output_port().Eval(context)[:2], [0.5 * 0.199, 1.0],
+                               atol=1e-12)
 
 
 def test_body_poses_at_matches_forward_kinematics(control_plant):

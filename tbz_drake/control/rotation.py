@@ -7,6 +7,7 @@ end-effector. ``R_d = R_CD``. The paper's ``R_r`` is ``R_CE`` (eq. 31), so ``R_r
 import numpy as np
 
 from tbz_drake._checks import finite_array, finite_scalar, positive_scalar
+from tbz_drake.control import _tick
 
 
 def skew(v):
@@ -46,12 +47,24 @@ def angle_axis(R_hat):
     return u, theta
 
 
+#: ``|R^T R - I|`` under which :func:`rotation_error` takes a matrix for a true rotation.
+ORTHONORMAL_TOL = 1e-12
+
+
 def rotation_error(R_hat):
     """Estimated rotation error ``e_w_hat = u_hat theta_hat`` of eqs. (38)-(39) [rad].
 
     ``R_hat`` is ``R_hat_d`` (eq. 25), the estimate of ``R_CD``, which need only be similar to a
     rotation. See :func:`angle_axis`. Returns a ``(3,)`` vector in the estimated camera frame.
+
+    A true rotation (the planar estimate always is one) takes the closed form
+    ``vex(R - R^T) / 2 = u sin(theta)``, except near theta = pi where that vanishes.
     """
+    R_hat = finite_array(R_hat, "R_hat", shape=(3, 3))
+    if np.abs(R_hat.T @ R_hat - np.eye(3)).max() < ORTHONORMAL_TOL:
+        e_w = _tick.rotation_log(R_hat.tolist())
+        if e_w is not None:
+            return np.array(e_w)
     u, theta = angle_axis(R_hat)
     return u * theta
 

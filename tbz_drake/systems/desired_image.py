@@ -25,7 +25,7 @@ class DesiredImageRecorder(LeafSystem):
     image is held.
     """
 
-    def __init__(self, *, num_markers, record_time=0.0, rate_hz=30.0):
+    def __init__(self, *, num_markers, record_time=0.0, rate_hz=30.0, offset=0.0):
         super().__init__()
         n = int(num_markers)
         self._record_time = float(record_time)
@@ -35,9 +35,9 @@ class DesiredImageRecorder(LeafSystem):
         self._recorded = self.DeclareDiscreteState(1)
         self.DeclareStateOutputPort("p_star", self._p_star)
         self.DeclareStateOutputPort("recorded", self._recorded)
-        period = 1.0 / positive_scalar(rate_hz, "rate_hz")
-        # A small offset, so the frame taken at the same instant is already in the input.
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 1e-3 * period, self._update)
+        # Give an offset after the camera's update, so that frame is already in the input.
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
+                                                offset, self._update)
 
     def _update(self, context, discrete_state):
         if context.get_discrete_state(self._recorded).get_value()[0] > 0.5:

@@ -29,13 +29,16 @@ class HomographyEstimator(LeafSystem):
         - normal
         - G
         - status
+        - m1_hat
+        - m1d_hat
 
-    Matrices are 9-vectors, row-major. ``status`` is a :data:`STATUS` code; when it is not
+    Matrices are 9-vectors, row-major. ``m1_hat`` and ``m1d_hat`` are ``A_hat^-1 p_1`` and
+    ``A_hat^-1 p*_1`` (eqs. 11, 13) of the frame estimated, for the translation controller. ``status`` is a :data:`STATUS` code; when it is not
     ``ok`` the other outputs hold their last good values (identity and 1 at the start). The
     math is :class:`tbz_drake.control.TbzController`'s (planar mode, held normal).
     """
 
-    def __init__(self, *, num_markers, A_hat, rate_hz=30.0, normal_policy="prior"):
+    def __init__(self, *, num_markers, A_hat, rate_hz=30.0, offset=0.0, normal_policy="prior"):
         super().__init__()
         n = int(num_markers)
         # Only the controller's estimation half is used here (its gains are irrelevant).
@@ -50,11 +53,14 @@ class HomographyEstimator(LeafSystem):
         self._normal = self.DeclareDiscreteState(self._ctrl.n_prior)
         self._G = self.DeclareDiscreteState(np.eye(3).ravel())
         self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
+        self._m1 = self.DeclareDiscreteState([0.0, 0.0, 1.0])
+        self._m1d = self.DeclareDiscreteState([0.0, 0.0, 1.0])
         for name, index in (("R_hat_d", self._R), ("alpha_1", self._alpha),
-                            ("normal", self._normal), ("G", self._G), ("status", self._status)):
+                            ("normal", self._normal), ("G", self._G), ("status", self._status),
+                            ("m1_hat", self._m1), ("m1d_hat", self._m1d)):
             self.DeclareStateOutputPort(name, index)
-        period = 1.0 / positive_scalar(rate_hz, "rate_hz")
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 2e-3 * period, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
+                                                offset, self._update)
 
     def estimate(self, pixels, valid, p_star, recorded):
         """``(status, Estimate or None)`` for flattened inputs."""
@@ -75,3 +81,5 @@ class HomographyEstimator(LeafSystem):
             discrete_state.get_mutable_vector(self._alpha).SetFromVector([diag.alpha_1])
             discrete_state.get_mutable_vector(self._normal).SetFromVector(diag.n)
             discrete_state.get_mutable_vector(self._G).SetFromVector(diag.G.ravel())
+            discrete_state.get_mutable_vector(self._m1).SetFromVector(diag.m1)
+            discrete_state.get_mutable_vector(self._m1d).SetFromVector(diag.m1d)

@@ -3,6 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from tbz_drake._checks import positive_scalar
 from tbz_drake.control.rotation import rotation_error, rotation_law
 
 
@@ -19,25 +20,29 @@ class RotationController(LeafSystem):
         output_ports:
         - e_w
         - w_E
+
+    Sample and hold at ``rate_hz`` (the camera's), an ``offset`` after the estimator's update so
+    it sees the same frame.
     """
 
-    def __init__(self, *, R_EC_hat, lambda_w):
+    def __init__(self, *, R_EC_hat, lambda_w, rate_hz=30.0, offset=0.0):
         super().__init__()
         self._R_EC_hat = np.asarray(R_EC_hat, dtype=float)
         self._lambda_w = float(lambda_w)
         self._R_in = self.DeclareVectorInputPort("R_hat_d", 9)
         self._status_in = self.DeclareVectorInputPort("status", 1)
-        deps = {self._R_in.ticket(), self._status_in.ticket()}
-        self.DeclareVectorOutputPort("e_w", 3, self._calc_e_w, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("w_E", 3, self._calc_w_E, prerequisites_of_calc=deps)
+        self._e_w = self.DeclareDiscreteState(3)
+        self._w_E = self.DeclareDiscreteState(3)
+        self.DeclareStateOutputPort("e_w", self._e_w)
+        self.DeclareStateOutputPort("w_E", self._w_E)
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
+                                                offset, self._update)
 
-    def _e_w(self, context):
+    def _update(self, context, discrete_state):
         if self._status_in.Eval(context)[0] != 0.0:
-            return np.zeros(3)
-        return rotation_error(self._R_in.Eval(context).reshape(3, 3))
-
-    def _calc_e_w(self, context, output):
-        output.SetFromVector(self._e_w(context))
-
-    def _calc_w_E(self, context, output):
-        output.SetFromVector(rotation_law(self._e_w(context), self._R_EC_hat, self._lambda_w))
+            e_w = w_E = np.zeros(3)
+        else:
+            e_w = rotation_error(self._R_in.Eval(context).reshape(3, 3))
+            w_E = rotation_law(e_w, self._R_EC_hat, self._lambda_w)
+        discrete_state.get_mutable_vector(self._e_w).SetFromVector(e_w)
+        discrete_state.get_mutable_vector(self._w_E).SetFromVector(w_E)

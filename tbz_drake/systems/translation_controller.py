@@ -3,64 +3,56 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from tbz_drake._checks import positive_scalar
 from tbz_drake.control.translation import translation_error, translation_law
 
 
 class TranslationController(LeafSystem):
-    """``e_v`` of eq. (53) from point 1 (row 0) and ``v_E`` of eq. (60) in E [m/s]; zero unless
+    """``e_v`` of eq. (53) from point 1 and ``v_E`` of eq. (60) in E [m/s]; zero unless
     ``status`` is 0 (ok).
 
     .. pydrake_system::
 
         name: TranslationController
         input_ports:
-        - pixels
-        - p_star
+        - m1_hat
+        - m1d_hat
         - alpha_1
         - status
         output_ports:
         - e_v
         - v_E
 
-    ``m1_hat = A_hat^-1 p_1`` and ``m1d_hat = A_hat^-1 p*_1`` (eqs. 11, 13);
-    ``Z1_hat = Z1_star_hat / alpha_1`` (eq. 59).
+    ``m1_hat = A_hat^-1 p_1`` and ``m1d_hat = A_hat^-1 p*_1`` (eqs. 11, 13) come from the
+    estimator, for the same frame as ``alpha_1``; ``Z1_hat = Z1_star_hat / alpha_1`` (eq. 59).
+    Sample and hold at ``rate_hz``, an ``offset`` after the estimator's update.
     """
 
-    def __init__(self, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains):
+    def __init__(self, *, R_EC_hat, Z1_star_hat, gains, rate_hz=30.0, offset=0.0):
         super().__init__()
-        n = int(num_markers)
-        self._A_hat_inv = np.linalg.inv(np.asarray(A_hat, dtype=float))
         self._R_EC_hat = np.asarray(R_EC_hat, dtype=float)
-        self._Z1_star_hat = float(Z1_star_hat)
+        self._Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
         self._gains = dict(gains)
-        self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
-        self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
+        self._m1_in = self.DeclareVectorInputPort("m1_hat", 3)
+        self._m1d_in = self.DeclareVectorInputPort("m1d_hat", 3)
         self._alpha_in = self.DeclareVectorInputPort("alpha_1", 1)
         self._status_in = self.DeclareVectorInputPort("status", 1)
-        deps = {port.ticket() for port in (self._pixels_in, self._p_star_in, self._alpha_in,
-                                           self._status_in)}
-        self.DeclareVectorOutputPort("e_v", 3, self._calc_e_v, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("v_E", 3, self._calc_v_E, prerequisites_of_calc=deps)
+        self._e_v = self.DeclareDiscreteState(3)
+        self._v_E = self.DeclareDiscreteState(3)
+        self.DeclareStateOutputPort("e_v", self._e_v)
+        self.DeclareStateOutputPort("v_E", self._v_E)
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
+                                                offset, self._update)
 
-    def _errors(self, context):
-        """``(e_v, m1_hat, alpha_1)`` or None when the status is not ok."""
+    def _update(self, context, discrete_state):
         if self._status_in.Eval(context)[0] != 0.0:
-            return None
-        alpha_1 = self._alpha_in.Eval(context)[0]
-        m1 = self._A_hat_inv @ np.append(self._pixels_in.Eval(context)[:2], 1.0)
-        m1d = self._A_hat_inv @ np.append(self._p_star_in.Eval(context)[:2], 1.0)
-        return translation_error(m1, m1d, alpha_1), m1, alpha_1
-
-    def _calc_e_v(self, context, output):
-        errors = self._errors(context)
-        output.SetFromVector(np.zeros(3) if errors is None else errors[0])
-
-    def _calc_v_E(self, context, output):
-        errors = self._errors(context)
-        if errors is None:
-            output.SetFromVector(np.zeros(3))
-            return
-        e_v, m1, alpha_1 = errors
-        g = self._gains
-        output.SetFromVector(translation_law(e_v, m1, self._Z1_star_hat / alpha_1,
-                                             self._R_EC_hat, g["k_n0"], g["k_n1"], g["k_n2"]))
+            e_v = v_E = np.zeros(3)
+        else:
+            alpha_1 = self._alpha_in.Eval(context)[0]
+            m1 = self._m1_in.Eval(context)
+            e_v = translation_error(m1, self._m1d_in.Eval(context), alpha_1)
+            g = self._gains
+            v_E = translation_law(e_v, m1, self._Z1_star_hat / alpha_1, self._R_EC_hat,
+                                  g["k_n0"], g["k_n1"], g["k_n2"])
+        discrete_state.get_mutable_vector(self._e_v).SetFromVector(e_v)
+        discrete_state.get_mutable_vector(self._v_E).SetFromVector(v_E)
