@@ -20,6 +20,7 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, Multiplexer
 
+from tbz_drake.scenario import VP_DIRECTIONS
 from tbz_drake.systems import (
     DesiredImageRecorder,
     EndEffectorTwistToJointVelocity,
@@ -111,6 +112,11 @@ def build_diagram(scenario, meshcat=None):
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", target), X_WT)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", stand),
                      X_WT @ RigidTransform([0.0, 0.0, -0.01]))
+    use_vp = s.rotation_estimate == "vanishing_points"
+    if use_vp:  # teach by showing only (Scenario.check refuses it in teach by zooming)
+        rig = parser.AddModels(url="package://tbz_drake_models/vp_rig.sdf")[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("rig", rig),
+                         s.X_WV.transform())
     plant.Finalize()
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
@@ -124,9 +130,14 @@ def build_diagram(scenario, meshcat=None):
     camera_args = dict(marker_body=plate, p_BM=s.markers_T, width=s.image_width,
                        height=s.image_height, rate_hz=s.camera_rate_hz, noise_px=s.noise_px,
                        quantize=s.quantize)
+    onboard_args = dict(camera_args)
+    n_vp = len(VP_DIRECTIONS) if use_vp else 0
+    if use_vp:
+        onboard_args.update(rig_body=plant.GetBodyByName("rig", rig).index(),
+                            directions_B=VP_DIRECTIONS)
     onboard = builder.AddNamedSystem("onboard_camera", IdealPointCamera(
         schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=flange,
-        seed=s.seed, **camera_args))
+        seed=s.seed, **onboard_args))
     builder.Connect(plant.get_body_poses_output_port(), onboard.get_input_port())
 
     if s.mode == "tbz":
@@ -139,23 +150,31 @@ def build_diagram(scenario, meshcat=None):
         # Teach by showing: the on-board camera's model, with the arm at the teach pose.
         teacher = builder.AddNamedSystem("teach_camera", IdealPointCamera(
             schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=flange,
-            seed=s.seed + 1, **camera_args))
+            seed=s.seed + 1, **onboard_args))
         poses = builder.AddNamedSystem("teach_pose", ConstantValueSource(
             AbstractValue.Make(body_poses_at(plant, s.q_teach))))
         builder.Connect(poses.get_output_port(), teacher.get_input_port())
         record_time = 0.0
     frame = 1.0 / s.camera_rate_hz
     recorder = builder.AddNamedSystem("desired_image", DesiredImageRecorder(
-        num_markers=n, record_time=record_time, rate_hz=s.camera_rate_hz, offset=STAGE * frame))
+        num_markers=n, record_time=record_time, rate_hz=s.camera_rate_hz, offset=STAGE * frame,
+        num_directions=n_vp))
     builder.Connect(teacher.GetOutputPort("pixels"), recorder.GetInputPort("pixels"))
     builder.Connect(teacher.GetOutputPort("valid"), recorder.GetInputPort("valid"))
 
     estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
-        num_markers=n, A_hat=A_hat, rate_hz=s.camera_rate_hz, offset=2 * STAGE * frame))
+        num_markers=n, A_hat=A_hat, rate_hz=s.camera_rate_hz, offset=2 * STAGE * frame,
+        num_directions=n_vp))
     builder.Connect(onboard.GetOutputPort("pixels"), estimator.GetInputPort("pixels"))
     builder.Connect(onboard.GetOutputPort("valid"), estimator.GetInputPort("valid"))
     builder.Connect(recorder.GetOutputPort("p_star"), estimator.GetInputPort("p_star"))
     builder.Connect(recorder.GetOutputPort("recorded"), estimator.GetInputPort("recorded"))
+    if use_vp:
+        builder.Connect(teacher.GetOutputPort("vanishing_points"),
+                        recorder.GetInputPort("vanishing_points"))
+        builder.Connect(onboard.GetOutputPort("vanishing_points"),
+                        estimator.GetInputPort("vanishing_points"))
+        builder.Connect(recorder.GetOutputPort("q_star"), estimator.GetInputPort("q_star"))
 
     rotation = builder.AddNamedSystem("rotation_controller", RotationController(
         R_EC_hat=X_EC_hat[:3, :3], lambda_w=s.gains.lambda_w, rate_hz=s.camera_rate_hz,

@@ -18,6 +18,11 @@ DEFAULT_MARKERS_T = [[-0.05, -0.05, 0.0], [0.05, -0.05, 0.0], [0.05, 0.05, 0.0],
                      [-0.05, 0.05, 0.0]]
 
 
+#: Bar directions of models/vp_rig.sdf in the rig frame: x, y, z and (1, 1, 1)/sqrt(3).
+VP_DIRECTIONS = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
+                 [0.5773502691896258, 0.5773502691896258, 0.5773502691896258]]
+
+
 @dataclass
 class Intrinsics:
     """Parameters of eq. (9): ``l1, l2`` [px], principal point ``u0, v0`` [px], ``phi`` [rad]."""
@@ -83,6 +88,9 @@ class Scenario:
     X_EC_hat: Pose = field(default_factory=lambda: Pose([0.06, 0.0, 0.02], [4.15, 0.0, 0.0]))
     X_WT: Pose = field(default_factory=lambda: Pose([0.6, 0.0, 0.0], [0.0, 0.0, 0.0]))
     markers_T: list[list[float]] = field(default_factory=lambda: [list(m) for m in DEFAULT_MARKERS_T])
+    X_WV: Pose = field(default_factory=lambda: Pose([0.6, 0.14, 0.0], [0.0, 0.0, 30.0]))
+    """Pose of the vanishing-point rig, in the scene only with ``rotation_estimate:
+    vanishing_points``."""
     X_WF: Pose = field(default_factory=lambda: Pose([0.6, 0.0, 1.2], [180.0, 0.0, 90.0]))
     zoom_start: float = 0.0
     zoom_end: float = 1.0
@@ -113,9 +121,6 @@ class Scenario:
                 "rotation_estimate: 'vanishing_points' is invalid in teach by zooming: the "
                 "desired image came from another camera, whose vanishing points scale with its "
                 "focal length (DESIGN.md 2.4); use 'planar'")
-        if self.rotation_estimate == "vanishing_points":
-            raise ValueError("rotation_estimate: 'vanishing_points' is not wired into the "
-                             "diagram yet (it needs the vanishing-point rig); use 'planar'")
         for name in ("A", "A_hat", "A_f", "A_star"):
             try:
                 getattr(self, name).matrix()

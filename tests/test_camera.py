@@ -9,6 +9,7 @@ from tbz_drake.vision.camera import (
     intrinsic_parameters,
     normalized_to_pixels,
     pixels_to_normalized,
+    project_directions,
     project_points,
 )
 
@@ -88,3 +89,12 @@ def test_pose_and_intrinsics_checks():
     bad[0, 0] = -800.0
     with pytest.raises(ValueError, match="A must have positive focal terms"):
         pixels_to_normalized([[1.0, 2.0]], bad)
+
+
+def test_project_directions_gives_unit_vanishing_points():
+    A = intrinsic_matrix(800.0, 800.0, 320.0, 240.0, np.pi / 2)
+    q = project_directions([[0.0, 0.0, 2.0], [1.0, 0.0, 0.0]], pose(), A)
+    np.testing.assert_allclose(q[0], [320.0, 240.0, 1.0] / np.linalg.norm([320.0, 240.0, 1.0]))
+    np.testing.assert_allclose(q[1], [1.0, 0.0, 0.0])  # parallel to the image: at infinity
+    with pytest.raises(ValueError, match="d_W has a zero direction"):
+        project_directions([[0.0, 0.0, 0.0]], pose(), A)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from tbz_drake.control import TbzController, predicted_rotation_rate
-from tbz_drake.control.kinematic import simulate_kinematic, vanishing_points
+from tbz_drake.control.kinematic import simulate_kinematic
+from tbz_drake.vision.camera import project_directions
 from tbz_drake.geometry import inverse, look_at, pose, pose_error, rotation_from_vector
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
 
@@ -121,7 +122,7 @@ def test_rotation_error_does_not_chatter_near_convergence(tbs_run):
 
 
 def test_vanishing_point_mode_converges_in_teach_by_showing():
-    q_star = vanishing_points(DIRECTIONS, X_WD, A)
+    q_star = project_directions(DIRECTIONS, X_WD, A)
     run = teach_by_showing(controller(mode="vanishing_points"), duration=20.0,
                            directions_W=DIRECTIONS, q_star=q_star)
     distance, angle = pose_error(run.X_WC[-1], X_WD)

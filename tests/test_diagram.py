@@ -64,6 +64,16 @@ def test_teach_by_showing_returns_to_the_teach_pose(tbs):
     assert max(tbs["final"]["pixel_error"]) < 0.01
 
 
+def test_vanishing_points_in_teach_by_showing_return_to_the_teach_pose():
+    scenario = load_scenario(text="{mode: tbs, rotation_estimate: vanishing_points}")
+    assert build_diagram(scenario).plant.HasModelInstanceNamed("vp_rig")
+    results = run(scenario=scenario)
+    distance, angle = pose_error(np.array(results["final"]["X_WC"]),
+                                 np.array(results["truth"]["X_WC_teach"]))
+    assert distance < 1e-3 and np.degrees(angle) < 0.1
+    assert results["final"]["converged"]
+
+
 def test_teach_by_zooming_reaches_the_equilibrium(tbz):
     final = tbz["final"]
     assert np.linalg.norm(final["e_w"]) < 1e-5
@@ -82,8 +92,8 @@ def test_errors_decay_exponentially(run_name, request):
     t = np.array(results["t"])
     for key in ("e_w", "e_v"):
         e = np.linalg.norm(np.array(results[key]), axis=1)
-        window = (t > 1.5) & (e > 1e-5)  # after the teach step, above the noise floor
-        assert window.sum() > 60
+        window = (t > 1.5) & (e > 1e-8)  # after the teach step, above the noise floor
+        assert window.sum() > 0.6 * len(t)  # most of the run
         slope = np.polyfit(t[window], np.log(e[window]), 1)[0]
         assert slope < -0.5, key
 

@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 
 from synthetic import perturbed_intrinsics, plane_scene, random_rotation
 from tbz_drake.geometry import rotation_angle
-from tbz_drake.vision.camera import pixels_to_normalized
+from tbz_drake.vision.camera import pixels_to_normalized, project_directions
 from tbz_drake.vision.homography import (
     decompose_homography,
     depth_ratios,
@@ -158,18 +158,13 @@ def test_normal_constrained_rotation_error_is_linear_in_noise_near_identity():
     assert 5.0 < medians[1] / medians[0] < 20.0
 
 
-def vanishing_points(A, R_WC, directions_W):
-    q = (R_WC.T @ directions_W.T).T @ A.T
-    return q
-
-
 def test_rotation_from_vanishing_points_is_similar_to_the_true_rotation():
     rng = np.random.default_rng(21)
     scene = plane_scene(rng)
     A_hat = perturbed_intrinsics(scene.A, rng)
     directions = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [1.0, 1.0, 1.0]])
-    q_D = vanishing_points(scene.A, scene.X_WD[:3, :3], directions)
-    q_C = vanishing_points(scene.A, scene.X_WC[:3, :3], directions)
+    q_D = project_directions(directions, scene.X_WD, scene.A)
+    q_C = project_directions(directions, scene.X_WC, scene.A)
     R_hat = rotation_from_vanishing_points(q_D, q_C, A_hat)
     A_tilde = np.linalg.solve(A_hat, scene.A)
     np.testing.assert_allclose(R_hat, A_tilde @ scene.R @ np.linalg.inv(A_tilde), atol=1e-8)
@@ -181,7 +176,7 @@ def test_rotation_from_vanishing_points_is_similar_to_the_true_rotation():
 def test_vanishing_points_of_coplanar_directions_are_rejected():
     A = plane_scene(np.random.default_rng(1)).A
     directions = np.array([[1.0, 0, 0], [0, 1.0, 0], [1.0, 1.0, 0], [0, 0, 1.0]])
-    q = vanishing_points(A, np.eye(3), directions)
+    q = project_directions(directions, np.eye(4), A)
     with pytest.raises(ValueError, match="3 collinear points"):
         rotation_from_vanishing_points(q, q, A)
 

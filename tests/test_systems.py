@@ -230,3 +230,46 @@ def test_body_poses_at_matches_forward_kinematics(control_plant):
     body = control_plant.GetBodyByName(FLANGE)
     np.testing.assert_allclose(poses[int(body.index())].GetAsMatrix4(),
                                control_plant.EvalBodyPoseInWorld(context, body).GetAsMatrix4())
+
+
+def test_camera_recorder_and_estimator_carry_vanishing_points():
+    from tbz_drake.scenario import VP_DIRECTIONS
+    from tbz_drake.vision.camera import project_directions
+
+    X_WD = look_at([0.02, 0.01, 0.5], [0.0, 0.0, 0.0], up_W=(0.0, 1.0, 0.0))
+    X_WC = X_WD @ pose(rotation_from_vector([0.1, -0.1, 0.2]), [0.03, -0.02, -0.05])
+    X_WV = RigidTransform(pose(rotation_from_vector([0.0, 0.0, 0.5]), [0.1, 0.1, 0.0]))
+    poses = [RigidTransform(), X_WV]
+    cameras = [IdealPointCamera(marker_body=0, p_BM=P_BM, schedule=ZoomSchedule(A, A), X_PC=X,
+                                rig_body=1, directions_B=VP_DIRECTIONS) for X in (X_WC, X_WD)]
+    q = []
+    for cam, X in zip(cameras, (X_WC, X_WD)):
+        ctx = cam.CreateDefaultContext()
+        cam.get_input_port().FixValue(ctx, AbstractValue.Make(poses))
+        discrete_update(cam, ctx)
+        expected = project_directions(np.array(VP_DIRECTIONS) @ X_WV.rotation().matrix().T, X, A)
+        np.testing.assert_allclose(cam.GetOutputPort("vanishing_points").Eval(ctx),
+                                   expected.ravel(), atol=1e-12)
+        q.append(expected.ravel())
+    recorder = DesiredImageRecorder(num_markers=4, num_directions=4)
+    ctx = recorder.CreateDefaultContext()
+    recorder.GetInputPort("pixels").FixValue(ctx, np.arange(8.0))
+    recorder.GetInputPort("valid").FixValue(ctx, np.ones(4))
+    recorder.GetInputPort("vanishing_points").FixValue(ctx, q[1])
+    discrete_update(recorder, ctx)
+    np.testing.assert_array_equal(recorder.GetOutputPort("q_star").Eval(ctx), q[1])
+
+    A_hat = intrinsic_matrix(900.0, 850.0, 335.0, 255.0, 1.55)
+    dut = HomographyEstimator(num_markers=4, A_hat=A_hat, num_directions=4)
+    ctx = dut.CreateDefaultContext()
+    p, p_star = scene_pixels()
+    for name, value in (("pixels", p.ravel()), ("valid", np.ones(4)),
+                        ("p_star", p_star.ravel()), ("recorded", [1.0]),
+                        ("vanishing_points", q[0]), ("q_star", q[1])):
+        dut.GetInputPort(name).FixValue(ctx, value)
+    discrete_update(dut, ctx)
+    assert dut.GetOutputPort("status").Eval(ctx)[0] == STATUS["ok"]
+    est = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=1.0,
+                        mode="vanishing_points").estimate(p, p_star, q[0].reshape(-1, 3),
+                                                          q[1].reshape(-1, 3))
+    np.testing.assert_allclose(dut.GetOutputPort("R_hat_d").Eval(ctx), est.R_hat_d.ravel())

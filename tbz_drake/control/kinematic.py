@@ -10,7 +10,7 @@ import numpy as np
 
 from tbz_drake.control.rotation import angle_axis
 from tbz_drake.geometry import rotation_from_vector
-from tbz_drake.vision.camera import project_points
+from tbz_drake.vision.camera import project_directions, project_points
 
 
 @dataclass
@@ -29,11 +29,6 @@ class KinematicRun:
     pixels: np.ndarray
     """(T, N, 2) current pixels."""
     status: list
-
-
-def vanishing_points(directions_W, X_WC, A):
-    """Homogeneous ``(M, 3)`` vanishing points ``A R_CW d`` of world directions ``d``."""
-    return np.asarray(directions_W, dtype=float) @ X_WC[:3, :3] @ np.asarray(A).T
 
 
 def simulate_kinematic(controller, *, p_WM, A, X_EC, X_WE0, p_star, duration, dt=1e-2,
@@ -68,7 +63,7 @@ def simulate_kinematic(controller, *, p_WM, A, X_EC, X_WE0, p_star, duration, dt
     for k in range(steps + 1):
         X_WC = X_WE @ X_EC
         p, _ = project_points(p_WM, X_WC, A)
-        q = None if directions_W is None else vanishing_points(directions_W, X_WC, A)
+        q = None if directions_W is None else project_directions(directions_W, X_WC, A)
         w_E, v_E, diag = controller.step(p, p_star, q, q_star)
         t.append(k * dt)
         poses.append(X_WC)

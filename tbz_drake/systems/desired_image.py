@@ -16,16 +16,19 @@ class DesiredImageRecorder(LeafSystem):
         input_ports:
         - pixels
         - valid
+        - vanishing_points (only with num_directions > 0)
         output_ports:
         - p_star
         - recorded
+        - q_star (only with num_directions > 0)
 
     In teach by zooming the input is the fixed camera, and ``record_time`` the end of its zoom.
     In teach by showing it is the on-board camera at the teach pose. ``recorded`` is 1 once the
-    image is held.
+    image is held. With ``num_directions`` the vanishing points of that frame are held too.
     """
 
-    def __init__(self, *, num_markers, record_time=0.0, rate_hz=30.0, offset=0.0):
+    def __init__(self, *, num_markers, record_time=0.0, rate_hz=30.0, offset=0.0,
+                 num_directions=0):
         super().__init__()
         n = int(num_markers)
         self._record_time = float(record_time)
@@ -35,6 +38,11 @@ class DesiredImageRecorder(LeafSystem):
         self._recorded = self.DeclareDiscreteState(1)
         self.DeclareStateOutputPort("p_star", self._p_star)
         self.DeclareStateOutputPort("recorded", self._recorded)
+        self._q_in = None
+        if num_directions:
+            self._q_in = self.DeclareVectorInputPort("vanishing_points", 3 * num_directions)
+            self._q_star = self.DeclareDiscreteState(3 * num_directions)
+            self.DeclareStateOutputPort("q_star", self._q_star)
         # Give an offset after the camera's update, so that frame is already in the input.
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
                                                 offset, self._update)
@@ -49,3 +57,6 @@ class DesiredImageRecorder(LeafSystem):
             discrete_state.get_mutable_vector(self._p_star).SetFromVector(
                 self._pixels_in.Eval(context))
             discrete_state.get_mutable_vector(self._recorded).SetFromVector([1.0])
+            if self._q_in is not None:
+                discrete_state.get_mutable_vector(self._q_star).SetFromVector(
+                    self._q_in.Eval(context))

@@ -23,6 +23,8 @@ class HomographyEstimator(LeafSystem):
         - valid
         - p_star
         - recorded
+        - vanishing_points (only with num_directions > 0)
+        - q_star (only with num_directions > 0)
         output_ports:
         - R_hat_d
         - alpha_1
@@ -35,19 +37,26 @@ class HomographyEstimator(LeafSystem):
     Matrices are 9-vectors, row-major. ``m1_hat`` and ``m1d_hat`` are ``A_hat^-1 p_1`` and
     ``A_hat^-1 p*_1`` (eqs. 11, 13) of the frame estimated, for the translation controller. ``status`` is a :data:`STATUS` code; when it is not
     ``ok`` the other outputs hold their last good values (identity and 1 at the start). The
-    math is :class:`tbz_drake.control.TbzController`'s (planar mode, held normal).
+    math is :meth:`tbz_drake.control.TbzController.estimate`: planar mode with a held normal,
+    or, with ``num_directions > 0``, vanishing-point mode (valid only in teach by showing).
     """
 
-    def __init__(self, *, num_markers, A_hat, rate_hz=30.0, offset=0.0, normal_policy="prior"):
+    def __init__(self, *, num_markers, A_hat, rate_hz=30.0, offset=0.0, normal_policy="prior",
+                 num_directions=0):
         super().__init__()
         n = int(num_markers)
         # Only the controller's estimation half is used here (its gains are irrelevant).
         self._ctrl = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=1.0,
-                                   normal_policy=normal_policy)
+                                   normal_policy=normal_policy,
+                                   mode="vanishing_points" if num_directions else "planar")
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
         self._recorded_in = self.DeclareVectorInputPort("recorded", 1)
+        self._q_in = self._q_star_in = None
+        if num_directions:
+            self._q_in = self.DeclareVectorInputPort("vanishing_points", 3 * num_directions)
+            self._q_star_in = self.DeclareVectorInputPort("q_star", 3 * num_directions)
         self._R = self.DeclareDiscreteState(np.eye(3).ravel())
         self._alpha = self.DeclareDiscreteState([1.0])
         self._normal = self.DeclareDiscreteState(self._ctrl.n_prior)
@@ -62,19 +71,24 @@ class HomographyEstimator(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
                                                 offset, self._update)
 
-    def estimate(self, pixels, valid, p_star, recorded):
+    def estimate(self, pixels, valid, p_star, recorded, q=None, q_star=None):
         """``(status, Estimate or None)`` for flattened inputs."""
         if recorded < 0.5:
             return STATUS["waiting_for_desired_image"], None
         if not np.all(valid > 0.5):
             return STATUS["features_invalid"], None
-        est = self._ctrl.estimate(pixels.reshape(-1, 2), p_star.reshape(-1, 2))
+        if q is not None:
+            q, q_star = q.reshape(-1, 3), q_star.reshape(-1, 3)
+        est = self._ctrl.estimate(pixels.reshape(-1, 2), p_star.reshape(-1, 2), q, q_star)
         return STATUS["ok" if est.status == "ok" else "degenerate"], est
 
     def _update(self, context, discrete_state):
+        q = q_star = None
+        if self._q_in is not None:
+            q, q_star = self._q_in.Eval(context), self._q_star_in.Eval(context)
         status, diag = self.estimate(self._pixels_in.Eval(context), self._valid_in.Eval(context),
                                      self._p_star_in.Eval(context),
-                                     self._recorded_in.Eval(context)[0])
+                                     self._recorded_in.Eval(context)[0], q, q_star)
         discrete_state.get_mutable_vector(self._status).SetFromVector([status])
         if status == STATUS["ok"]:
             discrete_state.get_mutable_vector(self._R).SetFromVector(diag.R_hat_d.ravel())

@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
-from tbz_drake.vision.camera import check_intrinsics
+from tbz_drake.vision.camera import check_intrinsics, project_directions
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,7 @@ class IdealPointCamera(LeafSystem):
         - pixels
         - valid
         - intrinsics
+        - vanishing_points (only with directions_B)
 
     ``body_poses`` is the plant's ``body_poses`` output. Each frame (a periodic discrete update,
     held between frames) the markers ``p_BM`` on body ``marker_body`` are projected through the
@@ -61,10 +62,15 @@ class IdealPointCamera(LeafSystem):
     Noise is zero-mean Gaussian with ``noise_px`` standard deviation, drawn from a generator
     seeded by ``(seed, frame index)``, so runs repeat exactly. ``quantize`` rounds to the pixel
     grid.
+
+    With ``directions_B`` (M, 3), the directions of a vanishing-point rig on body ``rig_body``,
+    the camera also outputs their vanishing points ``vanishing_points`` (3M: unit homogeneous
+    rows, :func:`~tbz_drake.vision.camera.project_directions`), without noise.
     """
 
     def __init__(self, *, marker_body, p_BM, schedule, X_PC, parent_body=None, width=640,
-                 height=480, rate_hz=30.0, noise_px=0.0, quantize=False, seed=0):
+                 height=480, rate_hz=30.0, noise_px=0.0, quantize=False, seed=0,
+                 rig_body=None, directions_B=None):
         super().__init__()
         self._p_BM = np.asarray(p_BM, dtype=float)
         self._n = len(self._p_BM)
@@ -86,17 +92,26 @@ class IdealPointCamera(LeafSystem):
         self.DeclareStateOutputPort("pixels", self._pixels)
         self.DeclareStateOutputPort("valid", self._valid)
         self.DeclareStateOutputPort("intrinsics", self._A)
+        self._directions = None
+        if directions_B is not None:
+            self._directions = np.asarray(directions_B, dtype=float)
+            self._rig_index = int(rig_body)
+            self._q = self.DeclareDiscreteState(3 * len(self._directions))
+            self.DeclareStateOutputPort("vanishing_points", self._q)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
 
     @property
     def period(self):
         return self._period
 
+    def _X_WC(self, body_poses):
+        X_WP = RigidTransform() if self._parent_index is None else body_poses[self._parent_index]
+        return X_WP @ self._X_PC
+
     def project(self, body_poses, t):
         """``(pixels (N, 2), valid (N,), A)`` for the given body poses at time ``t``."""
         X_WB = body_poses[self._marker_index]
-        X_WP = RigidTransform() if self._parent_index is None else body_poses[self._parent_index]
-        X_CW = (X_WP @ self._X_PC).inverse()
+        X_CW = self._X_WC(body_poses).inverse()
         p_CM = (X_CW @ X_WB).multiply(self._p_BM.T).T
         A = np.asarray(self._schedule(t))
         depth = p_CM[:, 2]
@@ -113,8 +128,17 @@ class IdealPointCamera(LeafSystem):
                   & (pixels[:, 1] >= 0) & (pixels[:, 1] <= self._height))
         return pixels, (in_front & inside).astype(float), A
 
+    def vanishing_points(self, body_poses, t):
+        """``(M, 3)`` vanishing points of the rig's directions for the given body poses."""
+        d_W = self._directions @ body_poses[self._rig_index].rotation().matrix().T
+        return project_directions(d_W, self._X_WC(body_poses).GetAsMatrix4(), self._schedule(t))
+
     def _update(self, context, discrete_state):
-        pixels, valid, A = self.project(self._poses.Eval(context), context.get_time())
+        poses = self._poses.Eval(context)
+        if self._directions is not None:
+            q = self.vanishing_points(poses, context.get_time())
+            discrete_state.get_mutable_vector(self._q).SetFromVector(q.ravel())
+        pixels, valid, A = self.project(poses, context.get_time())
         discrete_state.get_mutable_vector(self._pixels).SetFromVector(pixels.ravel())
         discrete_state.get_mutable_vector(self._valid).SetFromVector(valid)
         discrete_state.get_mutable_vector(self._A).SetFromVector(A.ravel())

@@ -118,3 +118,16 @@ def normalized_to_pixels(m, A):
     A = check_intrinsics(A)
     p = m @ A.T
     return p[:, :2] / p[:, 2:3]
+
+
+def project_directions(d_W, X_WC, A):
+    """Vanishing points of world directions: homogeneous ``q = A R_CW d`` (section 3), one row
+    per direction, each scaled to unit length (a direction parallel to the image plane has its
+    vanishing point at infinity, ``q_z = 0``). Returns ``(M, 3)``."""
+    d_W = finite_array(d_W, "d_W", shape=(None, 3))
+    X_WC = pose_matrix(X_WC, "X_WC")
+    q = d_W @ X_WC[:3, :3] @ check_intrinsics(A).T
+    norms = np.linalg.norm(q, axis=1, keepdims=True)
+    if np.any(norms == 0.0):
+        raise ValueError("d_W has a zero direction")
+    return q / norms
