@@ -65,6 +65,13 @@ def test_ideal_camera_flags_markers_outside_or_behind_and_adds_repeatable_noise(
     assert 0.0 < np.abs(noise).max() < 3.0
     discrete_update(dut, context)  # same frame time, same noise
     np.testing.assert_array_equal(dut.GetOutputPort("pixels").Eval(context), first)
+    rounded = IdealPointCamera(marker_body=0, p_BM=p_BM, schedule=ZoomSchedule(A, A), X_PC=X_WC,
+                               quantize=True)
+    context = rounded.CreateDefaultContext()
+    rounded.get_input_port().FixValue(context, AbstractValue.Make([RigidTransform()]))
+    discrete_update(rounded, context)
+    pixels = rounded.GetOutputPort("pixels").Eval(context).reshape(-1, 2)
+    np.testing.assert_array_equal(pixels[[0, 3]], np.round(clean))
 
 
 def test_desired_image_recorder_holds_the_first_valid_frame_after_record_time():
