@@ -1,4 +1,4 @@
-"""``make demo``: teach by showing and teach by zooming on the kinematic loop (no Drake yet).
+"""Teach by showing and teach by zooming on the kinematic loop: the control law without the arm.
 
 The arm is replaced by an end-effector that follows the commanded twist exactly
 (:mod:`tbz_drake.control.kinematic`). Cameras use the paper's Section 6 intrinsics; the
