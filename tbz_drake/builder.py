@@ -18,7 +18,13 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, Multiplexer
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.primitives import (
+    ConstantValueSource,
+    ConstantVectorSource,
+    LogVectorOutput,
+    Multiplexer,
+)
 
 from tbz_drake.scenario import VP_DIRECTIONS
 from tbz_drake.systems import (
@@ -27,10 +33,16 @@ from tbz_drake.systems import (
     HomographyEstimator,
     IdealPointCamera,
     JointVelocityIntegrator,
+    KltFeatureTracker,
+    MarkerFeatureExtractor,
     RotationController,
     TranslationController,
     ZoomSchedule,
+    add_renderer,
+    make_fixed_camera,
+    make_onboard_camera,
 )
+from tbz_drake.vision.markers import plane_layout
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 ARM_URL = "package://tbz_drake_models/iiwa_like.urdf"
@@ -92,17 +104,10 @@ def body_poses_at(plant, q):
             for index in range(plant.num_bodies())]
 
 
-def build_diagram(scenario, meshcat=None):
-    """The named teach-by-zooming Diagram for ``scenario``; optional ``meshcat`` visualisation.
-
-    Returns a :class:`TbzDiagram`. Every subsystem is named (``fixed_camera``,
-    ``onboard_camera``, ``desired_image``, ``homography_estimator``, ``rotation_controller``,
-    ``translation_controller``, ``twist_to_joint_velocity``, ``joint_velocity_integrator``,
-    ``arm_controller``, ``plant``, ``scene_graph``; ``teach_camera`` in teach by showing).
-    """
-    scenario.check()
+def add_scene(builder, scenario):
+    """The plant and scene graph of ``scenario``: the arm, the target on its stand and, with
+    ``rotation_estimate: vanishing_points``, the rig. Returns ``(plant, scene_graph, arm)``."""
     s = scenario
-    builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, s.time_step)
     arm = add_arm(plant)
     parser = add_parser(plant)
@@ -112,18 +117,89 @@ def build_diagram(scenario, meshcat=None):
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", target), X_WT)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", stand),
                      X_WT @ RigidTransform([0.0, 0.0, -0.01]))
-    use_vp = s.rotation_estimate == "vanishing_points"
-    if use_vp:  # teach by showing only (Scenario.check refuses it in teach by zooming)
+    if s.rotation_estimate == "vanishing_points":
         rig = parser.AddModels(url="package://tbz_drake_models/vp_rig.sdf")[0]
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("rig", rig),
                          s.X_WV.transform())
     plant.Finalize()
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
+    return plant, scene_graph, arm
+
+
+def marker_extractor(scenario):
+    """The feature extractor of ``scenario``'s rendered cameras (the target's 4 markers,
+    perspective-corrected with their layout)."""
+    layout = plane_layout(scenario.markers_T)
+    if scenario.features == "klt":
+        return KltFeatureTracker(layout=layout, rate_hz=scenario.camera_rate_hz,
+                                 offset=STAGE / (2.0 * scenario.camera_rate_hz))
+    return MarkerFeatureExtractor(layout=layout)
+
+
+def add_rendered_onboard_camera(builder, scenario, plant, scene_graph, arm, name):
+    """The rendered camera-in-hand of ``scenario`` on ``arm``'s flange, at the true ``X_EC``."""
+    s = scenario
+    flange = plant.GetBodyByName(FLANGE, arm)
+    camera = builder.AddNamedSystem(name, make_onboard_camera(
+        parent_frame_id=plant.GetBodyFrameIdOrThrow(flange.index()), X_PC=s.X_EC.transform(),
+        A=s.A.matrix(), width=s.image_width, height=s.image_height,
+        rate_hz=s.camera_rate_hz, supersample=s.render_supersample,
+        extractor=marker_extractor(s)))
+    builder.Connect(scene_graph.get_query_output_port(), camera.GetInputPort("query_object"))
+    return camera
+
+
+def render_teach_image(scenario):
+    """Teach by showing with rendered cameras: ``(pixels (2N,), valid (N,), image)`` of the
+    on-board camera with the arm at ``q_teach``, rendered in a copy of the scene."""
+    builder = DiagramBuilder()
+    plant, scene_graph, arm = add_scene(builder, scenario)
+    add_renderer(scene_graph, scenario.render_backend)
+    camera = add_rendered_onboard_camera(builder, scenario, plant, scene_graph, arm, "camera")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant.SetPositions(plant.GetMyContextFromRoot(context), arm, scenario.q_teach)
+    simulator.AdvanceTo(1e-9)  # the camera's frame at t = 0
+    camera_context = camera.GetMyContextFromRoot(context)
+    return (camera.GetOutputPort("pixels").Eval(camera_context).copy(),
+            camera.GetOutputPort("valid").Eval(camera_context).copy(),
+            np.array(camera.GetOutputPort("color_image").Eval(camera_context).data))
+
+
+def _teach_image_source(pixels, valid):
+    builder = DiagramBuilder()
+    for port_name, value in (("pixels", pixels), ("valid", valid)):
+        source = builder.AddNamedSystem(port_name, ConstantVectorSource(value))
+        builder.ExportOutput(source.get_output_port(), port_name)
+    return builder.Build()
+
+
+def build_diagram(scenario, meshcat=None):
+    """The named teach-by-zooming Diagram for ``scenario``; optional ``meshcat`` visualisation.
+
+    Returns a :class:`TbzDiagram`. Every subsystem is named (``fixed_camera``,
+    ``onboard_camera``, ``desired_image``, ``homography_estimator``, ``rotation_controller``,
+    ``translation_controller``, ``twist_to_joint_velocity``, ``joint_velocity_integrator``,
+    ``arm_controller``, ``plant``, ``scene_graph``; ``teach_camera`` in teach by showing).
+    With ``camera: rendered`` the cameras are the Diagrams of
+    :mod:`tbz_drake.systems.rendered_camera`, with the same ``pixels``, ``valid`` and
+    ``intrinsics`` outputs; raises :class:`~tbz_drake.systems.RendererUnavailable` if the
+    renderer cannot start.
+    """
+    scenario.check()
+    s = scenario
+    builder = DiagramBuilder()
+    plant, scene_graph, arm = add_scene(builder, s)
+    use_vp = s.rotation_estimate == "vanishing_points"
+    rendered = s.camera == "rendered"
+    if rendered:
+        add_renderer(scene_graph, s.render_backend)
 
     control_plant = make_control_plant()
     n = len(s.markers_T)
-    plate = plant.GetBodyByName("plate", target).index()
+    plate = plant.GetBodyByName("plate").index()
     flange = plant.GetBodyByName(FLANGE, arm).index()
     A, A_hat = s.A.matrix(), s.A_hat.matrix()
     X_EC_hat = s.X_EC_hat.matrix()
@@ -133,19 +209,34 @@ def build_diagram(scenario, meshcat=None):
     onboard_args = dict(camera_args)
     n_vp = len(VP_DIRECTIONS) if use_vp else 0
     if use_vp:
-        onboard_args.update(rig_body=plant.GetBodyByName("rig", rig).index(),
+        onboard_args.update(rig_body=plant.GetBodyByName("rig").index(),
                             directions_B=VP_DIRECTIONS)
-    onboard = builder.AddNamedSystem("onboard_camera", IdealPointCamera(
-        schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=flange,
-        seed=s.seed, **onboard_args))
-    builder.Connect(plant.get_body_poses_output_port(), onboard.get_input_port())
+    if rendered:
+        onboard = add_rendered_onboard_camera(builder, s, plant, scene_graph, arm,
+                                              "onboard_camera")
+    else:
+        onboard = builder.AddNamedSystem("onboard_camera", IdealPointCamera(
+            schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=flange,
+            seed=s.seed, **onboard_args))
+        builder.Connect(plant.get_body_poses_output_port(), onboard.get_input_port())
 
-    if s.mode == "tbz":
+    zoom = ZoomSchedule(s.A_f.matrix(), s.A_star.matrix(), s.zoom_start, s.zoom_end)
+    if s.mode == "tbz" and rendered:
+        teacher = builder.AddNamedSystem("fixed_camera", make_fixed_camera(
+            schedule=zoom, X_PC=s.X_WF.transform(), width=s.image_width,
+            height=s.image_height, rate_hz=s.camera_rate_hz, supersample=s.render_supersample,
+            extractor=marker_extractor(s)))
+        builder.Connect(scene_graph.get_query_output_port(), teacher.GetInputPort("query_object"))
+        record_time = s.zoom_end
+    elif s.mode == "tbz":
         teacher = builder.AddNamedSystem("fixed_camera", IdealPointCamera(
-            schedule=ZoomSchedule(s.A_f.matrix(), s.A_star.matrix(), s.zoom_start, s.zoom_end),
-            X_PC=s.X_WF.transform(), seed=s.seed + 1, **camera_args))
+            schedule=zoom, X_PC=s.X_WF.transform(), seed=s.seed + 1, **camera_args))
         builder.Connect(plant.get_body_poses_output_port(), teacher.get_input_port())
         record_time = s.zoom_end
+    elif rendered:
+        pixels, valid, _ = render_teach_image(s)
+        teacher = builder.AddNamedSystem("teach_camera", _teach_image_source(pixels, valid))
+        record_time = 0.0
     else:
         # Teach by showing: the on-board camera's model, with the arm at the teach pose.
         teacher = builder.AddNamedSystem("teach_camera", IdealPointCamera(
@@ -161,6 +252,8 @@ def build_diagram(scenario, meshcat=None):
         num_directions=n_vp))
     builder.Connect(teacher.GetOutputPort("pixels"), recorder.GetInputPort("pixels"))
     builder.Connect(teacher.GetOutputPort("valid"), recorder.GetInputPort("valid"))
+    if s.mode == "tbz" and rendered:
+        builder.Connect(recorder.GetOutputPort("recorded"), teacher.GetInputPort("recorded"))
 
     estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
         num_markers=n, A_hat=A_hat, rate_hz=s.camera_rate_hz, offset=2 * STAGE * frame,

@@ -77,6 +77,18 @@ class Scenario:
 
     mode: str = "tbz"
     rotation_estimate: str = "planar"
+    camera: str = "ideal"
+    """``ideal`` (exact projection of the marker centres, fast) or ``rendered`` (Drake's VTK
+    renderer and a feature extractor on the pixels; the target model's 4 markers only)."""
+    features: str = "markers"
+    """Rendered cameras only: ``markers`` (colour detection every frame) or ``klt``
+    (pyramidal Lucas-Kanade tracking initialised from the detections; needs OpenCV)."""
+    render_supersample: int = 1
+    """Rendered cameras: render this many times finer and average blocks (anti-aliasing).
+    1 is fastest; 2 cuts the centroid noise from ~0.04 to ~0.013 px, and the final pose
+    wander about 4x, for 4x the render cost (README, "Rendered cameras")."""
+    render_backend: str = ""
+    """``RenderEngineVtkParams.backend``: ``""`` (Drake chooses), ``EGL`` or ``GLX``."""
     A: Intrinsics = field(default_factory=Intrinsics)
     A_hat: Intrinsics = field(default_factory=lambda: Intrinsics(900.0, 850.0, 335.0, 255.0, 1.55))
     A_f: Intrinsics = field(default_factory=lambda: Intrinsics(571.0, 571.0, 302.0, 272.0, 1.53))
@@ -121,6 +133,26 @@ class Scenario:
                 "rotation_estimate: 'vanishing_points' is invalid in teach by zooming: the "
                 "desired image came from another camera, whose vanishing points scale with its "
                 "focal length (DESIGN.md 2.4); use 'planar'")
+        if self.camera not in ("ideal", "rendered"):
+            raise ValueError(f"camera: must be 'ideal' or 'rendered', got {self.camera!r}")
+        if self.features not in ("markers", "klt"):
+            raise ValueError(f"features: must be 'markers' or 'klt', got {self.features!r}")
+        if self.render_backend not in ("", "EGL", "GLX"):
+            raise ValueError(f"render_backend: must be '', 'EGL' or 'GLX', got "
+                             f"{self.render_backend!r}")
+        if not (isinstance(self.render_supersample, int) and 1 <= self.render_supersample <= 4):
+            raise ValueError(f"render_supersample: must be an integer from 1 to 4, got "
+                             f"{self.render_supersample!r}")
+        if self.camera == "rendered":
+            if self.rotation_estimate != "planar":
+                raise ValueError("rotation_estimate: rendered cameras detect the target's "
+                                 "markers only; use 'planar' (or camera: ideal)")
+            if [[float(x) for x in m] for m in self.markers_T] != DEFAULT_MARKERS_T:
+                raise ValueError("markers_T: rendered cameras see models/target.sdf, whose "
+                                 "markers are fixed; leave markers_T at its default")
+            if self.noise_px or self.quantize:
+                raise ValueError("noise_px: pixel noise and quantize apply to ideal cameras "
+                                 "only; rendered features carry the renderer's own errors")
         for name in ("A", "A_hat", "A_f", "A_star"):
             try:
                 getattr(self, name).matrix()

@@ -32,9 +32,15 @@ def test_target_markers_match_the_scenario_defaults():
         visual = root.find(f".//visual[@name='marker_{k + 1}']")
         xyz = np.array(visual.find("pose").text.split(), dtype=float)[:3]
         thickness = float(visual.find(".//length").text)
-        np.testing.assert_allclose(xyz, np.array(expected) + [0.0, 0.0, thickness / 2])
+        # The disc's top face is the plane of the marker centres (what the cameras see).
+        np.testing.assert_allclose(xyz, np.array(expected) - [0.0, 0.0, thickness / 2])
         colours.add(visual.find(".//diffuse").text)
     assert len(colours) == 4
+    # The plate's top lies just below the discs' bottoms, so no rim shows and nothing z-fights.
+    plate = root.find(".//visual[@name='plate']")
+    z_plate = float(plate.find("pose").text.split()[2])
+    height = float(plate.find(".//size").text.split()[2])
+    assert -2 * thickness <= z_plate + height / 2 <= -thickness
 
 
 def test_vp_rig_bars_follow_the_declared_directions():

@@ -8,12 +8,24 @@ from tbz_drake.systems.desired_image import DesiredImageRecorder
 from tbz_drake.systems.homography_estimator import STATUS, HomographyEstimator
 from tbz_drake.systems.ideal_camera import IdealPointCamera, ZoomSchedule
 from tbz_drake.systems.joint_velocity_integrator import JointVelocityIntegrator
+from tbz_drake.systems.klt_tracker import KltFeatureTracker
+from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
+from tbz_drake.systems.rendered_camera import (
+    RendererUnavailable,
+    SkewWarp,
+    ZoomingRenderedCamera,
+    add_renderer,
+    make_fixed_camera,
+    make_onboard_camera,
+)
 from tbz_drake.systems.rotation_controller import RotationController
 from tbz_drake.systems.translation_controller import TranslationController
 from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
 
 __all__ = [
     "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
-    "IdealPointCamera", "JointVelocityIntegrator", "RotationController", "STATUS",
-    "TranslationController", "ZoomSchedule",
+    "IdealPointCamera", "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor",
+    "RendererUnavailable", "RotationController", "STATUS", "SkewWarp", "TranslationController",
+    "ZoomSchedule", "ZoomingRenderedCamera", "add_renderer", "make_fixed_camera",
+    "make_onboard_camera",
 ]

@@ -1,0 +1,72 @@
+"""Feature extraction from a colour image: coloured disc markers to pixels."""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.sensors import ImageRgba8U
+
+from tbz_drake.vision.markers import REASONS, TARGET_COLORS, extract_markers
+
+
+class MarkerFeatureExtractor(LeafSystem):
+    """Marker centres from a colour image (:func:`~tbz_drake.vision.markers.extract_markers`).
+
+    .. pydrake_system::
+
+        name: MarkerFeatureExtractor
+        input_ports:
+        - color_image
+        output_ports:
+        - pixels
+        - valid
+        - reason
+
+    ``pixels`` (2N, row-major ``u, v``) are in the same convention as
+    :class:`~tbz_drake.systems.IdealPointCamera` (eq. 5, renderer's half-pixel offset removed);
+    an invalid marker's entries are 0 and its ``valid`` flag 0. ``reason`` is N codes, indices
+    into :data:`~tbz_drake.vision.markers.REASONS` (0 ok, 1 missing, 2 at the border, 3 not an
+    ellipse: part-occluded or split). With ``layout`` (the markers' 2-D coordinates in their
+    plane) the centres are corrected for perspective.
+
+    The outputs are computed from the input when asked for, once per new image (a cache
+    entry), so the upstream camera's sample-and-hold sets the rate.
+    """
+
+    def __init__(self, *, colors=TARGET_COLORS, layout=None, **options):
+        super().__init__()
+        self._colors = np.asarray(colors, dtype=int)
+        self._layout = None if layout is None else np.asarray(layout, dtype=float)
+        self._options = options
+        n = len(self._colors)
+        extract_markers(np.zeros((4, 4, 4), np.uint8), self._colors, layout=self._layout,
+                        **options)  # validates the arguments now, not mid-run
+        self._image = self.DeclareAbstractInputPort("color_image",
+                                                    AbstractValue.Make(ImageRgba8U()))
+        self._cache = self.DeclareCacheEntry(
+            "marker detections",
+            ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._detect),
+            {self._image.ticket()})
+        self.DeclareVectorOutputPort("pixels", 2 * n, self._pixels,
+                                     {self._cache.ticket()})
+        self.DeclareVectorOutputPort("valid", n, self._valid, {self._cache.ticket()})
+        self.DeclareVectorOutputPort("reason", n, self._reason, {self._cache.ticket()})
+
+    def detect(self, image):
+        """The :class:`~tbz_drake.vision.markers.MarkerDetections` of an ``ImageRgba8U``."""
+        return extract_markers(image.data, self._colors, layout=self._layout, **self._options)
+
+    def _detect(self, context, value):
+        value.set_value(self.detect(self._image.Eval(context)))
+
+    def _detections(self, context):
+        return self._cache.Eval(context)
+
+    def _pixels(self, context, output):
+        pixels = self._detections(context).pixels
+        output.SetFromVector(np.nan_to_num(pixels, nan=0.0).ravel())
+
+    def _valid(self, context, output):
+        output.SetFromVector(self._detections(context).valid.astype(float))
+
+    def _reason(self, context, output):
+        output.SetFromVector([REASONS.index(r) for r in self._detections(context).reason])

@@ -1,0 +1,259 @@
+"""Rendered cameras: Drake's VTK renderer, skew applied as a pixel map (DESIGN.md section 5).
+
+* :func:`make_onboard_camera` -- the camera-in-hand: an ``RgbdSensor`` on the arm's flange at
+  the true extrinsics, a sample-and-hold of its colour image at the frame rate, the skew warp,
+  and a :class:`~tbz_drake.systems.MarkerFeatureExtractor`.
+* :func:`make_fixed_camera` -- the fixed zooming camera: a :class:`ZoomingRenderedCamera`
+  (intrinsics that follow a :class:`~tbz_drake.systems.ZoomSchedule`) and an extractor.
+
+Both are Diagrams whose ``pixels``, ``valid`` and ``intrinsics`` outputs match
+:class:`~tbz_drake.systems.IdealPointCamera`'s, so everything downstream is unchanged. Their
+input is SceneGraph's ``query_object`` instead of the plant's ``body_poses``.
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (
+    ClippingRange,
+    ColorRenderCamera,
+    DepthRange,
+    DepthRenderCamera,
+    MakeRenderEngineVtk,
+    QueryObject,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, ZeroOrderHold
+from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
+
+from tbz_drake._checks import positive_scalar
+from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
+from tbz_drake.vision.camera import check_intrinsics
+from tbz_drake.vision.skew import apply_skew, box_downsample, render_geometry, supersampled
+
+#: Name of the renderer the cameras use (added to SceneGraph by :func:`add_renderer`).
+RENDERER = "tbz_vtk"
+#: Near and far clipping distances [m].
+CLIPPING = (0.01, 10.0)
+
+
+class RendererUnavailable(RuntimeError):
+    """Drake's VTK renderer could not start on this machine."""
+
+
+def _first_line(error):
+    return " ".join(str(error).split())
+
+
+def add_renderer(scene_graph, backend=""):
+    """Add a VTK render engine named :data:`RENDERER` to ``scene_graph``, checking it works.
+
+    ``backend`` is ``RenderEngineVtkParams.backend`` (``""`` chooses, ``"EGL"`` is headless,
+    ``"GLX"`` needs an X display). A tiny probe render runs first, so a machine without a
+    working OpenGL stack fails here with :class:`RendererUnavailable`, before any simulation.
+    """
+    try:
+        probe_engine = MakeRenderEngineVtk(RenderEngineVtkParams(backend=backend))
+        probe = SceneGraph()
+        probe.AddRenderer(RENDERER, probe_engine)
+        query = probe.get_query_output_port().Eval(probe.CreateDefaultContext())
+        camera = _color_camera(CameraInfo(4, 4, 4.0, 4.0, 2.0, 2.0))
+        query.RenderColorImage(camera, probe.world_frame_id(), RigidTransform())
+        engine = MakeRenderEngineVtk(RenderEngineVtkParams(backend=backend))
+    except RuntimeError as error:
+        raise RendererUnavailable(
+            f"camera: rendered: Drake's VTK renderer could not start ({_first_line(error)}); "
+            "use camera: ideal") from None
+    if not scene_graph.HasRenderer(RENDERER):
+        scene_graph.AddRenderer(RENDERER, engine)
+
+
+def _color_camera(info):
+    core = RenderCameraCore(RENDERER, info, ClippingRange(*CLIPPING), RigidTransform())
+    return ColorRenderCamera(core, False)
+
+
+def _camera_info(A, width, height, supersample):
+    """The ``CameraInfo`` to render for a skewed ``A`` (see :mod:`tbz_drake.vision.skew`)."""
+    g = render_geometry(A, width, height)
+    return g, CameraInfo(*supersampled(g, supersample))
+
+
+def finish_image(image_u, A, width, geometry, supersample):
+    """The camera's image from its raw render: box-filter the supersampling, apply the skew."""
+    return apply_skew(box_downsample(image_u, supersample), A, width, geometry.pad)
+
+
+class SkewWarp(LeafSystem):
+    """Turns a raw render into the skewed camera's image: averages ``supersample`` x
+    ``supersample`` blocks (anti-aliasing), then applies the pixel map ``A A_u^-1``
+    (:func:`~tbz_drake.vision.skew.apply_skew`).
+
+    .. pydrake_system::
+
+        name: SkewWarp
+        input_ports:
+        - image_u
+        output_ports:
+        - color_image
+
+    ``image_u`` is rendered with the camera of :func:`~tbz_drake.vision.skew.render_geometry`
+    for ``A``, ``supersample`` times finer; ``color_image`` is the ``width x height`` image of
+    the skewed camera ``A``.
+    """
+
+    def __init__(self, *, A, width, height, supersample=1):
+        super().__init__()
+        self._A = check_intrinsics(A, "A")
+        self._width, self._height = int(width), int(height)
+        self._supersample = int(supersample)
+        self._geometry, info = _camera_info(self._A, self._width, self._height, supersample)
+        self._input = self.DeclareAbstractInputPort(
+            "image_u", AbstractValue.Make(ImageRgba8U(info.width(), info.height())))
+        self.DeclareAbstractOutputPort(
+            "color_image", lambda: AbstractValue.Make(ImageRgba8U(self._width, self._height)),
+            self._calc, {self._input.ticket()})  # not time: once per new input image
+
+    @property
+    def geometry(self):
+        return self._geometry
+
+    def _calc(self, context, output):
+        image_u = self._input.Eval(context).data
+        output.get_mutable_value().mutable_data[:] = finish_image(
+            image_u, self._A, self._width, self._geometry, self._supersample)
+
+
+class ZoomingRenderedCamera(LeafSystem):
+    """A fixed camera with a zoom lens, rendered through ``QueryObject.RenderColorImage``.
+
+    .. pydrake_system::
+
+        name: ZoomingRenderedCamera
+        input_ports:
+        - query_object
+        - recorded
+        output_ports:
+        - color_image
+        - intrinsics
+
+    Each frame (a periodic update at ``rate_hz``, held between frames) it renders the scene
+    with the intrinsics ``schedule(t)`` -- a new ``CameraInfo`` every frame, ``supersample``
+    times finer, finished by :func:`finish_image` -- from ``X_PC`` on the geometry frame ``parent_frame_id``
+    (``None``: the world). ``intrinsics`` is the 9 entries of ``A`` at the last frame.
+
+    Once ``recorded`` (from the desired-image recorder) is 1 it stops rendering and holds its
+    last image: after the teach step nothing reads it. Leave ``recorded`` unconnected to render
+    throughout.
+    """
+
+    def __init__(self, *, schedule, X_PC, parent_frame_id=None, width=640, height=480,
+                 rate_hz=30.0, supersample=1):
+        super().__init__()
+        self._schedule = schedule
+        self._supersample = int(supersample)
+        self._X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+        self._parent = parent_frame_id
+        self._width, self._height = int(width), int(height)
+        period = 1.0 / positive_scalar(rate_hz, "rate_hz")
+        self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
+        self._recorded = self.DeclareVectorInputPort("recorded", 1)
+        self._image = self.DeclareAbstractState(
+            AbstractValue.Make(ImageRgba8U(self._width, self._height)))
+        self._A = self.DeclareDiscreteState(np.asarray(schedule(0.0)).ravel())
+        self.DeclareStateOutputPort("color_image", self._image)
+        self.DeclareStateOutputPort("intrinsics", self._A)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.frames_rendered = 0
+        """Frames rendered so far (all contexts), for tests and benchmarks."""
+
+    def render(self, query, t):
+        """``(image (H, W, 4) uint8, A)``: the skewed camera's image at time ``t``."""
+        A = np.asarray(self._schedule(t))
+        g, info = _camera_info(A, self._width, self._height, self._supersample)
+        parent = self._parent if self._parent is not None else query.inspector().world_frame_id()
+        image_u = query.RenderColorImage(_color_camera(info), parent, self._X_PC).data
+        self.frames_rendered += 1
+        return finish_image(image_u, A, self._width, g, self._supersample), A
+
+    def _update(self, context, state):
+        if self._recorded.HasValue(context) and self._recorded.Eval(context)[0] > 0.5:
+            return
+        image, A = self.render(self._query.Eval(context), context.get_time())
+        state.get_mutable_abstract_state(int(self._image)).get_mutable_value().mutable_data[:] = image
+        state.get_mutable_discrete_state(int(self._A)).SetFromVector(A.ravel())
+
+
+def _extractor(builder, extractor, features_from):
+    features = builder.AddNamedSystem("features", extractor)
+    builder.Connect(features_from, features.get_input_port())
+    for name in ("pixels", "valid", "reason"):
+        builder.ExportOutput(features.GetOutputPort(name), name)
+    return features
+
+
+def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate_hz=30.0,
+                        supersample=1, extractor=None):
+    """The rendered camera-in-hand, as a Diagram.
+
+    An ``RgbdSensor`` at ``X_PC`` on the geometry frame ``parent_frame_id`` (the flange), with
+    the skew-free intrinsics of :func:`~tbz_drake.vision.skew.render_geometry`, ``supersample``
+    times finer; a ``ZeroOrderHold`` of its colour image at ``rate_hz`` (so it renders once a
+    frame); a :class:`SkewWarp` when ``A`` is skewed or the render supersampled; and
+    ``extractor`` (default: a :class:`~tbz_drake.systems.MarkerFeatureExtractor` for the
+    target's colours).
+
+    Input ``query_object``; outputs ``pixels``, ``valid``, ``reason``, ``intrinsics`` (``A``)
+    and ``color_image``. The scene graph needs :func:`add_renderer` first.
+    """
+    A = check_intrinsics(A, "A")
+    width, height = int(width), int(height)
+    period = 1.0 / positive_scalar(rate_hz, "rate_hz")
+    g, info = _camera_info(A, width, height, supersample)
+    finish = g.pad > 0 or int(supersample) > 1
+    core = RenderCameraCore(RENDERER, info, ClippingRange(*CLIPPING), RigidTransform())
+    X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+    sensor = RgbdSensor(parent_frame_id, X_PC, ColorRenderCamera(core, False),
+                        DepthRenderCamera(core, DepthRange(*CLIPPING)))
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("sensor", sensor)
+    hold = builder.AddNamedSystem("hold", ZeroOrderHold(
+        period, AbstractValue.Make(ImageRgba8U(info.width(), info.height()))))
+    builder.Connect(sensor.color_image_output_port(), hold.get_input_port())
+    builder.ExportInput(sensor.query_object_input_port(), "query_object")
+    image = hold.get_output_port()
+    if finish:
+        warp = builder.AddNamedSystem("skew", SkewWarp(A=A, width=width, height=height,
+                                                       supersample=supersample))
+        builder.Connect(image, warp.get_input_port())
+        image = warp.get_output_port()
+    _extractor(builder, extractor or MarkerFeatureExtractor(), image)
+    intrinsics = builder.AddNamedSystem("intrinsics", ConstantVectorSource(A.ravel()))
+    builder.ExportOutput(intrinsics.get_output_port(), "intrinsics")
+    builder.ExportOutput(image, "color_image")
+    diagram = builder.Build()
+    return diagram
+
+
+def make_fixed_camera(*, schedule, X_PC, parent_frame_id=None, width=640, height=480,
+                      rate_hz=30.0, supersample=1, extractor=None):
+    """The rendered fixed zooming camera, as a Diagram: a :class:`ZoomingRenderedCamera` and
+    ``extractor`` (default: a :class:`~tbz_drake.systems.MarkerFeatureExtractor`).
+
+    Inputs ``query_object`` and ``recorded`` (connect the desired-image recorder's, so the
+    camera stops rendering after the teach step); outputs ``pixels``, ``valid``, ``reason``,
+    ``intrinsics`` and ``color_image``.
+    """
+    builder = DiagramBuilder()
+    camera = builder.AddNamedSystem("camera", ZoomingRenderedCamera(
+        schedule=schedule, X_PC=X_PC, parent_frame_id=parent_frame_id, width=width,
+        height=height, rate_hz=rate_hz, supersample=supersample))
+    builder.ExportInput(camera.GetInputPort("query_object"), "query_object")
+    builder.ExportInput(camera.GetInputPort("recorded"), "recorded")
+    _extractor(builder, extractor or MarkerFeatureExtractor(), camera.GetOutputPort("color_image"))
+    builder.ExportOutput(camera.GetOutputPort("intrinsics"), "intrinsics")
+    builder.ExportOutput(camera.GetOutputPort("color_image"), "color_image")
+    return builder.Build()
