@@ -1,20 +1,34 @@
-"""Real-time factor of the teach-by-zooming diagram with ideal cameras.
+"""Real-time factor of the teach-by-zooming diagram, with ideal or rendered cameras.
 
-Times a TBZ run (default 20 s of simulated time) and, as a peer measured in the same run, the
-same diagram with the controllers' output held at zero (no desired image is ever recorded), so
-the ratio shows what servoing adds. Each figure is the best of ``--repeats`` runs: the machine is
-shared, and single runs vary by +-30%.
+Ideal cameras (default): times a TBZ run (20 s of simulated time) and, as a peer measured in the
+same run, the same diagram with the controllers' output held at zero (no desired image is ever
+recorded), so the ratio shows what servoing adds. Target: RTF >= 20.
 
-    python benchmarks/bench_sim.py [--duration 20] [--repeats 3]
+Rendered cameras (``--camera rendered``): times the same TBZ run with Drake's VTK renderer at
+640x480 and 30 Hz (``--supersample`` to anti-alias), against the ideal-camera run as the peer,
+and splits one frame's cost into rendering, the skew warp and marker extraction. Target: RTF
+>= 2, where rendering is the bottleneck.
+
+Each figure is the best of ``--repeats`` runs: the machine is shared, and single runs vary by
++-30%.
+
+    python benchmarks/bench_sim.py [--camera ideal|rendered] [--duration 20] [--repeats N]
 """
 
 import argparse
 import time
 
+import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from tbz_drake.builder import build_diagram
+from pydrake.math import RigidTransform
+
+from tbz_drake.builder import build_diagram, make_control_plant
+from tbz_drake.feature_accuracy import TargetRenderer
+from tbz_drake.run import camera_pose
 from tbz_drake.scenario import Scenario
+from tbz_drake.systems.rendered_camera import camera_info, color_camera, finish_image
+from tbz_drake.vision.markers import extract_markers, plane_layout
 
 
 def wall_time(scenario):
@@ -28,22 +42,79 @@ def wall_time(scenario):
     return time.perf_counter() - start
 
 
+def best(function, repeats):
+    return min(function() for _ in range(repeats))
+
+
+def print_rows(rows, duration, peer):
+    print(f"{'':46s} {'wall s':>8s} {'RTF':>7s} {'ratio':>7s}")
+    for name, wall in rows:
+        print(f"{name:46s} {wall:8.2f} {duration / wall:7.1f} {wall / peer:7.2f}")
+
+
+def frame_costs(scenario, frames=60):
+    """Milliseconds per frame (best of ``frames``) of rendering, the warp and extraction, for
+    the on-board camera at the start pose (the arm is folded out of the view)."""
+    renderer = TargetRenderer()
+    A = scenario.A.matrix()
+    plant = make_control_plant()
+    X_WC = camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), scenario.q0,
+                       scenario.X_EC.matrix())
+    layout = plane_layout(scenario.markers_T)
+    width, height = scenario.image_width, scenario.image_height
+    g, info = camera_info(A, width, height, scenario.render_supersample)
+    camera = color_camera(info)
+    world = renderer.query.inspector().world_frame_id()
+    costs = {"render (VTK)": [], "supersample + skew warp": [], "marker extraction": []}
+    for k in range(frames):
+        X = X_WC.copy()
+        X[0, 3] += 1e-4 * k  # a new pose every frame, as in a run
+        t0 = time.perf_counter()
+        raw = renderer.query.RenderColorImage(camera, world, RigidTransform(X)).data
+        t1 = time.perf_counter()
+        image = finish_image(raw, A, width, g, scenario.render_supersample)
+        t2 = time.perf_counter()
+        extract_markers(image, layout=layout)
+        t3 = time.perf_counter()
+        for name, cost in zip(costs, (t1 - t0, t2 - t1, t3 - t2)):
+            costs[name].append(cost)
+    return {name: 1e3 * float(np.min(values)) for name, values in costs.items()}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--camera", choices=("ideal", "rendered"), default="ideal")
     parser.add_argument("--duration", type=float, default=20.0)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=None,
+                        help="runs per figure (default 5 ideal, 2 rendered)")
+    parser.add_argument("--supersample", type=int, default=1)
     args = parser.parse_args()
     tbz = Scenario(mode="tbz", duration=args.duration)
-    # The peer: the desired image is never recorded, so the controllers output zero twist.
-    idle = Scenario(mode="tbz", duration=args.duration, zoom_start=2 * args.duration,
-                    zoom_end=2 * args.duration)
-    rows = [("TBZ run, ideal cameras", min(wall_time(tbz) for _ in range(args.repeats))),
-            ("same diagram, controllers idle",
-             min(wall_time(idle) for _ in range(args.repeats)))]
-    print(f"{'':34s} {'wall s':>8s} {'RTF':>7s} {'ratio':>7s}")
-    for name, wall in rows:
-        print(f"{name:34s} {wall:8.2f} {args.duration / wall:7.1f} {wall / rows[1][1]:7.2f}")
-    print("target: RTF >= 20 for the TBZ run")
+    if args.camera == "ideal":
+        repeats = args.repeats or 5
+        # The peer: the desired image is never recorded, so the controllers output zero twist.
+        idle = Scenario(mode="tbz", duration=args.duration, zoom_start=2 * args.duration,
+                        zoom_end=2 * args.duration)
+        rows = [("TBZ run, ideal cameras", best(lambda: wall_time(tbz), repeats)),
+                ("same diagram, controllers idle", best(lambda: wall_time(idle), repeats))]
+        print_rows(rows, args.duration, rows[1][1])
+        print("target: RTF >= 20 for the TBZ run")
+        return
+    repeats = args.repeats or 2
+    rendered = Scenario(mode="tbz", duration=args.duration, camera="rendered",
+                        render_supersample=args.supersample)
+    label = f"TBZ run, rendered {rendered.image_width}x{rendered.image_height} " \
+            f"{rendered.camera_rate_hz:g} Hz" + (f" x{args.supersample}"
+                                                 if args.supersample > 1 else "")
+    rows = [(label, best(lambda: wall_time(rendered), repeats)),
+            ("TBZ run, ideal cameras (peer)", best(lambda: wall_time(tbz), max(repeats, 3)))]
+    print_rows(rows, args.duration, rows[1][1])
+    frames = args.duration * rendered.camera_rate_hz
+    print(f"\none on-board frame (best of 60), ms; the run renders {frames:.0f} on-board "
+          "frames and 31 fixed-camera frames")
+    for name, ms in frame_costs(rendered).items():
+        print(f"  {name:22s} {ms:6.2f}")
+    print("target: RTF >= 2 for the rendered TBZ run")
 
 
 if __name__ == "__main__":

@@ -137,26 +137,31 @@ def marker_extractor(scenario):
     return MarkerFeatureExtractor(layout=layout)
 
 
-def add_rendered_onboard_camera(builder, scenario, plant, scene_graph, arm, name):
-    """The rendered camera-in-hand of ``scenario`` on ``arm``'s flange, at the true ``X_EC``."""
+def add_rendered_onboard_camera(builder, scenario, plant, scene_graph, arm, name,
+                                extractor=None):
+    """The rendered camera-in-hand of ``scenario`` on ``arm``'s flange, at the true ``X_EC``
+    (``extractor`` defaults to :func:`marker_extractor`)."""
     s = scenario
     flange = plant.GetBodyByName(FLANGE, arm)
     camera = builder.AddNamedSystem(name, make_onboard_camera(
         parent_frame_id=plant.GetBodyFrameIdOrThrow(flange.index()), X_PC=s.X_EC.transform(),
         A=s.A.matrix(), width=s.image_width, height=s.image_height,
         rate_hz=s.camera_rate_hz, supersample=s.render_supersample,
-        extractor=marker_extractor(s)))
+        extractor=extractor or marker_extractor(s)))
     builder.Connect(scene_graph.get_query_output_port(), camera.GetInputPort("query_object"))
     return camera
 
 
 def render_teach_image(scenario):
     """Teach by showing with rendered cameras: ``(pixels (2N,), valid (N,), image)`` of the
-    on-board camera with the arm at ``q_teach``, rendered in a copy of the scene."""
+    on-board camera with the arm at ``q_teach``, rendered in a copy of the scene. The markers
+    are detected (a single still image has nothing to track)."""
     builder = DiagramBuilder()
     plant, scene_graph, arm = add_scene(builder, scenario)
     add_renderer(scene_graph, scenario.render_backend)
-    camera = add_rendered_onboard_camera(builder, scenario, plant, scene_graph, arm, "camera")
+    camera = add_rendered_onboard_camera(
+        builder, scenario, plant, scene_graph, arm, "camera",
+        extractor=MarkerFeatureExtractor(layout=plane_layout(scenario.markers_T)))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

@@ -3,7 +3,7 @@
     tbz-drake run [SCENARIO.yaml] [--scenario_text YAML] [--out DIR]
 
 Writes ``DIR/results.json``. Exit status 0 when the run converged, 1 when it did not, 2 for bad
-input (one line on stderr naming the problem).
+input or a machine that cannot run the scenario (one line on stderr naming the problem).
 """
 
 import argparse
@@ -16,20 +16,28 @@ import numpy as np
 from tbz_drake.scenario import load_scenario
 
 
+def _first_line(error):
+    return " ".join(str(error).split())
+
+
 def _load(args):
     try:
         return load_scenario(args.scenario, args.scenario_text)
     except (ValueError, RuntimeError, OSError) as error:
         # yaml_load_typed reports unknown keys and type errors as RuntimeError.
-        message = " ".join(str(error).split())
-        raise SystemExit(f"tbz-drake: bad scenario: {message}") from None
+        raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
 
 
 def _run(args):
     from tbz_drake.run import run
+    from tbz_drake.systems import RendererUnavailable
 
     scenario = _load(args)
-    results = run(scenario=scenario)
+    try:
+        results = run(scenario=scenario)
+    except (RendererUnavailable, ImportError) as error:
+        # The machine cannot run this scenario (no renderer, no OpenCV for KLT).
+        raise SystemExit(f"tbz-drake: {_first_line(error)}") from None
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"

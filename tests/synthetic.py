@@ -97,3 +97,47 @@ def _general_position(uv):
         if area < 1e-3:
             return False
     return True
+
+
+PLATE_RGB = (242, 242, 242)
+
+
+def disc_image(A, X_WC, centres_W, normal_W, radius, colors, width=640, height=480,
+               supersample=8, background=PLATE_RGB):
+    """An anti-aliased RGBA image of flat discs (``colors`` on-channel flags) on a plain
+    background, by supersampling each pixel ``supersample^2`` times and intersecting the rays
+    with the discs' plane. Independent of the renderer and of the extractor."""
+    image = np.empty((height, width, 4), dtype=np.float64)
+    image[..., :3] = background
+    image[..., 3] = 255
+    X_CW = np.linalg.inv(X_WC)
+    A_inv = np.linalg.inv(A)
+    n_C = X_CW[:3, :3] @ np.asarray(normal_W, dtype=float)
+    offsets = (np.arange(supersample) + 0.5) / supersample
+    for centre_W, color in zip(centres_W, colors):
+        c_C = X_CW[:3, :3] @ centre_W + X_CW[:3, 3]
+        # Bounding box from the projected rim.
+        t = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+        u_axis = np.cross(normal_W, [1.0, 0.0, 0.0])
+        if np.linalg.norm(u_axis) < 1e-6:
+            u_axis = np.cross(normal_W, [0.0, 1.0, 0.0])
+        u_axis /= np.linalg.norm(u_axis)
+        v_axis = np.cross(normal_W, u_axis)
+        rim = centre_W + radius * (np.outer(np.cos(t), u_axis) + np.outer(np.sin(t), v_axis))
+        uv = project_points(rim, X_WC, A)[0]
+        j0, i0 = np.floor(uv.min(axis=0)).astype(int) - 2
+        j1, i1 = np.ceil(uv.max(axis=0)).astype(int) + 2
+        j0, i0, j1, i1 = max(j0, 0), max(i0, 0), min(j1, width), min(i1, height)
+        if j0 >= j1 or i0 >= i1:
+            continue
+        jj, ii = np.meshgrid(np.arange(j0, j1), np.arange(i0, i1))
+        su = (jj[..., None, None] + offsets[None, None, :, None]).reshape(*jj.shape, -1)
+        sv = (ii[..., None, None] + offsets[None, None, None, :]).reshape(*ii.shape, -1)
+        rays = np.stack([su, sv, np.ones_like(su)], axis=-1) @ A_inv.T
+        depth = (n_C @ c_C) / (rays @ n_C)
+        points = rays * depth[..., None]
+        inside = np.linalg.norm(points - c_C, axis=-1) <= radius
+        alpha = inside.mean(axis=-1)[..., None]
+        patch = image[i0:i1, j0:j1, :3]
+        image[i0:i1, j0:j1, :3] = alpha * 255.0 * np.asarray(color) + (1 - alpha) * patch
+    return np.round(image).astype(np.uint8)

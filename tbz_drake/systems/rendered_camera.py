@@ -60,7 +60,7 @@ def add_renderer(scene_graph, backend=""):
         probe = SceneGraph()
         probe.AddRenderer(RENDERER, probe_engine)
         query = probe.get_query_output_port().Eval(probe.CreateDefaultContext())
-        camera = _color_camera(CameraInfo(4, 4, 4.0, 4.0, 2.0, 2.0))
+        camera = color_camera(CameraInfo(4, 4, 4.0, 4.0, 2.0, 2.0))
         query.RenderColorImage(camera, probe.world_frame_id(), RigidTransform())
         engine = MakeRenderEngineVtk(RenderEngineVtkParams(backend=backend))
     except RuntimeError as error:
@@ -71,12 +71,12 @@ def add_renderer(scene_graph, backend=""):
         scene_graph.AddRenderer(RENDERER, engine)
 
 
-def _color_camera(info):
+def color_camera(info):
     core = RenderCameraCore(RENDERER, info, ClippingRange(*CLIPPING), RigidTransform())
     return ColorRenderCamera(core, False)
 
 
-def _camera_info(A, width, height, supersample):
+def camera_info(A, width, height, supersample):
     """The ``CameraInfo`` to render for a skewed ``A`` (see :mod:`tbz_drake.vision.skew`)."""
     g = render_geometry(A, width, height)
     return g, CameraInfo(*supersampled(g, supersample))
@@ -110,7 +110,7 @@ class SkewWarp(LeafSystem):
         self._A = check_intrinsics(A, "A")
         self._width, self._height = int(width), int(height)
         self._supersample = int(supersample)
-        self._geometry, info = _camera_info(self._A, self._width, self._height, supersample)
+        self._geometry, info = camera_info(self._A, self._width, self._height, supersample)
         self._input = self.DeclareAbstractInputPort(
             "image_u", AbstractValue.Make(ImageRgba8U(info.width(), info.height())))
         self.DeclareAbstractOutputPort(
@@ -173,9 +173,9 @@ class ZoomingRenderedCamera(LeafSystem):
     def render(self, query, t):
         """``(image (H, W, 4) uint8, A)``: the skewed camera's image at time ``t``."""
         A = np.asarray(self._schedule(t))
-        g, info = _camera_info(A, self._width, self._height, self._supersample)
+        g, info = camera_info(A, self._width, self._height, self._supersample)
         parent = self._parent if self._parent is not None else query.inspector().world_frame_id()
-        image_u = query.RenderColorImage(_color_camera(info), parent, self._X_PC).data
+        image_u = query.RenderColorImage(color_camera(info), parent, self._X_PC).data
         self.frames_rendered += 1
         return finish_image(image_u, A, self._width, g, self._supersample), A
 
@@ -212,7 +212,7 @@ def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate
     A = check_intrinsics(A, "A")
     width, height = int(width), int(height)
     period = 1.0 / positive_scalar(rate_hz, "rate_hz")
-    g, info = _camera_info(A, width, height, supersample)
+    g, info = camera_info(A, width, height, supersample)
     finish = g.pad > 0 or int(supersample) > 1
     core = RenderCameraCore(RENDERER, info, ClippingRange(*CLIPPING), RigidTransform())
     X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))

@@ -20,9 +20,12 @@ vanishing line from the plane-to-image homography of the centroids and moves eac
 that pole (two passes).
 
 A marker is reported invalid, never guessed, when it has too few core pixels, touches the image
-border, or is not an ellipse: the fraction of its coverage that differs from the filled ellipse
-with its own moments (``shape_residual``) exceeds ``max_shape_residual`` (a part-occluded disc,
-two blobs of one colour, or a cut one).
+border, or is not an ellipse (a part-occluded disc, or two blobs of one colour): some pixel lies
+on the wrong side of the filled ellipse with the blob's own moments by more than
+``max_shape_gap`` (0.8 px; whole rendered discs stay under 0.6 px, the skew warp's blended
+edges included), or the fraction of the coverage that differs from that ellipse exceeds
+``max_shape_residual``. A cut across 5% of a disc's width is caught (tests/test_markers.py);
+a smaller one moves the centre by under 0.5 px.
 """
 
 from typing import NamedTuple
@@ -51,6 +54,9 @@ class MarkerDetections(NamedTuple):
     """(N,) coverage area [px^2] (0 where missing)."""
     shape_residual: np.ndarray
     """(N,) fraction of coverage that differs from the marker's moment ellipse."""
+    shape_gap: np.ndarray
+    """(N,) largest distance [px] from the moment ellipse's boundary of a pixel on its wrong
+    side: under 0.6 px for a whole rendered disc, more where it is cut or occluded."""
     ellipse_centres: np.ndarray
     """(N, 2) centroids before the perspective correction (NaN where invalid)."""
 
@@ -122,19 +128,28 @@ def _moments(points, weights):
     return total, mean, cov
 
 
-def _shape_residual(points, weights, mean, cov):
-    """Fraction of the coverage that differs from the filled ellipse of ``mean, cov``."""
+def _shape_misfit(points, weights, mean, cov):
+    """How far ``weights`` are from the filled ellipse of ``mean, cov``.
+
+    Returns ``(residual, gap)``: the fraction of the coverage that differs from the ellipse,
+    and the largest distance [px] from the ellipse's boundary of a pixel on the wrong side of
+    it (covered outside, or uncovered inside). A clean disc's gap is under ~0.8 px (its edge
+    pixels); a straight cut, a hole or a second blob leaves pixels far from the boundary.
+    """
     try:
         S_inv = np.linalg.inv(4.0 * cov)
     except np.linalg.LinAlgError:
-        return np.inf
+        return np.inf, np.inf
     d = points - mean
     rho2 = np.einsum("ij,jk,ik->i", d, S_inv, d)
     rho = np.sqrt(np.maximum(rho2, 1e-12))
     # Distance to the ellipse boundary along the ray, in pixels: (rho - 1) * |d| / rho.
     signed = (rho - 1.0) * np.linalg.norm(d, axis=1) / rho
     ellipse = np.clip(0.5 - signed, 0.0, 1.0)
-    return float(np.abs(weights - ellipse).sum() / weights.sum())
+    residual = float(np.abs(weights - ellipse).sum() / weights.sum())
+    wrong = (weights > 0.5) != (signed < 0.0)
+    gap = float(np.abs(signed[wrong]).max()) if wrong.any() else 0.0
+    return residual, gap
 
 
 def _homography(src, dst):
@@ -155,16 +170,15 @@ def _homography(src, dst):
 
 
 def _poles(means, covs, line):
-    """Poles of ``line`` (homogeneous) w.r.t. the ellipses ``(x-mu)^T (4 cov)^-1 (x-mu) = 1``."""
-    out = np.empty_like(means)
-    for k, (mu, cov) in enumerate(zip(means, covs)):
-        S = 4.0 * cov
-        # C^-1 of the conic [[S^-1, -S^-1 mu], [-mu^T S^-1, mu^T S^-1 mu - 1]] is, up to scale,
-        # [[mu mu^T - S, mu], [mu^T, 1]].
-        C_inv = np.block([[np.outer(mu, mu) - S, mu[:, None]], [mu[None, :], np.ones((1, 1))]])
-        pole = C_inv @ line
-        out[k] = pole[:2] / pole[2]
-    return out
+    """Poles of ``line`` (homogeneous) w.r.t. the ellipses ``(x-mu)^T (4 cov)^-1 (x-mu) = 1``.
+
+    The conic's inverse is, up to scale, ``[[mu mu^T - S, mu], [mu^T, 1]]`` with ``S = 4 cov``,
+    so the pole is ``[mu (mu . l) - S l + mu l_w, mu . l + l_w]`` with ``l = line[:2]``.
+    """
+    l, l_w = line[:2], line[2]
+    along = means @ l + l_w
+    xy = means * along[:, None] - 4.0 * covs @ l
+    return xy / along[:, None]
 
 
 def plane_layout(markers_T):
@@ -187,7 +201,8 @@ def plane_layout(markers_T):
 
 
 def extract_markers(image, colors=TARGET_COLORS, *, layout=None, core_threshold=0.6,
-                    min_core_pixels=12, max_shape_residual=0.12, border=1, margin=2,
+                    min_core_pixels=12, max_shape_residual=0.12, max_shape_gap=0.8, border=1,
+                    margin=2,
                     search_step=2):
     """Marker centres in a colour image.
 
@@ -205,8 +220,9 @@ def extract_markers(image, colors=TARGET_COLORS, *, layout=None, core_threshold=
         Coverage above which a pixel is a core pixel of a marker.
     min_core_pixels : int
         Fewer core pixels than this: ``"missing"``.
-    max_shape_residual : float
-        Above this: ``"not_an_ellipse"`` (part-occluded or split).
+    max_shape_residual, max_shape_gap : float
+        Above either: ``"not_an_ellipse"`` (part-occluded or split); see ``shape_residual``
+        and ``shape_gap`` of :class:`MarkerDetections`.
     border : int
         Core pixels this close to the image edge: ``"at_border"``.
     margin : int
@@ -242,6 +258,7 @@ def extract_markers(image, colors=TARGET_COLORS, *, layout=None, core_threshold=
     reason = ["missing"] * n
     area = np.zeros(n)
     residual = np.full(n, np.nan)
+    gap = np.full(n, np.nan)
     covs = np.zeros((n, 2, 2))
     for k in range(n):
         core = flat[flat_labels == k + 1]
@@ -257,15 +274,14 @@ def extract_markers(image, colors=TARGET_COLORS, *, layout=None, core_threshold=
         grow = margin + step - 1
         r0, c0 = max(r0 - grow, 0), max(c0 - grow, 0)
         r1, c1 = min(r1 + grow + 1, height), min(c1 + grow + 1, width)
-        alpha = coverage(image[r0:r1, c0:c1, :3], colors[k]).ravel()
-        keep = alpha > 0.02
-        ii, jj = np.divmod(np.flatnonzero(keep), c1 - c0)
+        alpha = coverage(image[r0:r1, c0:c1, :3], colors[k]).ravel().astype(float)
+        ii, jj = np.divmod(np.arange(alpha.size), c1 - c0)
         points = np.c_[jj + c0 + 0.5, ii + r0 + 0.5]  # pixel centres (module docstring of skew)
-        weights = alpha[keep].astype(float)
-        total, mean, cov = _moments(points, weights)
+        total, mean, cov = _moments(points, alpha)
         area[k] = total
-        residual[k] = _shape_residual(points, weights, mean, cov)
-        if not residual[k] <= max_shape_residual:
+        # Over the whole window: coverage outside the ellipse and holes inside it both count.
+        residual[k], gap[k] = _shape_misfit(points, alpha, mean, cov)
+        if not (residual[k] <= max_shape_residual and gap[k] <= max_shape_gap):
             reason[k] = "not_an_ellipse"
             continue
         pixels[k], covs[k], valid[k], reason[k] = mean, cov, True, "ok"
@@ -276,4 +292,4 @@ def extract_markers(image, colors=TARGET_COLORS, *, layout=None, core_threshold=
             H = _homography(layout[ok], pixels[ok])
             line = np.linalg.inv(H).T @ np.array([0.0, 0.0, 1.0])
             pixels[ok] = _poles(centres[ok], covs[ok], line)
-    return MarkerDetections(pixels, valid, tuple(reason), area, residual, centres)
+    return MarkerDetections(pixels, valid, tuple(reason), area, residual, gap, centres)
