@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario
 
 
@@ -50,6 +51,10 @@ def _run(args):
     print("pixel error per marker: "
           + " / ".join(f"{e:.3f}" for e in final["pixel_error"]) + " px   (realizability "
           f"residual {results['truth']['realizability_residual_px']:.3f} px RMS)")
+    if "X_WC_teach" in results["truth"]:
+        distance, angle = pose_error(np.array(final["X_WC"]),
+                                     np.array(results["truth"]["X_WC_teach"]))
+        print(f"distance to the teach pose: {1e3 * distance:.2f} mm, {np.degrees(angle):.3f} deg")
     print(f"beta0 = {results['truth']['beta0']:.3f}   wall time {results['wall_time_s']:.2f} s"
           f"   real-time factor {rtf:.1f}")
     print(f"wrote {path}")

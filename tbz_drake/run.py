@@ -11,9 +11,26 @@ from tbz_drake.systems import STATUS
 from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.realizability import best_camera_pose
 
-#: A run has converged when |e_w| and |e_v| end below these.
+#: A run with ideal cameras has converged when |e_w| and |e_v| end below these (they reach
+#: ~1e-10 without noise).
 CONVERGED_E_W = 1e-4
 CONVERGED_E_V = 1e-4
+#: With rendered cameras the estimated errors are noise-limited (pixelisation, ~0.04 px): they
+#: settle at 1e-3 - 5e-3 rad and ~5e-4 while the pose stays within about a millimetre.
+CONVERGED_RENDERED_E_W = 1e-2
+CONVERGED_RENDERED_E_V = 2e-3
+
+
+def convergence_thresholds(scenario):
+    """``(e_w, e_v)`` bounds for ``final.converged``: the scenario's, or the defaults above."""
+    rendered = scenario.camera == "rendered"
+    e_w = scenario.converged_e_w
+    e_v = scenario.converged_e_v
+    if e_w is None:
+        e_w = CONVERGED_RENDERED_E_W if rendered else CONVERGED_E_W
+    if e_v is None:
+        e_v = CONVERGED_RENDERED_E_V if rendered else CONVERGED_E_V
+    return e_w, e_v
 
 
 def marker_positions(scenario):
@@ -92,8 +109,9 @@ def run(*, scenario, meshcat=None, monitor=None):
     pixel_error = np.linalg.norm(final_pixels - p_star[-1].reshape(-1, 2), axis=1)
     e_w, e_v = series["e_w"][-1], series["e_v"][-1]
     status_code = series["status"][-1][0]
-    converged = bool(status_code == 0.0 and np.linalg.norm(e_w) < CONVERGED_E_W
-                     and np.linalg.norm(e_v) < CONVERGED_E_V)
+    bound_w, bound_v = convergence_thresholds(scenario)
+    converged = bool(status_code == 0.0 and np.linalg.norm(e_w) < bound_w
+                     and np.linalg.norm(e_v) < bound_v)
     status = next(name for name, code in STATUS.items() if code == status_code)
     results = {
         "t": t, "e_w": series["e_w"], "e_v": series["e_v"], "e_p": e_p,

@@ -6,6 +6,7 @@ overrides any subset of fields. Angles in YAML are degrees; lengths metres; pixe
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
@@ -120,6 +121,11 @@ class Scenario:
     control_rate_hz: float = 30.0
     duration: float = 20.0
     time_step: float = 2e-3
+    converged_e_w: Optional[float] = None
+    """A run has converged when ``|e_w|`` ends below this [rad]; default 1e-4 with ideal
+    cameras, 1e-2 with rendered ones (noise-limited; :mod:`tbz_drake.run`)."""
+    converged_e_v: Optional[float] = None
+    """Likewise for ``|e_v|``; default 1e-4 ideal, 2e-3 rendered."""
 
     def check(self):
         """Raise ``ValueError`` naming the first invalid field."""
@@ -162,6 +168,13 @@ class Scenario:
                      "Z1_star_hat"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name}: must be a positive finite number, got {value}")
+        for name, value in self.gains.as_dict().items():
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"gains.{name}: must be a positive finite number, got {value}")
+        for name in ("converged_e_w", "converged_e_v"):
+            value = getattr(self, name)
+            if value is not None and (not np.isfinite(value) or value <= 0):
                 raise ValueError(f"{name}: must be a positive finite number, got {value}")
         if len(self.markers_T) < 4 or any(len(m) != 3 for m in self.markers_T):
             raise ValueError("markers_T: needs at least 4 points of 3 coordinates")

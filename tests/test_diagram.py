@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from tbz_drake.builder import build_diagram, make_control_plant
+from tbz_drake.builder import MODELS, build_diagram, make_control_plant
 from tbz_drake.cli import main
 from tbz_drake.geometry import pose_error
 from tbz_drake.run import run
@@ -32,6 +32,8 @@ def test_every_subsystem_is_named():
     ("{rotation_estimate: vanishing_points}", ValueError,
      "invalid in teach by zooming: the desired image came from another camera"),
     ("{q0: [0.0, 1.0]}", ValueError, "q0: needs 7 joint angles"),
+    ("{converged_e_v: 0.0}", ValueError, "converged_e_v: must be a positive finite number"),
+    ("{gains: {lambda_w: 0.0}}", ValueError, "gains.lambda_w: must be a positive finite"),
 ])
 def test_bad_scenarios_are_refused_with_the_field_named(text, error, match):
     with pytest.raises(error, match=match):
@@ -131,3 +133,20 @@ def test_meshcat_is_accepted():
     results = run(scenario=load_scenario(text="{mode: tbs, duration: 0.2}"), meshcat=meshcat)
     assert len(results["t"]) > 3
     assert meshcat.web_url().startswith("http://")
+
+
+@pytest.mark.parametrize("path", sorted((MODELS.parent / "diagrams").glob("*.yaml")),
+                         ids=lambda p: p.name)
+def test_every_scenario_file_in_diagrams_loads_and_builds(path):
+    scenario = load_scenario(path)
+    built = build_diagram(scenario)
+    expected = "teach_camera" if scenario.mode == "tbs" else "fixed_camera"
+    assert built.diagram.HasSubsystemNamed(expected)
+
+
+def test_convergence_bounds_default_by_camera_and_can_be_set():
+    from tbz_drake.run import convergence_thresholds
+
+    assert convergence_thresholds(Scenario()) == (1e-4, 1e-4)
+    assert convergence_thresholds(Scenario(camera="rendered")) == (1e-2, 2e-3)
+    assert convergence_thresholds(Scenario(converged_e_w=3e-3)) == (3e-3, 1e-4)

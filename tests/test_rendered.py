@@ -99,6 +99,7 @@ def test_teach_by_zooming_with_rendered_cameras_reaches_the_ideal_runs_equilibri
     ideal = run(scenario=load_scenario(text=text % "ideal"))
     rendered = run(scenario=load_scenario(text=text % "rendered"))
     assert rendered["final"]["status"] == "ok"
+    assert rendered["final"]["converged"]  # under the rendered bounds of tbz_drake.run
     distance, angle = pose_error(np.array(rendered["final"]["X_WC"]),
                                  np.array(ideal["final"]["X_WC"]))
     assert distance < 2e-3 and np.degrees(angle) < 0.2, (distance, np.degrees(angle))
