@@ -127,6 +127,52 @@ def add_scene(builder, scenario):
     return plant, scene_graph, arm
 
 
+def check_geometry(scenario, plant, arm):
+    """Raise ``ValueError`` naming the field when ``scenario`` cannot start: a joint angle
+    outside the arm's limits, or the target behind or outside the image of a camera that must
+    see it (the on-board camera at ``q0``; the teach pose in TBS; the fixed camera after its
+    zoom in TBZ)."""
+    s = scenario
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    for name in ("q0", "q_teach"):
+        q = np.asarray(getattr(s, name), dtype=float)
+        bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
+        if bad.size:
+            k = bad[0]
+            raise ValueError(f"{name}: joint {k + 1} is {q[k]:.3f} rad, outside its limits "
+                             f"[{lower[k]:.3f}, {upper[k]:.3f}]")
+    flange = plant.GetBodyByName(FLANGE, arm).index()
+    X_WT = s.X_WT.matrix()
+    p_WM = np.asarray(s.markers_T, dtype=float) @ X_WT[:3, :3].T + X_WT[:3, 3]
+
+    def onboard(q):
+        return body_poses_at(plant, q)[flange].GetAsMatrix4() @ s.X_EC.matrix()
+
+    views = [("q0", onboard(s.q0), s.A.matrix(), "the on-board camera")]
+    if s.mode == "tbs":
+        views.append(("q_teach", onboard(s.q_teach), s.A.matrix(),
+                      "the on-board camera at the teach pose"))
+    else:
+        views.append(("X_WF", s.X_WF.matrix(), s.A_star.matrix(),
+                      "the fixed camera after its zoom"))
+    for name, X_WC, A, what in views:
+        X_CW = np.linalg.inv(X_WC)
+        p_CM = p_WM @ X_CW[:3, :3].T + X_CW[:3, 3]
+        depth = p_CM[:, 2]
+        if depth.min() <= 1e-6:
+            k = int(depth.argmin())
+            raise ValueError(f"{name}: the target is behind {what} (marker {k + 1} at depth "
+                             f"{depth[k]:.3f} m)")
+        uv = (p_CM / depth[:, None]) @ A.T
+        outside = ((uv[:, 0] < 0) | (uv[:, 0] > s.image_width) | (uv[:, 1] < 0)
+                   | (uv[:, 1] > s.image_height))
+        if outside.any():
+            k = int(np.flatnonzero(outside)[0])
+            raise ValueError(f"{name}: marker {k + 1} is outside the {s.image_width}x"
+                             f"{s.image_height} image of {what} (u = {uv[k, 0]:.1f}, "
+                             f"v = {uv[k, 1]:.1f} px)")
+
+
 def marker_extractor(scenario):
     """The feature extractor of ``scenario``'s rendered cameras (the target's 4 markers,
     perspective-corrected with their layout)."""
@@ -188,6 +234,7 @@ def build_diagram(scenario, meshcat=None):
     ``onboard_camera``, ``desired_image``, ``homography_estimator``, ``rotation_controller``,
     ``translation_controller``, ``twist_to_joint_velocity``, ``joint_velocity_integrator``,
     ``arm_controller``, ``plant``, ``scene_graph``; ``teach_camera`` in teach by showing).
+    Raises ``ValueError`` (see :func:`check_geometry`) for a scenario that cannot start.
     With ``camera: rendered`` the cameras are the Diagrams of
     :mod:`tbz_drake.systems.rendered_camera`, with the same ``pixels``, ``valid`` and
     ``intrinsics`` outputs; raises :class:`~tbz_drake.systems.RendererUnavailable` if the
@@ -197,6 +244,7 @@ def build_diagram(scenario, meshcat=None):
     s = scenario
     builder = DiagramBuilder()
     plant, scene_graph, arm = add_scene(builder, s)
+    check_geometry(s, plant, arm)
     use_vp = s.rotation_estimate == "vanishing_points"
     rendered = s.camera == "rendered"
     if rendered:
@@ -220,9 +268,10 @@ def build_diagram(scenario, meshcat=None):
         onboard = add_rendered_onboard_camera(builder, s, plant, scene_graph, arm,
                                               "onboard_camera")
     else:
+        faults = [(f.marker - 1, f.start, f.end, f.kind) for f in s.feature_faults]
         onboard = builder.AddNamedSystem("onboard_camera", IdealPointCamera(
             schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=flange,
-            seed=s.seed, **onboard_args))
+            seed=s.seed, faults=faults, **onboard_args))
         builder.Connect(plant.get_body_poses_output_port(), onboard.get_input_port())
 
     zoom = ZoomSchedule(s.A_f.matrix(), s.A_star.matrix(), s.zoom_start, s.zoom_end)

@@ -2,13 +2,15 @@
 
     tbz-drake run [SCENARIO.yaml] [--scenario_text YAML] [--out DIR]
 
-Writes ``DIR/results.json``. Exit status 0 when the run converged, 1 when it did not, 2 for bad
+Writes ``DIR/results.json`` (the same for the same scenario and seed) and ``DIR/timing.json``
+(wall time, real-time factor). Exit status 0 when the run converged, 1 when it did not, 2 for bad
 input or a machine that cannot run the scenario (one line on stderr naming the problem).
 """
 
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -24,28 +26,37 @@ def _first_line(error):
 def _load(args):
     try:
         return load_scenario(args.scenario, args.scenario_text)
-    except (ValueError, RuntimeError, OSError) as error:
-        # yaml_load_typed reports unknown keys and type errors as RuntimeError.
+    except (ValueError, OSError) as error:
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
 
 
 def _run(args):
-    from tbz_drake.run import run
+    from tbz_drake.run import CalibrationWarning, run
     from tbz_drake.systems import RendererUnavailable
 
     scenario = _load(args)
     try:
-        results = run(scenario=scenario)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CalibrationWarning)
+            results = run(scenario=scenario)
+    except ValueError as error:  # the scenario cannot start (tbz_drake.builder.check_geometry)
+        raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
     except (RendererUnavailable, ImportError) as error:
         # The machine cannot run this scenario (no renderer, no OpenCV for KLT).
         raise SystemExit(f"tbz-drake: {_first_line(error)}") from None
+    for warning in caught:
+        print(f"tbz-drake: warning: {_first_line(warning.message)}", file=sys.stderr)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"
+    wall = results.pop("wall_time_s")
+    rtf = scenario.duration / wall
+    # results.json holds only what the scenario and seed determine; timing goes beside it.
     path.write_text(json.dumps(results))
+    (out / "timing.json").write_text(json.dumps({"wall_time_s": wall,
+                                                 "real_time_factor": rtf}))
     final = results["final"]
-    rtf = scenario.duration / results["wall_time_s"]
-    print(f"converged: {final['converged']}  status: {final['status']}")
+    print(f"converged: {final['converged']}  status: {final['status']}  ({final['reason']})")
     print(f"|e_w| = {np.linalg.norm(final['e_w']):.2e} rad   |e_v| = "
           f"{np.linalg.norm(final['e_v']):.2e}")
     print("pixel error per marker: "
@@ -55,7 +66,10 @@ def _run(args):
         distance, angle = pose_error(np.array(final["X_WC"]),
                                      np.array(results["truth"]["X_WC_teach"]))
         print(f"distance to the teach pose: {1e3 * distance:.2f} mm, {np.degrees(angle):.3f} deg")
-    print(f"beta0 = {results['truth']['beta0']:.3f}   wall time {results['wall_time_s']:.2f} s"
+    for name, spans in results["intervals"].items():
+        text = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in spans)
+        print(f"{name.replace('_', ' ')}: {text}")
+    print(f"beta0 = {results['truth']['beta0']:.3f}   wall time {wall:.2f} s"
           f"   real-time factor {rtf:.1f}")
     print(f"wrote {path}")
     return 0 if final["converged"] else 1

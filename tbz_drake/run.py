@@ -1,11 +1,13 @@
 """Simulate a Scenario's diagram and collect the ``results.json`` contract."""
 
 import time
+import warnings
 
 import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
-from tbz_drake.builder import FLANGE, body_poses_at, build_diagram
+from tbz_drake.builder import FLANGE, body_poses_at, build_diagram, make_control_plant
 from tbz_drake.control import beta0
 from tbz_drake.systems import STATUS
 from tbz_drake.vision.camera import project_points
@@ -79,15 +81,109 @@ def _jsonable(value):
     return value
 
 
+def true_image_errors(scenario, q_series):
+    """``(T, N)`` distances [px] between the noise-free projection of the markers with the arm
+    at each ``q`` and the noise-free desired image (TBS: the teach pose's; TBZ: the zoomed
+    fixed camera's). Unlike ``e_p`` these carry no measurement noise."""
+    s = scenario
+    plant = make_control_plant()
+    arm = plant.GetModelInstanceByName("iiwa_like")
+    p_WM = marker_positions(s)
+    if s.mode == "tbs":
+        X_star = camera_pose(plant, arm, s.q_teach, s.X_EC.matrix())
+        desired = project_points(p_WM, X_star, s.A.matrix())[0]
+    else:
+        desired = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
+    out = []
+    for q in np.asarray(q_series, dtype=float):
+        X_WC = camera_pose(plant, arm, q, s.X_EC.matrix())
+        out.append(np.linalg.norm(project_points(p_WM, X_WC, s.A.matrix())[0] - desired, axis=1))
+    return np.asarray(out)
+
+
+class CalibrationWarning(UserWarning):
+    """The scenario's calibration estimates void the paper's stability condition."""
+
+
+def status_intervals(t, codes):
+    """``{status name: [[start, end], ...]}`` of every stretch of a non-``ok`` status.
+
+    ``end`` is the first sample with another status (or the last sample's time)."""
+    out = {}
+    codes = np.asarray(codes, dtype=float).reshape(-1)
+    names = {code: name for name, code in STATUS.items()}
+    k = 0
+    while k < len(codes):
+        j = k
+        while j + 1 < len(codes) and codes[j + 1] == codes[k]:
+            j += 1
+        if codes[k] != STATUS["ok"]:
+            end = t[j + 1] if j + 1 < len(t) else t[j]
+            out.setdefault(names[codes[k]], []).append([float(t[k]), float(end)])
+        k = j + 1
+    return out
+
+
+#: A joint this close to a position limit [rad] counts as at the limit (the twist mapper stops
+#: joints within 0.02 rad of a limit from moving further).
+AT_LIMIT = 0.025
+#: Below this smallest singular value of the flange Jacobian the arm counts as at a singularity
+#: (about a third of its value at the default poses, 0.15).
+SINGULAR = 0.05
+
+
+def diagnose(scenario, plant, arm, q, converged, status, intervals=None):
+    """Why a run ended where it did: ``converged``; a goal out of reach (a joint at its limit,
+    or the arm at a singularity, whatever the final status); the final status if it is not
+    ``ok``; or simply not yet converged."""
+    if converged:
+        return "converged"
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    at_limit = np.flatnonzero((q <= lower + AT_LIMIT) | (q >= upper - AT_LIMIT))
+    causes = []
+    if at_limit.size:
+        joints = ", ".join(str(k + 1) for k in at_limit)
+        causes.append(f"joint {joints} at its limit")
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, arm, q)
+    frame = plant.GetBodyByName(FLANGE, arm).body_frame()
+    J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame,
+                                          np.zeros(3), plant.world_frame(), frame)
+    sigma = np.linalg.svd(J, compute_uv=False)[-1]
+    if sigma < SINGULAR:
+        causes.append(f"the arm at a singularity (smallest singular value {sigma:.3g})")
+    ending = ""
+    if status != "ok":
+        since = (intervals or {}).get(status, [[None]])[-1][0]
+        ending = f"status {status}" + ("" if since is None else f" since {since:.2f} s")
+    if causes:
+        return "goal unreachable: " + "; ".join(causes) + (f" ({ending})" if ending else "")
+    if ending:
+        return f"ended with {ending}"
+    return "not converged within the duration"
+
+
 def run(*, scenario, meshcat=None, monitor=None):
-    """Build and simulate ``scenario``; return the ``results.json`` dictionary.
+    """Build and simulate ``scenario``; return the ``results.json`` dictionary plus
+    ``wall_time_s`` (which the CLI writes to ``timing.json``, so that ``results.json`` is the
+    same for the same scenario and seed).
 
     Keys: ``t``, ``e_w``, ``e_v``, ``e_p`` (pixel error of point 1), ``w_E``, ``v_E``, ``q``,
-    ``qdot`` (time series), ``final`` (``X_WC``, ``pixel_error`` per marker, ``e_w``, ``e_v``,
-    ``converged``, ``status``), ``truth`` (see :func:`truth`) and ``wall_time_s``.
+    ``qdot`` (time series), ``intervals`` (:func:`status_intervals`), ``final`` (``X_WC``,
+    ``pixel_error`` per marker, ``e_w``, ``e_v``, ``converged``, ``status``, ``reason`` from
+    :func:`diagnose`), ``truth`` (see :func:`truth`).
     ``monitor(context)`` is called every simulator step, e.g. for a progress bar.
+
+    Warns with :class:`CalibrationWarning` before simulating when ``beta0 <= 0`` (eq. 45's
+    condition fails, so exponential convergence is not guaranteed).
     """
     built = build_diagram(scenario, meshcat=meshcat)
+    truths = truth(scenario, built.plant, built.arm)
+    if truths["beta0"] <= 0:
+        warnings.warn(
+            f"beta0 = {truths['beta0']:.3f} <= 0: with these estimates of A and R_EC the "
+            "rotation controller's stability condition (Property 1, eq. 45) fails; the run "
+            "may not converge", CalibrationWarning, stacklevel=2)
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
     plant_context = built.plant.GetMyContextFromRoot(context)
@@ -113,13 +209,17 @@ def run(*, scenario, meshcat=None, monitor=None):
     converged = bool(status_code == 0.0 and np.linalg.norm(e_w) < bound_w
                      and np.linalg.norm(e_v) < bound_v)
     status = next(name for name, code in STATUS.items() if code == status_code)
+    intervals = status_intervals(t, series["status"])
     results = {
         "t": t, "e_w": series["e_w"], "e_v": series["e_v"], "e_p": e_p,
         "w_E": series["w_E"], "v_E": series["v_E"], "q": series["state"][:, :nq],
         "qdot": series["state"][:, nq:],
+        "intervals": intervals,
         "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
-                  "converged": converged, "status": status},
-        "truth": truth(scenario, built.plant, built.arm),
+                  "converged": converged, "status": status,
+                  "reason": diagnose(scenario, built.plant, built.arm, q_final, converged,
+                                     status, intervals)},
+        "truth": truths,
         "wall_time_s": wall,
     }
     return _jsonable(results)

@@ -5,10 +5,14 @@ overrides any subset of fields. Angles in YAML are degrees; lengths metres; pixe
 """
 
 import dataclasses
+import difflib
+import typing
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Optional
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw
 
@@ -67,6 +71,21 @@ class Gains:
 
 
 @dataclass
+class FeatureFault:
+    """A deliberate feature fault of the on-board ideal camera over ``[start, end)`` [s].
+
+    ``kind: hidden`` reports marker ``marker`` (1-based) as not visible (an occlusion, or the
+    marker leaving the view); ``kind: collinear`` reports it at the midpoint of the next two
+    markers, so three image points are collinear and no homography is defined.
+    """
+
+    marker: int = 1
+    start: float = 0.0
+    end: float = 0.0
+    kind: str = "hidden"
+
+
+@dataclass
 class Scenario:
     """A teach-by-zooming (``tbz``) or teach-by-showing (``tbs``) run.
 
@@ -121,6 +140,9 @@ class Scenario:
     control_rate_hz: float = 30.0
     duration: float = 20.0
     time_step: float = 2e-3
+    feature_faults: list[FeatureFault] = field(default_factory=list)
+    """Faults injected into the on-board ideal camera (tests of lost features and degenerate
+    geometry; see :class:`FeatureFault`)."""
     converged_e_w: Optional[float] = None
     """A run has converged when ``|e_w|`` ends below this [rad]; default 1e-4 with ideal
     cameras, 1e-2 with rendered ones (noise-limited; :mod:`tbz_drake.run`)."""
@@ -159,6 +181,22 @@ class Scenario:
             if self.noise_px or self.quantize:
                 raise ValueError("noise_px: pixel noise and quantize apply to ideal cameras "
                                  "only; rendered features carry the renderer's own errors")
+        for name in ("image_width", "image_height"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 8:
+                raise ValueError(f"{name}: must be an integer of at least 8 pixels, got {value!r}")
+        for name in ("X_EC", "X_EC_hat", "X_WT", "X_WV", "X_WF"):
+            pose = getattr(self, name)
+            for part in ("xyz", "rpy_deg"):
+                values = getattr(pose, part)
+                if len(values) != 3 or not np.all(np.isfinite(np.asarray(values, dtype=float))):
+                    raise ValueError(f"{name}.{part}: needs 3 finite numbers, got {values}")
+        for name in ("zoom_start", "zoom_end", "noise_px"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name}: must be a finite number >= 0, got {value}")
+        if self.seed < 0:
+            raise ValueError(f"seed: must be >= 0, got {self.seed}")
         for name in ("A", "A_hat", "A_f", "A_star"):
             try:
                 getattr(self, name).matrix()
@@ -169,6 +207,17 @@ class Scenario:
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name}: must be a positive finite number, got {value}")
+        for name, low, high, unit in (("time_step", 1e-5, 0.01, " s"),
+                                      ("camera_rate_hz", 1.0, 1000.0, " Hz"),
+                                      ("control_rate_hz", 1.0, 1000.0, " Hz"),
+                                      ("duration", 0.0, 3600.0, " s")):
+            value = getattr(self, name)
+            if not low <= value <= high:
+                raise ValueError(f"{name}: must be between {low:g} and {high:g}{unit}, got "
+                                 f"{value:g}")
+        if self.time_step > 1.0 / self.camera_rate_hz:
+            raise ValueError(f"time_step: must not exceed the camera period "
+                             f"{1.0 / self.camera_rate_hz:g} s, got {self.time_step:g}")
         for name, value in self.gains.as_dict().items():
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"gains.{name}: must be a positive finite number, got {value}")
@@ -178,19 +227,144 @@ class Scenario:
                 raise ValueError(f"{name}: must be a positive finite number, got {value}")
         if len(self.markers_T) < 4 or any(len(m) != 3 for m in self.markers_T):
             raise ValueError("markers_T: needs at least 4 points of 3 coordinates")
+        _check_marker_plane(np.asarray(self.markers_T, dtype=float))
         for name in ("q0", "q_teach"):
-            if len(getattr(self, name)) != 7:
+            values = getattr(self, name)
+            if len(values) != 7:
                 raise ValueError(f"{name}: needs 7 joint angles")
+            if not np.all(np.isfinite(np.asarray(values, dtype=float))):
+                raise ValueError(f"{name}: contains a non-finite value")
+        for k, fault in enumerate(self.feature_faults):
+            where = f"feature_faults[{k}]"
+            if fault.kind not in ("hidden", "collinear"):
+                raise ValueError(f"{where}.kind: must be 'hidden' or 'collinear', got "
+                                 f"{fault.kind!r}")
+            if not 1 <= fault.marker <= len(self.markers_T):
+                raise ValueError(f"{where}.marker: must be from 1 to {len(self.markers_T)}, "
+                                 f"got {fault.marker}")
+            if not (np.isfinite(fault.start) and np.isfinite(fault.end)
+                    and 0 <= fault.start < fault.end):
+                raise ValueError(f"{where}: needs 0 <= start < end, got start {fault.start}, "
+                                 f"end {fault.end}")
+            if self.camera == "rendered":
+                raise ValueError(f"{where}: feature faults apply to ideal cameras only")
         if self.zoom_end < self.zoom_start:
             raise ValueError("zoom_end: must not be before zoom_start")
         return self
 
 
+def _check_marker_plane(p):
+    if not np.all(np.isfinite(p)):
+        raise ValueError("markers_T: contains a non-finite value")
+    d = p - p.mean(axis=0)
+    _, sigma, Vt = np.linalg.svd(d)
+    size = max(sigma[0], 1e-12)
+    if sigma[0] < 1e-6:
+        raise ValueError("markers_T: the markers coincide")
+    if sigma[1] < 1e-3 * size:
+        raise ValueError("markers_T: the markers are collinear; the homography needs 4 "
+                         "points in general position on a plane")
+    off = np.abs(d @ Vt[2])
+    if off.max() > 1e-6 + 1e-4 * size:
+        raise ValueError(f"markers_T: the markers are not coplanar (marker {off.argmax() + 1} "
+                         f"is {off.max():.3g} m off their plane); the homography needs a plane")
+    for triple in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
+        if len(p) == 4:
+            a, b, c = p[list(triple)]
+            area = 0.5 * np.linalg.norm(np.cross(b - a, c - a))
+            if area < 1e-3 * size ** 2:
+                raise ValueError(f"markers_T: markers {triple[0] + 1}, {triple[1] + 1} and "
+                                 f"{triple[2] + 1} are collinear; the homography needs 4 points "
+                                 "with no 3 on a line")
+
+
+def _type_name(value):
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            list: "a list", dict: "a mapping", type(None): "nothing"}.get(
+                type(value), type(value).__name__)
+
+
+def _check_value(value, annotation, name):
+    """Raise ``ValueError`` naming ``name`` unless the YAML ``value`` fits ``annotation``."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Union:  # Optional[X]
+        if value is None:
+            return
+        annotation = next(a for a in typing.get_args(annotation) if a is not type(None))
+        origin = typing.get_origin(annotation)
+    if dataclasses.is_dataclass(annotation):
+        if not isinstance(value, dict):
+            raise ValueError(f"{name}: expected a mapping of fields, got {_type_name(value)} "
+                             f"({value!r})")
+        _check_fields(value, annotation, f"{name}.")
+    elif origin is list:
+        if not isinstance(value, list):
+            raise ValueError(f"{name}: expected a list, got {_type_name(value)} ({value!r})")
+        (item,) = typing.get_args(annotation)
+        for k, element in enumerate(value):
+            _check_value(element, item, f"{name}[{k}]")
+    elif annotation is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{name}: expected a number, got {_type_name(value)} ({value!r})")
+        if not np.isfinite(value):
+            raise ValueError(f"{name}: must be finite, got {value}")
+    elif annotation is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{name}: expected an integer, got {_type_name(value)} "
+                             f"({value!r})")
+    elif annotation is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{name}: expected true or false, got {_type_name(value)} "
+                             f"({value!r})")
+    elif annotation is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{name}: expected a string, got {_type_name(value)} ({value!r})")
+
+
+def _check_fields(data, schema, prefix=""):
+    hints = typing.get_type_hints(schema)
+    for key, value in data.items():
+        if not isinstance(key, str) or key not in hints:
+            close = difflib.get_close_matches(str(key), list(hints), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            shown = key if isinstance(key, str) and key.isidentifier() else repr(key)
+            raise ValueError(f"{prefix}{shown}: unknown field{hint}")
+        _check_value(value, hints[key], f"{prefix}{key}")
+
+
+def _parse(text, source):
+    """The YAML mapping in ``text``, checked against the :class:`Scenario` schema."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(error, "problem", None) or " ".join(str(error).split())
+        raise ValueError(f"{source}: YAML syntax error{where}: {problem}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: the top level must be a mapping of field: value, got "
+                         f"{_type_name(data)}")
+    _check_fields(data, Scenario)
+    return data
+
+
 def load_scenario(path=None, text=None):
-    """A :class:`Scenario` from a YAML file and/or an inline YAML string (the string wins)."""
+    """A :class:`Scenario` from a YAML file and/or an inline YAML string (the string wins).
+
+    Every problem -- a YAML syntax error, an unknown key, a wrong type, a value out of range --
+    raises ``ValueError`` with one line naming the field (``FileNotFoundError`` for a missing
+    file).
+    """
     scenario = Scenario()
-    if path is not None:
-        scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=scenario)
+    sources = [] if path is None else [(str(path), Path(path).read_text())]
     if text is not None:
-        scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+        sources.append(("scenario_text", text))
+    for source, content in sources:
+        if _parse(content, source):
+            try:
+                scenario = yaml_load_typed(schema=Scenario, data=content, defaults=scenario)
+            except (RuntimeError, ValueError, TypeError, AssertionError) as error:
+                raise ValueError(f"{source}: {' '.join(str(error).split())}") from None
     return scenario.check()

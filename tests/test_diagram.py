@@ -25,7 +25,7 @@ def test_every_subsystem_is_named():
 
 @pytest.mark.parametrize("text, error, match", [
     ("{mode: tbx}", ValueError, "mode: must be 'tbz' or 'tbs'"),
-    ("{mdoe: tbs}", RuntimeError, r"The fields \['mdoe'\] were unknown"),
+    ("{mdoe: tbs}", ValueError, "mdoe: unknown field; did you mean 'mode'"),
     ("{duration: -1.0}", ValueError, "duration: must be a positive finite number"),
     ("{A: {l1: -5.0}}", ValueError, "A: focal terms must be positive"),
     ("{A_hat: {phi: 3.5}}", ValueError, r"A_hat: phi must lie in \(0, pi\)"),

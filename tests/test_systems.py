@@ -127,7 +127,7 @@ def test_homography_estimator_matches_the_controller_and_reports_status():
                                np.linalg.solve(A_hat, [*p_star[0], 1.0]))
     dut.GetInputPort("valid").FixValue(context, [1.0, 1.0, 0.0, 1.0])
     discrete_update(dut, context)
-    assert dut.GetOutputPort("status").Eval(context)[0] == STATUS["features_invalid"]
+    assert dut.GetOutputPort("status").Eval(context)[0] == STATUS["features_lost"]
     np.testing.assert_allclose(dut.GetOutputPort("R_hat_d").Eval(context), diag.R_hat_d.ravel())
     dut.GetInputPort("valid").FixValue(context, np.ones(4))
     collinear = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 5.0]])
@@ -148,7 +148,7 @@ def test_rotation_and_translation_controllers_are_eqs_42_and_60():
     np.testing.assert_allclose(rot.GetOutputPort("e_w").Eval(ctx), rotation_error(R_hat))
     np.testing.assert_allclose(rot.GetOutputPort("w_E").Eval(ctx),
                                rotation_law(rotation_error(R_hat), R_EC_hat, 2.0))
-    rot.GetInputPort("status").FixValue(ctx, [STATUS["features_invalid"]])
+    rot.GetInputPort("status").FixValue(ctx, [STATUS["features_lost"]])
     discrete_update(rot, ctx)
     np.testing.assert_array_equal(rot.GetOutputPort("w_E").Eval(ctx), np.zeros(3))
 

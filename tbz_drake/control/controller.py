@@ -188,6 +188,8 @@ class TbzController:
             finite_array(p, "p", shape=(None, 2))
             finite_array(p_star, "p_star", shape=(None, 2))
             raise ValueError(f"p and p_star must have the same shape, got {p.shape} and {p_star.shape}")
+        if len(p) < 4:
+            raise ValueError(f"p and p_star need at least 4 points, got {len(p)}")
         if self.mode == "vanishing_points" and (q is None or q_star is None):
             raise ValueError("vanishing_points mode needs q and q_star")
         return p, p_star

@@ -7,7 +7,7 @@ from tbz_drake._checks import positive_scalar
 from tbz_drake.control.controller import TbzController
 
 #: Codes of the ``status`` port.
-STATUS = {"ok": 0.0, "waiting_for_desired_image": 1.0, "features_invalid": 2.0,
+STATUS = {"ok": 0.0, "waiting_for_desired_image": 1.0, "features_lost": 2.0,
           "degenerate": 3.0}
 
 
@@ -76,7 +76,7 @@ class HomographyEstimator(LeafSystem):
         if recorded < 0.5:
             return STATUS["waiting_for_desired_image"], None
         if not np.all(valid > 0.5):
-            return STATUS["features_invalid"], None
+            return STATUS["features_lost"], None
         if q is not None:
             q, q_star = q.reshape(-1, 3), q_star.reshape(-1, 3)
         est = self._ctrl.estimate(pixels.reshape(-1, 2), p_star.reshape(-1, 2), q, q_star)

@@ -63,6 +63,10 @@ class IdealPointCamera(LeafSystem):
     seeded by ``(seed, frame index)``, so runs repeat exactly. ``quantize`` rounds to the pixel
     grid.
 
+    ``faults`` are injected feature faults, ``(marker index from 0, start, end, kind)`` over
+    ``start <= t < end``: ``"hidden"`` reports the marker invalid (an occlusion, or the marker
+    leaving the view); ``"collinear"`` reports it at the midpoint of the next two markers.
+
     With ``directions_B`` (M, 3), the directions of a vanishing-point rig on body ``rig_body``,
     the camera also outputs their vanishing points ``vanishing_points`` (3M: unit homogeneous
     rows, :func:`~tbz_drake.vision.camera.project_directions`), without noise.
@@ -70,8 +74,13 @@ class IdealPointCamera(LeafSystem):
 
     def __init__(self, *, marker_body, p_BM, schedule, X_PC, parent_body=None, width=640,
                  height=480, rate_hz=30.0, noise_px=0.0, quantize=False, seed=0,
-                 rig_body=None, directions_B=None):
+                 rig_body=None, directions_B=None, faults=()):
         super().__init__()
+        self._faults = [(int(k), float(start), float(end), str(kind))
+                        for k, start, end, kind in faults]
+        for k, _, _, kind in self._faults:
+            if kind not in ("hidden", "collinear"):
+                raise ValueError(f"fault kind must be 'hidden' or 'collinear', got {kind!r}")
         self._p_BM = np.asarray(p_BM, dtype=float)
         self._n = len(self._p_BM)
         self._marker_index = int(marker_body)
@@ -126,7 +135,15 @@ class IdealPointCamera(LeafSystem):
             pixels = np.round(pixels)
         inside = ((pixels[:, 0] >= 0) & (pixels[:, 0] <= self._width)
                   & (pixels[:, 1] >= 0) & (pixels[:, 1] <= self._height))
-        return pixels, (in_front & inside).astype(float), A
+        valid = (in_front & inside).astype(float)
+        for k, start, end, kind in self._faults:
+            if start <= t < end:
+                if kind == "hidden":
+                    valid[k] = 0.0
+                else:
+                    n = self._n
+                    pixels[k] = 0.5 * (pixels[(k + 1) % n] + pixels[(k + 2) % n])
+        return pixels, valid, A
 
     def vanishing_points(self, body_poses, t):
         """``(M, 3)`` vanishing points of the rig's directions for the given body poses."""

@@ -23,7 +23,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
     The twist is saturated (``max_angular`` [rad/s], ``max_linear`` [m/s]), mapped through the
     Jacobian ``CalcJacobianSpatialVelocity(kV, E, 0, W, E)`` (rows ``[w; v]``) with damped least
     squares, then joints near a position limit stop moving towards it and the vector is scaled
-    to the speed limits. ``state`` is the arm's ``[q, v]``; ``plant`` holds only the arm.
+    to the speed limits. A non-finite twist gives zero joint velocity. ``state`` is the arm's
+    ``[q, v]``; ``plant`` holds only the arm.
     """
 
     def __init__(self, *, plant, frame_E, damping=0.02, max_angular=0.6, max_linear=0.3,
@@ -48,7 +49,10 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
                                    self._state_in.ticket()})
 
     def joint_velocity(self, q, w_E, v_E):
-        """``qdot`` for configuration ``q`` and twist ``(w_E, v_E)`` in E."""
+        """``qdot`` for configuration ``q`` and twist ``(w_E, v_E)`` in E; zero if the twist is
+        not finite, so nothing NaN ever reaches the arm."""
+        if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
+            return np.zeros(self._nq)
         w_E, v_E = saturate_twist(w_E, v_E, self._max_w, self._max_v)
         self._plant.SetPositions(self._plant_context, q)
         world = self._plant.world_frame()

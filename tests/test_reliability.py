@@ -1,0 +1,369 @@
+"""Faults and bad input get deliberate, tested behaviour: clear errors, lost features, degenerate
+geometry, arm limits, wrong calibration, noise, determinism, and fuzzed input."""
+
+import json
+import os
+import re
+import warnings
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tbz_drake.builder import build_diagram, make_control_plant
+from tbz_drake.cli import main
+from tbz_drake.control import TbzController
+from tbz_drake.geometry import pose_error
+from tbz_drake.run import SINGULAR, CalibrationWarning, run, true_image_errors
+from tbz_drake.scenario import Scenario, load_scenario
+from tbz_drake.vision.camera import intrinsic_matrix
+from tbz_drake.vision.homography import estimate_homography
+
+# ---------------------------------------------------------------------------------------------
+# 1. Bad scenario input: ValueError from the Python API, exit 2 and one line from the CLI.
+
+BAD_SCENARIOS = [
+    ("{mode: tbs", "YAML syntax error at line 1, column 11"),
+    ("{mdoe: tbs}", "mdoe: unknown field; did you mean 'mode'?"),
+    ("{gains: {lamda_w: 2.0}}", "gains.lamda_w: unknown field; did you mean 'lambda_w'?"),
+    ("{duration: twenty}", r"duration: expected a number, got a string \('twenty'\)"),
+    ("{seed: 1.5}", r"seed: expected an integer, got a number \(1.5\)"),
+    ("{gains: 3}", "gains: expected a mapping of fields"),
+    ("{A: {l1: -868.0}}", "A: focal terms must be positive"),
+    ("{A_star: {phi: 3.2}}", r"A_star: phi must lie in \(0, pi\)"),
+    ("{A_hat: {phi: 0.0}}", r"A_hat: phi must lie in \(0, pi\)"),
+    ("{markers_T: [[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]]}",
+     "markers_T: needs at least 4 points"),
+    ("{markers_T: [[0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [0, 0.1, 0]]}",
+     "markers_T: markers 1, 2 and 3 are collinear"),
+    ("{markers_T: [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0.05], [0, 0.1, 0]]}",
+     "markers_T: the markers are not coplanar"),
+    ("{duration: 0.0}", "duration: must be a positive finite number"),
+    ("{duration: -3}", "duration: must be a positive finite number"),
+    ("{duration: .nan}", "duration: must be finite, got nan"),
+    ("{X_WT: {xyz: [0.6, .inf, 0]}}", r"X_WT.xyz\[1\]: must be finite, got inf"),
+    ("{q0: [0.2, 0.3, -0.4, -0.9, 0.1, 1.9, .nan]}", r"q0\[6\]: must be finite"),
+    ("[1, 2]", "the top level must be a mapping"),
+]
+# Refused only when the diagram is built: the scene cannot start.
+UNSTARTABLE = [
+    ("{X_WF: {xyz: [0.6, 0.0, -1.2]}}",
+     "X_WF: the target is behind the fixed camera after its zoom"),
+    ("{mode: tbs, q_teach: [0, 0, 0, 0, 0, 0, 0]}",
+     "q_teach: the target is behind the on-board camera at the teach pose"),
+    ("{q0: [0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 3.5]}",
+     r"q0: joint 7 is 3.500 rad, outside its limits"),
+    ("{X_WT: {xyz: [0.9, 0.3, 0.0]}}", "q0: marker 1 is outside the 640x480 image"),
+]
+
+
+@pytest.mark.parametrize("text, match", BAD_SCENARIOS)
+def test_bad_scenarios_raise_value_error_naming_the_field(text, match):
+    with pytest.raises(ValueError, match=match) as raised:
+        load_scenario(text=text)
+    assert "\n" not in str(raised.value)
+
+
+@pytest.mark.parametrize("text, match", UNSTARTABLE)
+def test_scenarios_that_cannot_start_are_refused_when_built(text, match):
+    scenario = load_scenario(text=text)
+    with pytest.raises(ValueError, match=match):
+        build_diagram(scenario)
+
+
+@pytest.mark.parametrize("text, match", BAD_SCENARIOS[::3] + UNSTARTABLE[:2])
+def test_the_cli_exits_2_with_the_same_one_line_message(text, match, tmp_path, capsys):
+    assert main(["run", "--scenario_text", text, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tbz-drake: bad scenario: "), err
+    assert "Traceback" not in err
+    assert re.search(match, lines[0])
+    assert not (tmp_path / "results.json").exists()
+
+
+def test_a_bad_scenario_file_is_named_in_its_error(tmp_path, capsys):
+    path = tmp_path / "broken.yaml"
+    path.write_text("mode: tbz\nduration: [1\n")
+    with pytest.raises(ValueError, match=r"broken.yaml: YAML syntax error at line 3"):
+        load_scenario(path)
+    assert main(["run", str(path), "--out", str(tmp_path)]) == 2
+    assert "broken.yaml: YAML syntax error" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. Lost features.
+
+def assert_all_finite(results):
+    for key in ("e_w", "e_v", "w_E", "v_E", "q", "qdot", "e_p"):
+        assert np.all(np.isfinite(np.asarray(results[key]))), key
+
+
+def test_a_hidden_marker_stops_the_arm_and_the_loop_resumes_when_it_is_back():
+    s = load_scenario(text="{mode: tbs, duration: 20, feature_faults: "
+                           "[{marker: 2, start: 1.5, end: 3.0}]}")
+    results = run(scenario=s)
+    assert_all_finite(results)
+    (lost,) = results["intervals"]["features_lost"]
+    assert abs(lost[0] - 1.5) < 0.1 and abs(lost[1] - 3.0) < 0.1
+    t = np.asarray(results["t"])
+    during = (t > lost[0] + 0.05) & (t < lost[1] - 0.05)
+    # Zero twist while the marker is hidden, and the arm comes to rest.
+    assert np.all(np.asarray(results["w_E"])[during] == 0.0)
+    assert np.all(np.asarray(results["v_E"])[during] == 0.0)
+    qdot = np.abs(np.asarray(results["qdot"]))
+    assert qdot[(t > lost[1] - 0.5) & (t < lost[1] - 0.05)].max() < 2e-3
+    assert results["final"]["converged"] and results["final"]["status"] == "ok"
+    distance, angle = pose_error(np.asarray(results["final"]["X_WC"]),
+                                 np.asarray(results["truth"]["X_WC_teach"]))
+    assert distance < 1e-3 and angle < np.radians(0.1)
+
+
+def test_a_marker_that_leaves_the_view_is_reported_and_nothing_diverges():
+    # A desired image rotated by 170 deg: the markers leave the view on the way.
+    results = run(scenario=load_scenario(text="{X_WF: {rpy_deg: [180, 0, 260]}, duration: 6}"))
+    assert_all_finite(results)
+    assert results["final"]["status"] == "features_lost"
+    assert not results["final"]["converged"]
+    assert "features_lost" in results["final"]["reason"]
+    start = results["intervals"]["features_lost"][-1][0]
+    t = np.asarray(results["t"])
+    assert np.abs(np.asarray(results["qdot"]))[t > start + 1.0].max() < 1e-3
+
+
+# ---------------------------------------------------------------------------------------------
+# 3. Degenerate geometry during a run.
+
+def test_collinear_features_mid_run_are_flagged_and_the_run_continues():
+    s = load_scenario(text="{mode: tbs, duration: 16, feature_faults: "
+                           "[{marker: 3, start: 2.0, end: 2.5, kind: collinear}]}")
+    results = run(scenario=s)
+    assert_all_finite(results)
+    (span,) = results["intervals"]["degenerate"]
+    assert abs(span[0] - 2.0) < 0.1 and abs(span[1] - 2.5) < 0.1
+    t = np.asarray(results["t"])
+    during = (t > span[0] + 0.05) & (t < span[1] - 0.05)
+    assert np.all(np.asarray(results["w_E"])[during] == 0.0)
+    assert results["final"]["converged"]
+
+
+@pytest.mark.parametrize("offset", [1e-9, 1e-6])
+def test_nearly_collinear_points_are_flagged_not_inverted(offset):
+    ctrl = TbzController(A_hat=intrinsic_matrix(868, 878, 345, 245, 1.53), R_EC_hat=np.eye(3),
+                         Z1_star_hat=0.6, gains={"lambda_w": 1, "k_n0": 1, "k_n1": .5,
+                                                 "k_n2": .5})
+    good = np.array([[200.0, 150.0], [450.0, 160.0], [440.0, 380.0], [210.0, 370.0]])
+    nearly = np.array([[200.0, 200.0], [300.0, 200.0 + offset], [400.0, 200.0],
+                       [250.0, 350.0]])
+    w_E, v_E, diag = ctrl.step(nearly, good)
+    assert diag.status == "degenerate"
+    assert np.all(w_E == 0.0) and np.all(v_E == 0.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# 4. Arm limits and singularities.
+
+EQUILIBRIUM_Q = [0.1243, 0.47, -0.3118, -0.9486, 0.1415, 1.741, 1.4393]
+
+
+def test_an_unreachable_goal_is_reported_and_the_arm_stays_inside_its_limits():
+    # The zoomed view from 1.8 m asks for a camera ~1 m above the target, looking straight
+    # down: joint 6 reaches its limit and the arm straightens towards a singularity.
+    s = load_scenario(text=f"{{X_WF: {{xyz: [0.6, 0.0, 1.8]}}, q0: {EQUILIBRIUM_Q}, "
+                           "duration: 8}")
+    results = run(scenario=s)
+    assert_all_finite(results)
+    reason = results["final"]["reason"]
+    assert reason.startswith("goal unreachable") and "joint 6 at its limit" in reason
+    plant = make_control_plant()
+    q, qdot = np.asarray(results["q"]), np.asarray(results["qdot"])
+    assert np.all(q >= plant.GetPositionLowerLimits() - 1e-3)
+    assert np.all(q <= plant.GetPositionUpperLimits() + 1e-3)
+    assert np.all(np.abs(qdot) <= plant.GetVelocityUpperLimits() * 1.05)
+    t = np.asarray(results["t"])
+    assert np.abs(qdot[t > t[-1] - 3.0]).max() < 1e-3  # at rest: no oscillation
+
+
+def test_a_start_next_to_the_wrist_singularity_is_damped_and_converges():
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    q0 = [0.0, 0.575, 0.0, -2.0, 0.0, 0.02, 0.0]
+    plant = make_control_plant()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q0)
+    frame = plant.GetFrameByName("iiwa_link_ee")
+    J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame,
+                                          np.zeros(3), plant.world_frame(), frame)
+    # Joint 6 near zero lines up the axes of joints 5 and 7: the wrist's own angular Jacobian
+    # (rows w, joints 5-7) is nearly rank 2. The 7-DOF arm as a whole keeps rank 6.
+    wrist = np.linalg.svd(J[:3, 4:], compute_uv=False)
+    assert wrist[-1] < 0.03 and np.linalg.svd(J, compute_uv=False)[-1] > SINGULAR
+    s = load_scenario(text=f"{{mode: tbs, q0: {q0}, q_teach: [0.0, 0.6, 0.0, -1.95, 0.0, 0.15, "
+                           "0.05], duration: 15}")
+    results = run(scenario=s)
+    assert_all_finite(results)
+    qdot = np.abs(np.asarray(results["qdot"]))
+    assert np.all(qdot <= plant.GetVelocityUpperLimits() * 1.05)
+    assert results["final"]["converged"], results["final"]["reason"]
+
+
+# ---------------------------------------------------------------------------------------------
+# 5. Wrong calibration.
+
+BAD_CALIBRATION = "{X_EC_hat: {rpy_deg: [0, 0, 100]}, duration: 4}"
+
+
+def test_beta0_at_or_below_zero_warns_before_the_run_and_the_outcome_is_reported():
+    with pytest.warns(CalibrationWarning, match=r"beta0 = -0.218 <= 0"):
+        results = run(scenario=load_scenario(text=BAD_CALIBRATION))
+    assert results["truth"]["beta0"] < 0
+    final = results["final"]
+    ends = np.linalg.norm(final["e_w"]) < 1e-4 and np.linalg.norm(final["e_v"]) < 1e-4
+    assert final["converged"] == (ends and final["status"] == "ok")
+    assert final["reason"] != "converged" or final["converged"]
+    assert_all_finite(results)
+
+
+def test_the_cli_prints_the_calibration_warning_in_one_line(tmp_path, capsys):
+    main(["run", "--scenario_text", BAD_CALIBRATION, "--out", str(tmp_path)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(err) == 1 and err[0].startswith("tbz-drake: warning: beta0 = -0.218 <= 0")
+
+
+def test_good_calibration_does_not_warn():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationWarning)
+        run(scenario=load_scenario(text="{duration: 1.5}"))
+
+
+# ---------------------------------------------------------------------------------------------
+# 6. Noise.
+
+@pytest.mark.parametrize("sigma", [0.1, 0.5, 1.0])
+def test_with_pixel_noise_the_image_error_settles_within_a_multiple_of_sigma(sigma):
+    s = load_scenario(text=f"{{mode: tbs, noise_px: {sigma}, duration: 15, seed: 4}}")
+    results = run(scenario=s)
+    assert_all_finite(results)
+    assert results["final"]["status"] == "ok"
+    t = np.asarray(results["t"])
+    errors = true_image_errors(s, np.asarray(results["q"])[t >= 10.0])
+    rms = np.sqrt((errors ** 2).mean())
+    # Measured about 8 sigma at lambda_w = 1 (benchmarks/noise.py; README).
+    assert rms < 10.0 * sigma, rms
+    start = true_image_errors(s, [s.q0])
+    assert rms < 0.2 * np.sqrt((start ** 2).mean())  # it did converge, to a noise band
+
+
+# ---------------------------------------------------------------------------------------------
+# 7. Determinism.
+
+def test_the_same_scenario_and_seed_give_identical_results_json(tmp_path):
+    text = "{mode: tbs, noise_px: 0.5, seed: 7, duration: 3}"
+    paths = []
+    for name in ("a", "b", "c"):
+        seed_text = text if name != "c" else text.replace("seed: 7", "seed: 8")
+        assert main(["run", "--scenario_text", seed_text, "--out", str(tmp_path / name)]) == 1
+        paths.append(tmp_path / name / "results.json")
+    a, b, c = (p.read_bytes() for p in paths)
+    assert a == b
+    assert a != c
+    assert "wall_time_s" not in json.loads(a)
+    assert json.loads((tmp_path / "a" / "timing.json").read_text())["wall_time_s"] > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# 8. Fuzzing (FUZZ=1500 in the environment runs many more examples).
+
+FIELDS = list(Scenario.__dataclass_fields__)
+scalars = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10),
+                    st.booleans(), st.text(max_size=6), st.none())
+values = st.recursive(scalars, lambda inner: st.one_of(
+    st.lists(inner, max_size=8), st.dictionaries(st.sampled_from(
+        ["l1", "l2", "u0", "v0", "phi", "xyz", "rpy_deg", "lambda_w", "k_n0", "marker",
+         "start", "end", "kind", "bogus"]), inner, max_size=4)), max_leaves=12)
+documents = st.dictionaries(st.one_of(st.sampled_from(FIELDS), st.text(max_size=8)), values,
+                            max_size=4)
+
+
+@settings(max_examples=int(os.environ.get("FUZZ", 60)), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(documents)
+def test_fuzzed_scenario_files_either_run_or_get_a_value_error(document):
+    text = yaml.safe_dump(document)
+    try:
+        scenario = load_scenario(text=text)
+    except ValueError as error:
+        assert "\n" not in str(error).strip()
+        return
+    scenario.duration = min(scenario.duration, 0.1)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", CalibrationWarning)  # tested on its own above
+            results = run(scenario=scenario)
+    except ValueError as error:
+        assert "\n" not in str(error).strip()
+        return
+    assert_all_finite(results)
+
+
+near = st.floats(-0.3, 0.3)
+plausible = st.fixed_dictionaries({}, optional={
+    "mode": st.sampled_from(["tbz", "tbs"]),
+    "duration": st.floats(-0.5, 0.2),
+    "noise_px": st.floats(-0.5, 3.0),
+    "quantize": st.booleans(),
+    "seed": st.integers(-3, 2**40),
+    "zoom_end": st.floats(-0.1, 0.2),
+    "Z1_star_hat": st.floats(-0.5, 2.0),
+    "camera_rate_hz": st.floats(0.0, 200.0),
+    "time_step": st.floats(0.0, 0.05),
+    "A_hat": st.fixed_dictionaries({"l1": st.floats(-100.0, 3000.0),
+                                    "phi": st.floats(-0.5, 3.5)}),
+    "X_EC_hat": st.fixed_dictionaries({"rpy_deg": st.lists(st.floats(-180, 180), min_size=3,
+                                                           max_size=3)}),
+    "X_WT": st.fixed_dictionaries({"xyz": st.tuples(st.floats(0.3, 0.9), near,
+                                                    st.floats(-0.2, 0.4)).map(list)}),
+    "q0": st.lists(near, min_size=7, max_size=7).map(
+        lambda d: [a + b for a, b in zip([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654],
+                                         d)]),
+    "gains": st.fixed_dictionaries({"lambda_w": st.floats(-1.0, 5.0),
+                                    "k_n0": st.floats(-1.0, 5.0)}),
+    "feature_faults": st.lists(st.fixed_dictionaries({
+        "marker": st.integers(-1, 5), "start": st.floats(-0.1, 0.2),
+        "end": st.floats(-0.1, 0.3), "kind": st.sampled_from(["hidden", "collinear", "x"])}),
+        max_size=2),
+})
+
+
+@settings(max_examples=int(os.environ.get("FUZZ", 40)), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(plausible)
+def test_fuzzed_plausible_scenarios_run_or_get_a_value_error(document):
+    test_fuzzed_scenario_files_either_run_or_get_a_value_error.hypothesis.inner_test(document)
+
+
+@settings(max_examples=int(os.environ.get("FUZZ", 150)), deadline=None)
+@given(st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=0,
+                max_size=8),
+       st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=0,
+                max_size=8))
+def test_fuzzed_point_sets_give_a_finite_twist_or_a_value_error(points, desired):
+    ctrl = TbzController(A_hat=intrinsic_matrix(868, 878, 345, 245, 1.53), R_EC_hat=np.eye(3),
+                         Z1_star_hat=0.6, gains={"lambda_w": 1, "k_n0": 1, "k_n1": .5,
+                                                 "k_n2": .5})
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    p_star = np.asarray(desired, dtype=float).reshape(-1, 2)
+    try:
+        w_E, v_E, diag = ctrl.step(p, p_star)
+    except ValueError as error:
+        assert "\n" not in str(error).strip()
+        return
+    assert np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))
+    assert diag.status in ("ok", "degenerate")
+    try:
+        H = estimate_homography(p, p_star)
+    except ValueError:
+        return
+    assert np.all(np.isfinite(H))
