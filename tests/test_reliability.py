@@ -73,14 +73,14 @@ def test_scenarios_that_cannot_start_are_refused_when_built(text, match):
         build_diagram(scenario)
 
 
-@pytest.mark.parametrize("text, match", BAD_SCENARIOS[::3] + UNSTARTABLE[:2])
+@pytest.mark.parametrize("text, match", BAD_SCENARIOS + UNSTARTABLE)
 def test_the_cli_exits_2_with_the_same_one_line_message(text, match, tmp_path, capsys):
+    with pytest.raises(ValueError) as raised:
+        build_diagram(load_scenario(text=text))
     assert main(["run", "--scenario_text", text, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("tbz-drake: bad scenario: "), err
-    assert "Traceback" not in err
-    assert re.search(match, lines[0])
+    assert err == f"tbz-drake: bad scenario: {raised.value}\n"
+    assert re.search(match, err)
     assert not (tmp_path / "results.json").exists()
 
 
