@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,19 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/tbz-drake run diagrams/teach_by_zooming.yaml --out out/demo
+	$(BIN)/tbz-drake run --out out/demo
+
+# The README's pictures: the default run's figures, a rendered run's camera views, a replay
+# frame (needs chromium) and the diagram pictures beside diagrams/*.yaml.
+docs: $(STAMP)
+	-$(BIN)/tbz-drake run --out out/docs_default
+	-$(BIN)/tbz-drake run diagrams/teach_by_zooming_rendered.yaml --no-replay --out out/docs_rendered
+	mkdir -p docs/figures
+	cp out/docs_default/*.png out/docs_rendered/camera_views.png docs/figures/
+	chromium --headless=new --no-sandbox --disable-gpu --use-angle=swiftshader \
+	    --enable-unsafe-swiftshader --window-size=1000,640 --virtual-time-budget=3000 \
+	    --screenshot=docs/figures/replay.png file://$(CURDIR)/out/docs_default/replay.html
+	for f in diagrams/*.yaml; do $(BIN)/tbz-drake diagram $$f; done
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

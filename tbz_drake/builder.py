@@ -26,6 +26,7 @@ from pydrake.systems.primitives import (
     Multiplexer,
 )
 
+from tbz_drake.replay import MeshcatOverlay
 from tbz_drake.scenario import VP_DIRECTIONS
 from tbz_drake.systems import (
     DesiredImageRecorder,
@@ -44,7 +45,17 @@ from tbz_drake.systems import (
 )
 from tbz_drake.vision.markers import plane_layout
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
+def _models_dir():
+    """``models/`` of a source checkout, else the installed ``tbz_drake_models`` package."""
+    checkout = Path(__file__).resolve().parents[1] / "models"
+    if (checkout / "package.xml").is_file():
+        return checkout
+    import tbz_drake_models
+
+    return Path(tbz_drake_models.__file__).resolve().parent
+
+
+MODELS = _models_dir()
 ARM_URL = "package://tbz_drake_models/iiwa_like.urdf"
 FLANGE = "iiwa_link_ee"
 #: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
@@ -67,6 +78,8 @@ class TbzDiagram:
     log_slices: dict
     """Name -> slice of the logged vector: ``e_w, w_E, e_v, v_E, pixels, p_star, status,
     state`` (the arm's ``[q, v]``)."""
+    visualizer: object = None
+    """The ``MeshcatVisualizer`` when built with ``meshcat``."""
 
     def logs(self, root_context):
         """``(t, {name: (T, k) array})`` of the logged signals, sampled once a camera frame."""
@@ -233,7 +246,8 @@ def build_diagram(scenario, meshcat=None):
     Returns a :class:`TbzDiagram`. Every subsystem is named (``fixed_camera``,
     ``onboard_camera``, ``desired_image``, ``homography_estimator``, ``rotation_controller``,
     ``translation_controller``, ``twist_to_joint_velocity``, ``joint_velocity_integrator``,
-    ``arm_controller``, ``plant``, ``scene_graph``; ``teach_camera`` in teach by showing).
+    ``arm_controller``, ``plant``, ``scene_graph``; ``teach_camera`` in teach by showing;
+    ``meshcat_overlay`` with ``meshcat``).
     Raises ``ValueError`` (see :func:`check_geometry`) for a scenario that cannot start.
     With ``camera: rendered`` the cameras are the Diagrams of
     :mod:`tbz_drake.systems.rendered_camera`, with the same ``pixels``, ``valid`` and
@@ -368,8 +382,15 @@ def build_diagram(scenario, meshcat=None):
         start += size
     logger = LogVectorOutput(mux.get_output_port(), builder, frame)
     logger.set_name("log")
+    visualizer = None
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+        overlay = builder.AddNamedSystem("meshcat_overlay", MeshcatOverlay(
+            meshcat, A=A, X_PC=s.X_EC.transform(), parent_body=flange, marker_body=plate,
+            p_BM=s.markers_T, width=s.image_width, height=s.image_height,
+            schedule=zoom if s.mode == "tbz" else None, X_WF=s.X_WF.transform(),
+            rate_hz=s.camera_rate_hz))
+        builder.Connect(plant.get_body_poses_output_port(), overlay.get_input_port())
     diagram = builder.Build()
     diagram.set_name("teach_by_zooming" if s.mode == "tbz" else "teach_by_showing")
-    return TbzDiagram(diagram, plant, arm, logger, log_slices)
+    return TbzDiagram(diagram, plant, arm, logger, log_slices, visualizer)

@@ -47,6 +47,18 @@ def camera_pose(plant, arm, q, X_EC):
     return body_poses_at(plant, q)[flange].GetAsMatrix4() @ X_EC
 
 
+_CONTROL_PLANT = []
+
+
+def onboard_camera_pose(scenario, q):
+    """``X_WC`` (4x4) of ``scenario``'s on-board camera (true ``X_EC``) with the arm at ``q``."""
+    if not _CONTROL_PLANT:
+        _CONTROL_PLANT.append(make_control_plant())
+    plant = _CONTROL_PLANT[0]
+    return camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), q,
+                       scenario.X_EC.matrix())
+
+
 def truth(scenario, plant, arm):
     """The ground truth of a run, computed at teach time (``results.json`` key ``truth``)."""
     s = scenario
@@ -67,7 +79,9 @@ def truth(scenario, plant, arm):
     else:
         p_star = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
         guess = X_WC0
-    _, out["realizability_residual_px"] = best_camera_pose(p_WM, A, p_star, guess)
+    X_best, out["realizability_residual_px"] = best_camera_pose(p_WM, A, p_star, guess)
+    # The pose to compare against: the teach pose, or the one that best reproduces the zoom.
+    out["X_WC_desired"] = out["X_WC_teach"] if s.mode == "tbs" else X_best
     return out
 
 
@@ -163,16 +177,22 @@ def diagnose(scenario, plant, arm, q, converged, status, intervals=None):
     return "not converged within the duration"
 
 
-def run(*, scenario, meshcat=None, monitor=None):
+def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None):
     """Build and simulate ``scenario``; return the ``results.json`` dictionary plus
     ``wall_time_s`` (which the CLI writes to ``timing.json``, so that ``results.json`` is the
     same for the same scenario and seed).
 
     Keys: ``t``, ``e_w``, ``e_v``, ``e_p`` (pixel error of point 1), ``w_E``, ``v_E``, ``q``,
-    ``qdot`` (time series), ``intervals`` (:func:`status_intervals`), ``final`` (``X_WC``,
+    ``qdot`` (time series), ``desired_pixels`` (the recorded ``p*``, N x 2), ``intervals``
+    (:func:`status_intervals`), ``final`` (``X_WC``,
     ``pixel_error`` per marker, ``e_w``, ``e_v``, ``converged``, ``status``, ``reason`` from
     :func:`diagnose`), ``truth`` (see :func:`truth`).
     ``monitor(context)`` is called every simulator step, e.g. for a progress bar.
+
+    With ``meshcat`` the run is shown there (arm, target, frustums, rays); with ``record`` it
+    is also recorded and the recording published, ready for
+    :func:`tbz_drake.replay.write_replay`. ``realtime_rate`` > 0 paces the simulation (1.0 to
+    watch it live).
 
     Warns with :class:`CalibrationWarning` before simulating when ``beta0 <= 0`` (eq. 45's
     condition fails, so exponential convergence is not guaranteed).
@@ -190,10 +210,17 @@ def run(*, scenario, meshcat=None, monitor=None):
     built.plant.SetPositions(plant_context, built.arm, scenario.q0)
     if monitor is not None:
         simulator.set_monitor(monitor)
+    simulator.set_target_realtime_rate(realtime_rate)
+    recording = record and built.visualizer is not None
+    if recording:
+        built.visualizer.StartRecording(set_transforms_while_recording=realtime_rate > 0)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration)
     wall = time.perf_counter() - start
+    if recording:
+        built.visualizer.StopRecording()
+        built.visualizer.PublishRecording()
 
     t, series = built.logs(context)
     nq = built.plant.num_positions(built.arm)
@@ -214,6 +241,7 @@ def run(*, scenario, meshcat=None, monitor=None):
         "t": t, "e_w": series["e_w"], "e_v": series["e_v"], "e_p": e_p,
         "w_E": series["w_E"], "v_E": series["v_E"], "q": series["state"][:, :nq],
         "qdot": series["state"][:, nq:],
+        "desired_pixels": p_star[-1].reshape(-1, 2),
         "intervals": intervals,
         "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
                   "converged": converged, "status": status,

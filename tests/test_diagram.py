@@ -110,22 +110,6 @@ def test_arm_limits_hold(run_name, request):
     assert np.all(np.abs(qdot) <= plant.GetVelocityUpperLimits())
 
 
-def test_results_json_contract(tmp_path):
-    assert main(["run", "--scenario_text", "{mode: tbs, duration: 3.0}", "--out",
-                 str(tmp_path)]) in (0, 1)
-    results = json.loads((tmp_path / "results.json").read_text())
-    for key in ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "final", "truth"):
-        assert key in results
-    for key in ("X_WC", "pixel_error", "e_w", "e_v", "converged", "status"):
-        assert key in results["final"]
-    for key in ("A", "A_hat", "A_f", "A_star", "X_EC", "X_EC_hat", "X_WF", "p_W_markers",
-                "X_WC_initial", "X_WC_teach", "Z1_star_hat", "gains", "beta0",
-                "realizability_residual_px"):
-        assert key in results["truth"]
-    assert set(results["truth"]["gains"]) == {"lambda_w", "k_n0", "k_n1", "k_n2"}
-    assert np.array(results["final"]["X_WC"]).shape == (4, 4)
-
-
 def test_meshcat_is_accepted():
     from pydrake.geometry import StartMeshcat
 

@@ -227,7 +227,8 @@ def test_beta0_at_or_below_zero_warns_before_the_run_and_the_outcome_is_reported
 
 
 def test_the_cli_prints_the_calibration_warning_in_one_line(tmp_path, capsys):
-    main(["run", "--scenario_text", BAD_CALIBRATION, "--out", str(tmp_path)])
+    main(["run", "--scenario_text", BAD_CALIBRATION, "--out", str(tmp_path), "--no-replay",
+          "--no-figures"])
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(err) == 1 and err[0].startswith("tbz-drake: warning: beta0 = -0.218 <= 0")
 
@@ -264,7 +265,8 @@ def test_the_same_scenario_and_seed_give_identical_results_json(tmp_path):
     paths = []
     for name in ("a", "b", "c"):
         seed_text = text if name != "c" else text.replace("seed: 7", "seed: 8")
-        assert main(["run", "--scenario_text", seed_text, "--out", str(tmp_path / name)]) == 1
+        assert main(["run", "--scenario_text", seed_text, "--out", str(tmp_path / name),
+                     "--no-replay", "--no-figures"]) == 1
         paths.append(tmp_path / name / "results.json")
     a, b, c = (p.read_bytes() for p in paths)
     assert a == b

@@ -1,0 +1,159 @@
+"""The paper's figures for one run, from its ``results.json`` dictionary (matplotlib, Agg).
+
+:func:`write_figures` writes, into a directory:
+
+* ``fig3_rotation_error.png`` -- ``e_w`` (eq. 31): components, and ``|e_w|`` on a log scale;
+* ``fig4_translation_error.png`` -- ``e_v`` (eq. 50), likewise;
+* ``fig5_angular_velocity.png`` -- ``w_E`` (eq. 42) [rad/s];
+* ``fig6_linear_velocity.png`` -- ``v_E`` (eq. 60) [m/s];
+* ``fig7_image_error.png`` -- the pixel error of point 1, ``p_1 - p*_1`` [px];
+* ``fig2_features.png`` -- (B) the initial and (C) the final features over the desired ones;
+* ``image_trajectories.png`` -- every marker's path in the image, from start to end;
+* ``camera_path_3d.png`` -- the camera's path in the world, against the teach pose (TBS) or
+  the pose that best reproduces the zoomed image (TBZ; the loop's equilibrium is not that
+  pose, DESIGN.md section 3).
+"""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from tbz_drake.run import marker_positions, onboard_camera_pose  # noqa: E402
+from tbz_drake.vision.camera import project_points  # noqa: E402
+
+COMPONENTS = ("x", "y", "z")
+MARKER_COLORS = ("tab:red", "tab:green", "tab:blue", "goldenrod")
+
+
+def _time_plot(path, t, series, title, ylabel, labels, log_norm=True):
+    series = np.asarray(series, dtype=float)
+    panels = 2 if log_norm else 1
+    fig, axes = plt.subplots(panels, 1, figsize=(7, 2.6 * panels + 0.6), sharex=True,
+                             squeeze=False)
+    ax = axes[0, 0]
+    for k, label in enumerate(labels):
+        ax.plot(t, series[:, k], label=label, lw=1.2)
+    ax.set_ylabel(ylabel)
+    ax.axhline(0.0, color="0.6", lw=0.6)
+    ax.legend(loc="upper right", fontsize=8, ncol=len(labels))
+    ax.grid(alpha=0.3)
+    if log_norm:
+        norm = np.linalg.norm(series, axis=1)
+        ax = axes[1, 0]
+        positive = norm > 0
+        ax.semilogy(np.asarray(t)[positive], norm[positive], color="k", lw=1.2)
+        ax.set_ylabel(f"|{ylabel.split(' ')[0]}| (log)")
+        ax.grid(alpha=0.3, which="both")
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _image_axes(ax, width, height, title):
+    ax.set_xlim(0, width)
+    ax.set_ylim(height, 0)  # image rows grow downwards
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("u [px]")
+    ax.set_ylabel("v [px]")
+    ax.grid(alpha=0.3)
+
+
+def _features_at(results, scenario, q):
+    X_WC = onboard_camera_pose(scenario, q)
+    return project_points(marker_positions(scenario), X_WC, scenario.A.matrix())[0]
+
+
+def write_figures(results, scenario, out_dir):
+    """Write the figures listed in the module docstring; returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t = np.asarray(results["t"], dtype=float)
+    paths = []
+
+    def add(name):
+        paths.append(out / name)
+        return out / name
+
+    mode = "teach by zooming" if scenario.mode == "tbz" else "teach by showing"
+    _time_plot(add("fig3_rotation_error.png"), t, results["e_w"],
+               f"Fig. 3: rotation error e_w ({mode})", "e_w [rad]",
+               [f"e_w{c}" for c in COMPONENTS])
+    _time_plot(add("fig4_translation_error.png"), t, results["e_v"],
+               f"Fig. 4: translation error e_v ({mode})", "e_v [-]",
+               [f"e_v{c}" for c in COMPONENTS])
+    _time_plot(add("fig5_angular_velocity.png"), t, results["w_E"],
+               "Fig. 5: angular velocity of the end effector, w_E", "w_E [rad/s]",
+               [f"w{c}" for c in COMPONENTS], log_norm=False)
+    _time_plot(add("fig6_linear_velocity.png"), t, results["v_E"],
+               "Fig. 6: linear velocity of the end effector, v_E", "v_E [m/s]",
+               [f"v{c}" for c in COMPONENTS], log_norm=False)
+    _time_plot(add("fig7_image_error.png"), t, results["e_p"],
+               "Fig. 7: image error of point 1, p1 - p1*", "e_p [px]", ["u", "v"])
+
+    q = np.asarray(results["q"], dtype=float)
+    desired = np.asarray(results["desired_pixels"], dtype=float)
+    width, height = scenario.image_width, scenario.image_height
+    start, end = _features_at(results, scenario, q[0]), _features_at(results, scenario, q[-1])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    for ax, current, label in ((axes[0], start, "B: initial"), (axes[1], end, "C: final")):
+        _image_axes(ax, width, height, f"Fig. 2{label} features (o) and desired (+)")
+        for k, color in enumerate(MARKER_COLORS[:len(current)] if len(current) <= 4
+                                  else ["k"] * len(current)):
+            ax.plot(*current[k], "o", mfc="none", color=color, ms=9)
+            ax.plot(*desired[k], "+", color=color, ms=11, mew=1.5)
+    fig.tight_layout()
+    fig.savefig(add("fig2_features.png"), dpi=110)
+    plt.close(fig)
+
+    every = max(1, len(q) // 200)
+    tracks = np.array([_features_at(results, scenario, qk) for qk in q[::every]])
+    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    _image_axes(ax, width, height, "Image-plane trajectories: start (o), end (x), desired (+)")
+    for k in range(tracks.shape[1]):
+        color = MARKER_COLORS[k] if tracks.shape[1] <= 4 else "k"
+        ax.plot(tracks[:, k, 0], tracks[:, k, 1], color=color, lw=1.2,
+                label=f"marker {k + 1}")
+        ax.plot(*tracks[0, k], "o", color=color)
+        ax.plot(*tracks[-1, k], "x", color=color, ms=8)
+        ax.plot(*desired[k], "+", color="k", ms=12, mew=1.5)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(add("image_trajectories.png"), dpi=110)
+    plt.close(fig)
+
+    positions = np.array([onboard_camera_pose(scenario, qk)[:3, 3] for qk in q[::every]])
+    goal = np.asarray(results["truth"]["X_WC_desired"], dtype=float)
+    fig = plt.figure(figsize=(6.4, 5.6))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*positions.T, color="tab:blue", lw=1.5, label="camera path")
+    ax.scatter(*positions[0], color="tab:blue", marker="o", s=30, label="start")
+    ax.scatter(*positions[-1], color="tab:blue", marker="x", s=50, label="end")
+    goal_label = ("teach pose" if scenario.mode == "tbs"
+                  else "pose that best reproduces p* (least squares)")
+    ax.scatter(*goal[:3, 3], color="tab:red", marker="*", s=120, label=goal_label)
+    p_WM = marker_positions(scenario)
+    ax.scatter(*p_WM.T, color="k", s=12, label="markers")
+    scale = 0.08
+    for X, color in ((onboard_camera_pose(scenario, q[-1]), "tab:blue"), (goal, "tab:red")):
+        ax.quiver(*X[:3, 3], *(scale * X[:3, 2]), color=color, lw=1.5)  # optical axes
+    points = np.vstack([positions, p_WM, goal[:3, 3]])
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    half = 0.55 * np.ptp(points, axis=0).max()
+    for axis, c in zip("xyz", centre):  # a cube: equal scales on all three axes
+        getattr(ax, f"set_{axis}lim")(c - half, c + half)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title("Camera path (arrows: optical axes at the end and the goal)", fontsize=10)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(add("camera_path_3d.png"), dpi=110)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,92 @@
+"""Pictures of a run besides the figures: the wired Diagram and the rendered camera views."""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from tbz_drake.figures import MARKER_COLORS, plt
+
+
+def write_diagram_picture(diagram, path, max_depth=1):
+    """Write ``diagram``'s ``GetGraphvizString`` as SVG with Graphviz ``dot``.
+
+    ``path`` names the ``.svg``. Without ``dot`` on the PATH the DOT source is written beside
+    it (``.dot``) instead. Returns ``(written path, message or None)``.
+    """
+    path = Path(path)
+    source = diagram.GetGraphvizString(max_depth=max_depth)
+    dot = shutil.which("dot")
+    if dot is None:
+        fallback = path.with_suffix(".dot")
+        fallback.write_text(source)
+        return fallback, ("Graphviz 'dot' was not found, so the diagram is written as DOT "
+                          f"source ({fallback.name}); install graphviz (apt-get install "
+                          "graphviz) for the SVG")
+    result = subprocess.run([dot, "-Tsvg"], input=source, capture_output=True, text=True,
+                            timeout=120, check=False)
+    if result.returncode != 0:
+        fallback = path.with_suffix(".dot")
+        fallback.write_text(source)
+        return fallback, f"dot failed ({result.stderr.strip()[:200]}); wrote {fallback.name}"
+    path.write_text(result.stdout)
+    return path, None
+
+
+def render_camera_views(scenario, q_start, q_end, p_star, path):
+    """``camera_views.png``: the rendered on-board view at the start, the desired view (the
+    fixed camera after zooming, or the on-board camera at the teach pose), and the on-board
+    view at the end, each with the extracted features (o) and the desired ones (+)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from tbz_drake.builder import add_scene
+    from tbz_drake.run import onboard_camera_pose
+    from tbz_drake.systems import ZoomSchedule, ZoomingRenderedCamera, add_renderer
+    from tbz_drake.vision.markers import extract_markers, plane_layout
+
+    s = scenario
+    builder = DiagramBuilder()
+    plant, scene_graph, arm = add_scene(builder, s)
+    add_renderer(scene_graph, s.render_backend)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyContextFromRoot(context)
+    A = s.A.matrix()
+    layout = plane_layout(s.markers_T)
+
+    def view(q, X_WC, A_view):
+        plant.SetPositions(plant_context, arm, q)
+        query = scene_graph.get_query_output_port().Eval(
+            scene_graph.GetMyContextFromRoot(context))
+        camera = ZoomingRenderedCamera(schedule=ZoomSchedule(A_view, A_view), X_PC=X_WC,
+                                       width=s.image_width, height=s.image_height,
+                                       supersample=s.render_supersample)
+        image = camera.render(query, 0.0)[0]
+        return image, extract_markers(image, layout=layout).pixels
+
+    if s.mode == "tbz":
+        desired_title = "fixed camera after zooming (desired image)"
+        desired = view(q_start, s.X_WF.matrix(), s.A_star.matrix())
+    else:
+        desired_title = "on-board camera at the teach pose (desired image)"
+        desired = view(s.q_teach, onboard_camera_pose(s, s.q_teach), A)
+    panels = [("on-board camera at the start", view(q_start, onboard_camera_pose(s, q_start), A)),
+              (desired_title, desired),
+              ("on-board camera at the end", view(q_end, onboard_camera_pose(s, q_end), A))]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.7))
+    p_star = np.asarray(p_star, dtype=float).reshape(-1, 2)
+    for ax, (title, (image, features)) in zip(axes, panels):
+        ax.imshow(image[..., :3], extent=(0, s.image_width, s.image_height, 0))
+        for k, color in enumerate(MARKER_COLORS[:len(p_star)]):
+            if np.all(np.isfinite(features[k])):
+                ax.plot(*features[k], "o", mfc="none", color="k", ms=10, mew=1.2)
+            ax.plot(*p_star[k], "+", color="k", ms=12, mew=1.5)
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("u [px]")
+    axes[0].set_ylabel("v [px]")
+    fig.suptitle("Rendered camera views: extracted features (o), desired features (+)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,147 @@
+"""The main job as a user meets it: ``tbz-drake run`` and its outputs, ``tbz-drake diagram``,
+and the replay page in a real browser (headless Chromium)."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from tbz_drake.cli import main
+
+FIGURES = ("fig2_features.png", "fig3_rotation_error.png", "fig4_translation_error.png",
+           "fig5_angular_velocity.png", "fig6_linear_velocity.png", "fig7_image_error.png",
+           "image_trajectories.png", "camera_path_3d.png")
+SERIES = ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "qdot")
+FINAL = ("X_WC", "pixel_error", "e_w", "e_v", "converged", "status", "reason")
+TRUTH = ("A", "A_hat", "A_f", "A_star", "X_EC", "X_EC_hat", "X_WF", "p_W_markers",
+         "X_WC_initial", "X_WC_desired", "Z1_star_hat", "gains", "beta0",
+         "realizability_residual_px")
+
+
+@pytest.fixture(scope="module")
+def tbz_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tbz")
+    code = main(["run", "--scenario_text", "{duration: 3.0}", "--out", str(out)])
+    return code, out
+
+
+def png_size(path):
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", path.name
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def test_run_writes_every_output(tbz_run):
+    code, out = tbz_run
+    assert code == 1  # 3 s is too short to converge: the exit status says so
+    for name in FIGURES:
+        width, height = png_size(out / name)
+        assert width >= 500 and height >= 300, name
+    html = (out / "replay.html").read_text()
+    assert len(html) > 100_000 and "<script" in html and "src=\"http" not in html
+    svg = (out / "diagram.svg").read_text()
+    assert svg.lstrip().startswith("<?xml") and "homography_estimator" in svg
+    timing = json.loads((out / "timing.json").read_text())
+    assert timing["wall_time_s"] > 0 and timing["real_time_factor"] > 0
+    assert not (out / "camera_views.png").exists()  # ideal cameras
+
+
+def test_results_json_has_every_key_of_the_contract(tbz_run):
+    _, out = tbz_run
+    results = json.loads((out / "results.json").read_text())
+    assert set(results) == set(SERIES) | {"desired_pixels", "intervals", "final", "truth"}
+    n = len(results["t"])
+    for key in SERIES:
+        assert len(results[key]) == n, key
+    assert set(results["final"]) == set(FINAL)
+    assert set(TRUTH) <= set(results["truth"])
+    assert set(results["truth"]["gains"]) == {"lambda_w", "k_n0", "k_n1", "k_n2"}
+    assert np.array(results["final"]["X_WC"]).shape == (4, 4)
+    assert np.array(results["desired_pixels"]).shape == (4, 2)
+    assert results["intervals"]["waiting_for_desired_image"][0][0] == 0.0
+
+
+def test_the_run_prints_progress_and_a_summary_table(capsys, tmp_path):
+    main(["run", "--scenario_text", "{mode: tbs, duration: 1.0}", "--out", str(tmp_path),
+          "--no-replay", "--no-figures"])
+    captured = capsys.readouterr()
+    assert "simulated 1.00 / 1.00 s" in captured.err
+    for row in ("converged", "|e_w| at the end", "|e_v| at the end", "pixel error, marker 4",
+                "realizability residual", "beta0", "wall time", "real-time factor"):
+        assert row in captured.out, row
+    assert f"wrote into {tmp_path}/" in captured.out
+
+
+def test_rendered_runs_also_write_the_camera_views(tmp_path):
+    code = main(["run", "--scenario_text", "{duration: 1.5}", "--camera", "rendered",
+                 "--out", str(tmp_path), "--no-replay"])
+    assert code == 1
+    width, height = png_size(tmp_path / "camera_views.png")
+    assert width > 2 * height
+
+
+def test_diagram_writes_svg_beside_the_scenario_or_dot_without_graphviz(tmp_path, monkeypatch,
+                                                                        capsys):
+    scenario = tmp_path / "scene.yaml"
+    scenario.write_text("mode: tbs\n")
+    assert main(["diagram", str(scenario)]) == 0
+    assert "teach_camera" in (tmp_path / "scene.svg").read_text()
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))  # no `dot` on the PATH
+    assert main(["diagram", str(scenario), "--out", str(tmp_path / "other.svg")]) == 0
+    assert (tmp_path / "other.dot").read_text().startswith("digraph")
+    assert "install graphviz" in capsys.readouterr().err
+
+
+def test_the_committed_diagram_pictures_are_current():
+    from pathlib import Path
+
+    diagrams = Path(__file__).resolve().parents[1] / "diagrams"
+    for yaml_path in sorted(diagrams.glob("*.yaml")):
+        svg = yaml_path.with_suffix(".svg")
+        assert svg.is_file(), f"run: tbz-drake diagram {yaml_path.name}"
+
+
+PROBE = """<script>
+window.__errors = [];
+window.addEventListener('error', function (e) { window.__errors.push('error: ' + e.message); });
+window.addEventListener('unhandledrejection',
+                        function (e) { window.__errors.push('rejection: ' + e.reason); });
+var __ce = console.error;
+console.error = function () {
+  window.__errors.push('console.error: ' + Array.from(arguments).join(' '));
+  __ce.apply(console, arguments);
+};
+window.addEventListener('load', function () { setTimeout(function () {
+  var canvases = document.getElementsByTagName('canvas'), webgl = false;
+  for (var i = 0; i < canvases.length; i++) {
+    if (canvases[i].getContext('webgl2') || canvases[i].getContext('webgl')) webgl = true;
+  }
+  var out = document.createElement('pre');
+  out.id = 'tbz-probe';
+  out.textContent = JSON.stringify({loaded: true, canvases: canvases.length, webgl: webgl,
+                                    errors: window.__errors});
+  document.body.appendChild(out);
+}, 1500); });
+</script>"""
+
+
+def test_the_replay_page_works_in_headless_chromium(tbz_run, tmp_path):
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert browser, "chromium not found: apt-get install chromium (.ci/run installs it)"
+    _, out = tbz_run
+    html = (out / "replay.html").read_text()
+    head = html.index("<head>") + len("<head>")
+    # The page as written, with a probe first in <head> that records errors and the canvas.
+    page = tmp_path / "replay_probe.html"
+    page.write_text(html[:head] + PROBE + html[head:])
+    result = subprocess.run(
+        [browser, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+         "--enable-unsafe-swiftshader", "--virtual-time-budget=5000", "--dump-dom",
+         page.as_uri()], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    start = result.stdout.index('<pre id="tbz-probe">') + len('<pre id="tbz-probe">')
+    probe = json.loads(result.stdout[start:result.stdout.index("</pre>", start)])
+    assert probe["loaded"] and probe["canvases"] >= 1 and probe["webgl"], probe
+    assert probe["errors"] == [], probe["errors"]
