@@ -240,6 +240,92 @@ def _teach_image_source(pixels, valid):
     return builder.Build()
 
 
+@dataclass
+class TbzControllerPorts:
+    """What :func:`add_tbz_controller` added, and the ports to wire."""
+
+    estimator: object
+    rotation: object
+    translation: object
+    mapper: object
+    integrator: object
+    arm_controller: object
+    pixels: object
+    """Input: the on-board camera's pixels (2N)."""
+    valid: object
+    """Input: their validity flags (N)."""
+    p_star: object
+    """Input: the desired pixels (2N)."""
+    recorded: object
+    """Input: 1 once ``p_star`` holds the desired image."""
+    arm_state: tuple
+    """Inputs (two) that need the arm's ``[q, v]``: the Jacobian's and the inverse dynamics'."""
+    actuation: object
+    """Output: joint torques for ``plant.get_actuation_input_port(arm)``."""
+
+    def connect_arm(self, builder, state_output, actuation_input):
+        """Connect the arm's state output to both ``arm_state`` inputs, and ``actuation`` to
+        its actuation input."""
+        for port in self.arm_state:
+            builder.Connect(state_output, port)
+        builder.Connect(self.actuation, actuation_input)
+
+
+def add_tbz_controller(builder, *, control_plant, frame_E, num_markers, A_hat, R_EC_hat,
+                       Z1_star_hat, gains, q0, camera_rate_hz=30.0, control_rate_hz=30.0,
+                       time_step=2e-3, num_directions=0, kp=KP, kd=KD):
+    """Add the teach-by-zooming controller to ``builder``, for any arm.
+
+    The chain is :class:`~tbz_drake.systems.HomographyEstimator` (eqs. 18-28) ->
+    :class:`~tbz_drake.systems.RotationController` (eq. 42) and
+    :class:`~tbz_drake.systems.TranslationController` (eq. 60) ->
+    :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity` (Jacobian of ``frame_E`` in
+    ``control_plant``, an arm-only plant) -> :class:`~tbz_drake.systems.JointVelocityIntegrator`
+    (from ``q0``, clamped to the joint limits) -> ``InverseDynamicsController`` (gains ``kp``,
+    ``kd``). ``A_hat`` and ``R_EC_hat`` are the estimates of the camera's intrinsics and its
+    rotation in ``frame_E``; ``gains`` has ``lambda_w, k_n0, k_n1, k_n2``.
+
+    Returns :class:`TbzControllerPorts`: connect the camera to ``pixels`` and ``valid``, a
+    desired image to ``p_star`` and ``recorded``, and the arm with
+    :meth:`TbzControllerPorts.connect_arm`.
+    """
+    frame = 1.0 / camera_rate_hz
+    R_EC_hat = np.asarray(R_EC_hat, dtype=float)
+    estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
+        num_markers=num_markers, A_hat=A_hat, rate_hz=camera_rate_hz, offset=2 * STAGE * frame,
+        num_directions=num_directions))
+    rotation = builder.AddNamedSystem("rotation_controller", RotationController(
+        R_EC_hat=R_EC_hat, lambda_w=gains["lambda_w"], rate_hz=camera_rate_hz,
+        offset=3 * STAGE * frame))
+    builder.Connect(estimator.GetOutputPort("R_hat_d"), rotation.GetInputPort("R_hat_d"))
+    builder.Connect(estimator.GetOutputPort("status"), rotation.GetInputPort("status"))
+    translation = builder.AddNamedSystem("translation_controller", TranslationController(
+        R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat, gains=dict(gains), rate_hz=camera_rate_hz,
+        offset=3 * STAGE * frame))
+    for name in ("m1_hat", "m1d_hat", "alpha_1", "status"):
+        builder.Connect(estimator.GetOutputPort(name), translation.GetInputPort(name))
+    mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
+        plant=control_plant, frame_E=frame_E))
+    builder.Connect(rotation.GetOutputPort("w_E"), mapper.GetInputPort("w_E"))
+    builder.Connect(translation.GetOutputPort("v_E"), mapper.GetInputPort("v_E"))
+    integrator = builder.AddNamedSystem("joint_velocity_integrator", JointVelocityIntegrator(
+        q0=q0, q_lower=control_plant.GetPositionLowerLimits(),
+        q_upper=control_plant.GetPositionUpperLimits(), rate_hz=control_rate_hz,
+        time_step=time_step))
+    builder.Connect(mapper.get_output_port(), integrator.get_input_port())
+    nq = control_plant.num_positions()
+    arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
+        control_plant, np.full(nq, kp), np.full(nq, KI), np.full(nq, kd), False))
+    builder.Connect(integrator.get_output_port(), arm_controller.get_input_port_desired_state())
+    return TbzControllerPorts(
+        estimator=estimator, rotation=rotation, translation=translation, mapper=mapper,
+        integrator=integrator, arm_controller=arm_controller,
+        pixels=estimator.GetInputPort("pixels"), valid=estimator.GetInputPort("valid"),
+        p_star=estimator.GetInputPort("p_star"), recorded=estimator.GetInputPort("recorded"),
+        arm_state=(mapper.GetInputPort("state"), arm_controller.get_input_port_estimated_state()),
+        actuation=arm_controller.get_output_port_control())
+
+
 def build_diagram(scenario, meshcat=None):
     """The named teach-by-zooming Diagram for ``scenario``; optional ``meshcat`` visualisation.
 
@@ -323,49 +409,25 @@ def build_diagram(scenario, meshcat=None):
     if s.mode == "tbz" and rendered:
         builder.Connect(recorder.GetOutputPort("recorded"), teacher.GetInputPort("recorded"))
 
-    estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
-        num_markers=n, A_hat=A_hat, rate_hz=s.camera_rate_hz, offset=2 * STAGE * frame,
-        num_directions=n_vp))
-    builder.Connect(onboard.GetOutputPort("pixels"), estimator.GetInputPort("pixels"))
-    builder.Connect(onboard.GetOutputPort("valid"), estimator.GetInputPort("valid"))
-    builder.Connect(recorder.GetOutputPort("p_star"), estimator.GetInputPort("p_star"))
-    builder.Connect(recorder.GetOutputPort("recorded"), estimator.GetInputPort("recorded"))
+    controller = add_tbz_controller(
+        builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
+        num_markers=n, A_hat=A_hat, R_EC_hat=X_EC_hat[:3, :3], Z1_star_hat=s.Z1_star_hat,
+        gains=s.gains.as_dict(), q0=s.q0, camera_rate_hz=s.camera_rate_hz,
+        control_rate_hz=s.control_rate_hz, time_step=s.time_step, num_directions=n_vp)
+    estimator = controller.estimator
+    rotation, translation = controller.rotation, controller.translation
+    builder.Connect(onboard.GetOutputPort("pixels"), controller.pixels)
+    builder.Connect(onboard.GetOutputPort("valid"), controller.valid)
+    builder.Connect(recorder.GetOutputPort("p_star"), controller.p_star)
+    builder.Connect(recorder.GetOutputPort("recorded"), controller.recorded)
+    controller.connect_arm(builder, plant.get_state_output_port(arm),
+                           plant.get_actuation_input_port(arm))
     if use_vp:
         builder.Connect(teacher.GetOutputPort("vanishing_points"),
                         recorder.GetInputPort("vanishing_points"))
         builder.Connect(onboard.GetOutputPort("vanishing_points"),
                         estimator.GetInputPort("vanishing_points"))
         builder.Connect(recorder.GetOutputPort("q_star"), estimator.GetInputPort("q_star"))
-
-    rotation = builder.AddNamedSystem("rotation_controller", RotationController(
-        R_EC_hat=X_EC_hat[:3, :3], lambda_w=s.gains.lambda_w, rate_hz=s.camera_rate_hz,
-        offset=3 * STAGE * frame))
-    builder.Connect(estimator.GetOutputPort("R_hat_d"), rotation.GetInputPort("R_hat_d"))
-    builder.Connect(estimator.GetOutputPort("status"), rotation.GetInputPort("status"))
-    translation = builder.AddNamedSystem("translation_controller", TranslationController(
-        R_EC_hat=X_EC_hat[:3, :3], Z1_star_hat=s.Z1_star_hat, gains=s.gains.as_dict(),
-        rate_hz=s.camera_rate_hz, offset=3 * STAGE * frame))
-    for name in ("m1_hat", "m1d_hat", "alpha_1", "status"):
-        builder.Connect(estimator.GetOutputPort(name), translation.GetInputPort(name))
-
-    mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
-        plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE)))
-    builder.Connect(rotation.GetOutputPort("w_E"), mapper.GetInputPort("w_E"))
-    builder.Connect(translation.GetOutputPort("v_E"), mapper.GetInputPort("v_E"))
-    builder.Connect(plant.get_state_output_port(arm), mapper.GetInputPort("state"))
-    integrator = builder.AddNamedSystem("joint_velocity_integrator", JointVelocityIntegrator(
-        q0=s.q0, q_lower=control_plant.GetPositionLowerLimits(),
-        q_upper=control_plant.GetPositionUpperLimits(), rate_hz=s.control_rate_hz,
-        time_step=s.time_step))
-    builder.Connect(mapper.get_output_port(), integrator.get_input_port())
-    nq = control_plant.num_positions()
-    arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
-        control_plant, np.full(nq, KP), np.full(nq, KI), np.full(nq, KD), False))
-    builder.Connect(integrator.get_output_port(), arm_controller.get_input_port_desired_state())
-    builder.Connect(plant.get_state_output_port(arm),
-                    arm_controller.get_input_port_estimated_state())
-    builder.Connect(arm_controller.get_output_port_control(),
-                    plant.get_actuation_input_port(arm))
 
     logged = [("e_w", rotation.GetOutputPort("e_w")), ("w_E", rotation.GetOutputPort("w_E")),
               ("e_v", translation.GetOutputPort("e_v")), ("v_E", translation.GetOutputPort("v_E")),

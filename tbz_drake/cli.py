@@ -19,6 +19,7 @@ cannot run the scenario (one line on stderr naming the problem).
 
 import argparse
 import json
+import logging
 import sys
 import time
 import warnings
@@ -115,7 +116,13 @@ def _run(args):
     if args.meshcat or not args.no_replay:
         from pydrake.geometry import StartMeshcat
 
-        meshcat = StartMeshcat()
+        drake_log = logging.getLogger("drake")
+        level = drake_log.level
+        drake_log.setLevel(logging.WARNING)  # we print the URL ourselves when it matters
+        try:
+            meshcat = StartMeshcat()
+        finally:
+            drake_log.setLevel(level)
         meshcat.SetCameraPose([1.5, -1.1, 1.1], [0.45, 0.0, 0.35])  # the arm and both cameras
         if args.meshcat:
             print(f"Meshcat: open {meshcat.web_url()} to watch the run live")

@@ -229,7 +229,8 @@ def test_beta0_at_or_below_zero_warns_before_the_run_and_the_outcome_is_reported
 def test_the_cli_prints_the_calibration_warning_in_one_line(tmp_path, capsys):
     main(["run", "--scenario_text", BAD_CALIBRATION, "--out", str(tmp_path), "--no-replay",
           "--no-figures"])
-    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    err = [line for line in capsys.readouterr().err.splitlines()
+           if not line.strip().startswith("simulated")]  # the progress lines
     assert len(err) == 1 and err[0].startswith("tbz-drake: warning: beta0 = -0.218 <= 0")
 
 
