@@ -182,7 +182,8 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     ``wall_time_s`` (which the CLI writes to ``timing.json``, so that ``results.json`` is the
     same for the same scenario and seed).
 
-    Keys: ``t``, ``e_w``, ``e_v``, ``e_p`` (pixel error of point 1), ``w_E``, ``v_E``, ``q``,
+    Keys: ``t``, ``e_w``, ``e_v``, ``e_p`` (pixel error of point 1 against the recorded desired
+    image, from the start), ``w_E``, ``v_E``, ``q``,
     ``qdot`` (time series), ``desired_pixels`` (the recorded ``p*``, N x 2), ``intervals``
     (:func:`status_intervals`), ``final`` (``X_WC``,
     ``pixel_error`` per marker, ``e_w``, ``e_v``, ``converged``, ``status``, ``reason`` from
@@ -224,8 +225,13 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
 
     t, series = built.logs(context)
     nq = built.plant.num_positions(built.arm)
-    pixels, p_star = series["pixels"], series["p_star"]
-    e_p = pixels[:, :2] - p_star[:, :2]
+    pixels, p_star = series["pixels"].copy(), series["p_star"]
+    if len(pixels) > 1:
+        # The log's sample at t = 0 holds the camera's initial state, from before its first
+        # frame (all zeros); the frame at t = 0 is the next sample's.
+        pixels[0] = pixels[1]
+    # Against the recorded desired image throughout (p* is logged as zeros until it is held).
+    e_p = pixels[:, :2] - p_star[-1, :2]
     q_final = built.plant.GetPositions(plant_context, built.arm)
     X_WC = camera_pose(built.plant, built.arm, q_final, scenario.X_EC.matrix())
     final_pixels = project_points(marker_positions(scenario), X_WC, scenario.A.matrix())[0]
