@@ -2,6 +2,7 @@
 and the replay page in a real browser (headless Chromium)."""
 
 import json
+import re
 import shutil
 import subprocess
 
@@ -145,3 +146,14 @@ def test_the_replay_page_works_in_headless_chromium(tbz_run, tmp_path):
     probe = json.loads(result.stdout[start:result.stdout.index("</pre>", start)])
     assert probe["loaded"] and probe["canvases"] >= 1 and probe["webgl"], probe
     assert probe["errors"] == [], probe["errors"]
+
+
+def test_meshcat_shows_the_run_live_and_prints_its_url(tmp_path, capsys):
+    code = main(["run", "--meshcat", "--scenario_text", "{mode: tbs, duration: 0.5}",
+                 "--no-figures", "--out", str(tmp_path)])
+    assert code in (0, 1)
+    out = capsys.readouterr().out
+    assert re.search(r"Meshcat: open http://localhost:\d+ to watch the run live", out)
+    timing = json.loads((tmp_path / "timing.json").read_text())
+    assert timing["real_time_factor"] < 1.5  # paced to real time
+    assert (tmp_path / "replay.html").stat().st_size > 100_000
