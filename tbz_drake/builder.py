@@ -30,6 +30,7 @@ from tbz_drake.replay import MeshcatOverlay
 from tbz_drake.scenario import VP_DIRECTIONS
 from tbz_drake.systems import (
     DesiredImageRecorder,
+    BaselineServoController,
     EndEffectorTwistToJointVelocity,
     HomographyEstimator,
     IdealPointCamera,
@@ -304,10 +305,46 @@ def add_tbz_controller(builder, *, control_plant, frame_E, num_markers, A_hat, R
         offset=3 * STAGE * frame))
     for name in ("m1_hat", "m1d_hat", "alpha_1", "status"):
         builder.Connect(estimator.GetOutputPort(name), translation.GetInputPort(name))
+    arm = add_twist_to_arm(builder, control_plant=control_plant, frame_E=frame_E,
+                           w_E=rotation.GetOutputPort("w_E"), v_E=translation.GetOutputPort("v_E"),
+                           q0=q0, control_rate_hz=control_rate_hz, time_step=time_step, kp=kp,
+                           kd=kd)
+    return TbzControllerPorts(
+        estimator=estimator, rotation=rotation, translation=translation, mapper=arm.mapper,
+        integrator=arm.integrator, arm_controller=arm.arm_controller,
+        pixels=estimator.GetInputPort("pixels"), valid=estimator.GetInputPort("valid"),
+        p_star=estimator.GetInputPort("p_star"), recorded=estimator.GetInputPort("recorded"),
+        arm_state=arm.arm_state, actuation=arm.actuation)
+
+
+@dataclass
+class ArmPorts:
+    """What :func:`add_twist_to_arm` added."""
+
+    mapper: object
+    integrator: object
+    arm_controller: object
+    arm_state: tuple
+    actuation: object
+    estimator: object = None
+
+    def connect_arm(self, builder, state_output, actuation_input):
+        """Connect the arm's state to both ``arm_state`` inputs, and ``actuation`` to it."""
+        for port in self.arm_state:
+            builder.Connect(state_output, port)
+        builder.Connect(self.actuation, actuation_input)
+
+
+def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_rate_hz=30.0,
+                     time_step=2e-3, kp=KP, kd=KD):
+    """From an end-effector twist (output ports ``w_E``, ``v_E``) to arm torques:
+    :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity` ->
+    :class:`~tbz_drake.systems.JointVelocityIntegrator` -> ``InverseDynamicsController``.
+    Returns :class:`ArmPorts`."""
     mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
         plant=control_plant, frame_E=frame_E))
-    builder.Connect(rotation.GetOutputPort("w_E"), mapper.GetInputPort("w_E"))
-    builder.Connect(translation.GetOutputPort("v_E"), mapper.GetInputPort("v_E"))
+    builder.Connect(w_E, mapper.GetInputPort("w_E"))
+    builder.Connect(v_E, mapper.GetInputPort("v_E"))
     integrator = builder.AddNamedSystem("joint_velocity_integrator", JointVelocityIntegrator(
         q0=q0, q_lower=control_plant.GetPositionLowerLimits(),
         q_upper=control_plant.GetPositionUpperLimits(), rate_hz=control_rate_hz,
@@ -317,13 +354,10 @@ def add_tbz_controller(builder, *, control_plant, frame_E, num_markers, A_hat, R
     arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
         control_plant, np.full(nq, kp), np.full(nq, KI), np.full(nq, kd), False))
     builder.Connect(integrator.get_output_port(), arm_controller.get_input_port_desired_state())
-    return TbzControllerPorts(
-        estimator=estimator, rotation=rotation, translation=translation, mapper=mapper,
-        integrator=integrator, arm_controller=arm_controller,
-        pixels=estimator.GetInputPort("pixels"), valid=estimator.GetInputPort("valid"),
-        p_star=estimator.GetInputPort("p_star"), recorded=estimator.GetInputPort("recorded"),
-        arm_state=(mapper.GetInputPort("state"), arm_controller.get_input_port_estimated_state()),
-        actuation=arm_controller.get_output_port_control())
+    return ArmPorts(mapper=mapper, integrator=integrator, arm_controller=arm_controller,
+                    arm_state=(mapper.GetInputPort("state"),
+                               arm_controller.get_input_port_estimated_state()),
+                    actuation=arm_controller.get_output_port_control())
 
 
 def build_diagram(scenario, meshcat=None):
@@ -409,31 +443,49 @@ def build_diagram(scenario, meshcat=None):
     if s.mode == "tbz" and rendered:
         builder.Connect(recorder.GetOutputPort("recorded"), teacher.GetInputPort("recorded"))
 
-    controller = add_tbz_controller(
-        builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
-        num_markers=n, A_hat=A_hat, R_EC_hat=X_EC_hat[:3, :3], Z1_star_hat=s.Z1_star_hat,
-        gains=s.gains.as_dict(), q0=s.q0, camera_rate_hz=s.camera_rate_hz,
-        control_rate_hz=s.control_rate_hz, time_step=s.time_step, num_directions=n_vp)
-    estimator = controller.estimator
-    rotation, translation = controller.rotation, controller.translation
-    builder.Connect(onboard.GetOutputPort("pixels"), controller.pixels)
-    builder.Connect(onboard.GetOutputPort("valid"), controller.valid)
-    builder.Connect(recorder.GetOutputPort("p_star"), controller.p_star)
-    builder.Connect(recorder.GetOutputPort("recorded"), controller.recorded)
+    if s.controller == "tbz":
+        controller = add_tbz_controller(
+            builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
+            num_markers=n, A_hat=A_hat, R_EC_hat=X_EC_hat[:3, :3], Z1_star_hat=s.Z1_star_hat,
+            gains=s.gains.as_dict(), q0=s.q0, camera_rate_hz=s.camera_rate_hz,
+            control_rate_hz=s.control_rate_hz, time_step=s.time_step, num_directions=n_vp)
+        estimator = controller.estimator
+        rotation, translation = controller.rotation, controller.translation
+        status_port = estimator.GetOutputPort("status")
+        ports = dict(pixels=controller.pixels, valid=controller.valid, p_star=controller.p_star,
+                     recorded=controller.recorded)
+    else:
+        baseline = builder.AddNamedSystem(f"{s.controller}_controller", BaselineServoController(
+            kind=s.controller, num_markers=n, A_hat=A_hat, R_EC_hat=X_EC_hat[:3, :3],
+            Z1_star_hat=s.Z1_star_hat, gain=s.baseline_gain, interaction=s.ibvs_interaction,
+            rate_hz=s.camera_rate_hz, offset=2 * STAGE * frame))
+        controller = add_twist_to_arm(
+            builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
+            w_E=baseline.GetOutputPort("w_E"), v_E=baseline.GetOutputPort("v_E"), q0=s.q0,
+            control_rate_hz=s.control_rate_hz, time_step=s.time_step)
+        rotation = translation = baseline
+        status_port = baseline.GetOutputPort("status")
+        ports = {name: baseline.GetInputPort(name)
+                 for name in ("pixels", "valid", "p_star", "recorded")}
+    builder.Connect(onboard.GetOutputPort("pixels"), ports["pixels"])
+    builder.Connect(onboard.GetOutputPort("valid"), ports["valid"])
+    builder.Connect(recorder.GetOutputPort("p_star"), ports["p_star"])
+    builder.Connect(recorder.GetOutputPort("recorded"), ports["recorded"])
     controller.connect_arm(builder, plant.get_state_output_port(arm),
                            plant.get_actuation_input_port(arm))
     if use_vp:
         builder.Connect(teacher.GetOutputPort("vanishing_points"),
                         recorder.GetInputPort("vanishing_points"))
         builder.Connect(onboard.GetOutputPort("vanishing_points"),
-                        estimator.GetInputPort("vanishing_points"))
-        builder.Connect(recorder.GetOutputPort("q_star"), estimator.GetInputPort("q_star"))
+                        controller.estimator.GetInputPort("vanishing_points"))
+        builder.Connect(recorder.GetOutputPort("q_star"),
+                        controller.estimator.GetInputPort("q_star"))
 
     logged = [("e_w", rotation.GetOutputPort("e_w")), ("w_E", rotation.GetOutputPort("w_E")),
               ("e_v", translation.GetOutputPort("e_v")), ("v_E", translation.GetOutputPort("v_E")),
               ("pixels", onboard.GetOutputPort("pixels")),
               ("p_star", recorder.GetOutputPort("p_star")),
-              ("status", estimator.GetOutputPort("status")),
+              ("status", status_port),
               ("state", plant.get_state_output_port(arm))]
     sizes = [port.size() for _, port in logged]
     mux = builder.AddNamedSystem("log_signals", Multiplexer(sizes))

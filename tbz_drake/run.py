@@ -23,6 +23,10 @@ CONVERGED_RENDERED_E_W = 1e-2
 CONVERGED_RENDERED_E_V = 2e-3
 
 
+#: A baseline (IBVS, PBVS) has converged when its twist ends below this [rad/s and m/s].
+BASELINE_SETTLED = 1e-4
+
+
 def convergence_thresholds(scenario):
     """``(e_w, e_v)`` bounds for ``final.converged``: the scenario's, or the defaults above."""
     rendered = scenario.camera == "rendered"
@@ -239,8 +243,15 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     e_w, e_v = series["e_w"][-1], series["e_v"][-1]
     status_code = series["status"][-1][0]
     bound_w, bound_v = convergence_thresholds(scenario)
-    converged = bool(status_code == 0.0 and np.linalg.norm(e_w) < bound_w
-                     and np.linalg.norm(e_v) < bound_v)
+    if scenario.controller == "tbz":
+        converged = bool(status_code == 0.0 and np.linalg.norm(e_w) < bound_w
+                         and np.linalg.norm(e_v) < bound_v)
+    else:
+        # A baseline's own equilibrium is not TBZ's (e_w, e_v are logged for comparison):
+        # it has converged when its commanded twist has died out.
+        converged = bool(status_code == 0.0
+                         and np.linalg.norm(series["w_E"][-1]) < BASELINE_SETTLED
+                         and np.linalg.norm(series["v_E"][-1]) < BASELINE_SETTLED)
     status = next(name for name, code in STATUS.items() if code == status_code)
     intervals = status_intervals(t, series["status"])
     results = {

@@ -132,6 +132,14 @@ class Scenario:
     q_teach: list[float] = field(
         default_factory=lambda: [0.135, 0.419, -0.294, -1.157, 0.173, 1.593, 1.347])
     gains: Gains = field(default_factory=Gains)
+    controller: str = "tbz"
+    """``tbz`` (eqs. 42, 60), or a baseline on the same features and calibration: ``ibvs``
+    (``-lambda L^+ e``) or ``pbvs`` (pose from the homography); see
+    :mod:`tbz_drake.control.baselines`."""
+    ibvs_interaction: str = "mean"
+    """IBVS's interaction matrix: ``current``, ``desired`` or ``mean``."""
+    baseline_gain: float = 1.0
+    """IBVS's ``lambda``, and PBVS's ``lambda_v`` and ``lambda_w`` [1/s]."""
     Z1_star_hat: float = 0.6
     noise_px: float = 0.0
     quantize: bool = False
@@ -161,6 +169,17 @@ class Scenario:
                 "rotation_estimate: 'vanishing_points' is invalid in teach by zooming: the "
                 "desired image came from another camera, whose vanishing points scale with its "
                 "focal length (DESIGN.md 2.4); use 'planar'")
+        if self.controller not in ("tbz", "ibvs", "pbvs"):
+            raise ValueError(f"controller: must be 'tbz', 'ibvs' or 'pbvs', got "
+                             f"{self.controller!r}")
+        if self.ibvs_interaction not in ("current", "desired", "mean"):
+            raise ValueError(f"ibvs_interaction: must be 'current', 'desired' or 'mean', got "
+                             f"{self.ibvs_interaction!r}")
+        if not np.isfinite(self.baseline_gain) or self.baseline_gain <= 0:
+            raise ValueError(f"baseline_gain: must be a positive finite number, got "
+                             f"{self.baseline_gain}")
+        if self.controller != "tbz" and self.rotation_estimate != "planar":
+            raise ValueError("rotation_estimate: the baselines use the planar estimate")
         if self.camera not in ("ideal", "rendered"):
             raise ValueError(f"camera: must be 'ideal' or 'rendered', got {self.camera!r}")
         if self.features not in ("markers", "klt"):

@@ -4,6 +4,7 @@ Vector ports carry pixels flattened row-major, ``[u1, v1, u2, v2, ...]``, and 3x
 flattened row-major.
 """
 
+from tbz_drake.systems.baseline_controller import BaselineServoController
 from tbz_drake.systems.desired_image import DesiredImageRecorder
 from tbz_drake.systems.homography_estimator import STATUS, HomographyEstimator
 from tbz_drake.systems.ideal_camera import IdealPointCamera, ZoomSchedule
@@ -23,7 +24,7 @@ from tbz_drake.systems.translation_controller import TranslationController
 from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
 
 __all__ = [
-    "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
+    "BaselineServoController", "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
     "IdealPointCamera", "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor",
     "RendererUnavailable", "RotationController", "STATUS", "SkewWarp", "TranslationController",
     "ZoomSchedule", "ZoomingRenderedCamera", "add_renderer", "make_fixed_camera",

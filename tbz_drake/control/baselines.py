@@ -1,0 +1,150 @@
+"""Classic baselines beside teach by zooming: image-based (IBVS) and position-based (PBVS)
+visual servoing, from exactly the same pixels, desired image and wrong calibration (pure numpy).
+
+* **IBVS** (Chaumette and Hutchinson, "Visual servo control I", 2006): the camera twist
+  ``[v_C; w_C] = -lambda L^+ e`` with ``e = m - m*`` the normalised-coordinate error of all the
+  points (through ``A_hat``, eq. 11) and ``L`` their stacked interaction matrices, evaluated at
+  the current points (``"current"``), the desired ones (``"desired"``) or the mean of the two
+  (``"mean"``). Depths are estimated the way the TBZ controller does: ``Z*_1 = Z1*_hat`` and the
+  plane's normal give ``Z*_i``, and the homography's depth ratios (eq. 22) give ``Z_i``.
+* **PBVS** from the same homography decomposition: the rotation ``R_hat_d`` and its error
+  ``e_w`` as in eq. (42), and the translation ``t = d* x_h`` of the desired frame's origin in the
+  current camera, with ``x_h = (H_n - R_hat_d) n`` (eq. 21) and ``d* = Z1*_hat (n . m*_1)``.
+  ``w_C = lambda_w e_w`` and ``v_C = lambda_v t - w_C x t``, which makes ``dt/dt = -lambda_v t``.
+
+Both map the camera twist to the end effector with ``R_EC_hat`` alone, as the TBZ laws do
+(eqs. 42, 60), and give a zero twist when the features do not fix a homography.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from tbz_drake._checks import finite_array, positive_scalar
+from tbz_drake.control.controller import TbzController
+from tbz_drake.control.rotation import rotation_error
+from tbz_drake.control.translation import translation_error
+
+INTERACTIONS = ("current", "desired", "mean")
+
+
+def point_interaction_matrix(m, Z):
+    """Stacked ``(2N, 6)`` interaction matrix of normalised points ``m`` (N, 2 or 3) at depths
+    ``Z`` (N,) [m]: ``d[x, y]/dt = L [v_C; w_C]`` (Chaumette and Hutchinson 2006, eq. 11)."""
+    m = finite_array(m, "m")
+    Z = finite_array(Z, "Z", shape=(len(m),))
+    if np.any(Z <= 0.0):
+        raise ValueError("depths Z must be positive")
+    rows = []
+    for (x, y), z in zip(m[:, :2], Z):
+        rows.append([-1.0 / z, 0.0, x / z, x * y, -(1.0 + x * x), y])
+        rows.append([0.0, -1.0 / z, y / z, 1.0 + y * y, -x * y, -x])
+    return np.asarray(rows)
+
+
+def ibvs_twist(m, m_d, Z, Z_d, lam, interaction="mean"):
+    """Camera twist ``(v_C, w_C)`` of IBVS, ``-lam L^+ (m - m_d)`` (module docstring)."""
+    if interaction not in INTERACTIONS:
+        raise ValueError(f"interaction must be one of {INTERACTIONS}, got {interaction!r}")
+    lam = positive_scalar(lam, "lam")
+    m = finite_array(m, "m")
+    m_d = finite_array(m_d, "m_d", shape=m.shape)
+    e = (m[:, :2] - m_d[:, :2]).ravel()
+    if interaction == "current":
+        L = point_interaction_matrix(m, Z)
+    elif interaction == "desired":
+        L = point_interaction_matrix(m_d, Z_d)
+    else:
+        L = 0.5 * (point_interaction_matrix(m, Z) + point_interaction_matrix(m_d, Z_d))
+    twist = -lam * (np.linalg.pinv(L) @ e)
+    return twist[:3], twist[3:]
+
+
+def pbvs_twist(H_n, R_hat_d, n, m1d, Z1_star_hat, lambda_v, lambda_w):
+    """Camera twist ``(v_C, w_C)`` of PBVS from a decomposed homography (module docstring).
+
+    Returns ``(v_C, w_C, t)`` with ``t`` the estimated translation [m]."""
+    H_n = finite_array(H_n, "H_n", shape=(3, 3))
+    n = finite_array(n, "n", shape=(3,))
+    m1d = finite_array(m1d, "m1d", shape=(3,))
+    lambda_v = positive_scalar(lambda_v, "lambda_v")
+    lambda_w = positive_scalar(lambda_w, "lambda_w")
+    n = n / np.linalg.norm(n)
+    d_star = positive_scalar(Z1_star_hat, "Z1_star_hat") * float(n @ m1d)
+    t = d_star * ((H_n - R_hat_d) @ n)
+    w_C = lambda_w * rotation_error(R_hat_d)
+    v_C = lambda_v * t - np.cross(w_C, t)
+    return v_C, w_C, t
+
+
+class BaselineTick(NamedTuple):
+    e_w: np.ndarray
+    """The TBZ rotation error of the same tick (eq. 39), for comparison."""
+    e_v: np.ndarray
+    """The TBZ translation error of the same tick (eq. 53), for comparison."""
+    image_error: float
+    """RMS of ``m - m*`` in normalised coordinates."""
+    status: str
+    message: str
+
+
+class BaselineController:
+    """IBVS or PBVS as a drop-in for :class:`~tbz_drake.control.TbzController`'s ``step``.
+
+    ``kind`` is ``"ibvs"`` (``interaction``: ``"current"``, ``"desired"`` or ``"mean"``, gain
+    ``lam`` [1/s]) or ``"pbvs"`` (gains ``lambda_v``, ``lambda_w`` [1/s]). The estimate --
+    homography, ``R_hat_d``, plane normal, depth ratio -- is the TBZ controller's, with the
+    same ``A_hat``, ``R_EC_hat`` and ``Z1_star_hat``.
+    """
+
+    def __init__(self, kind, *, A_hat, R_EC_hat, Z1_star_hat, lam=1.0, lambda_v=1.0,
+                 lambda_w=1.0, interaction="mean"):
+        if kind not in ("ibvs", "pbvs"):
+            raise ValueError(f"kind must be 'ibvs' or 'pbvs', got {kind!r}")
+        if interaction not in INTERACTIONS:
+            raise ValueError(f"interaction must be one of {INTERACTIONS}, got {interaction!r}")
+        self.kind = kind
+        self.interaction = interaction
+        self.lam = positive_scalar(lam, "lam")
+        self.lambda_v = positive_scalar(lambda_v, "lambda_v")
+        self.lambda_w = positive_scalar(lambda_w, "lambda_w")
+        self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
+        self._estimator = TbzController(
+            A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat,
+            gains={"lambda_w": 1.0, "k_n0": 1.0, "k_n1": 1.0, "k_n2": 1.0})
+        self.R_EC_hat = self._estimator.R_EC_hat
+        self._A_hat_inv = np.linalg.inv(self._estimator.A_hat)
+
+    def step(self, p, p_star):
+        """``(w_E, v_E, BaselineTick)`` for current and desired pixels (N, 2), N >= 4."""
+        est = self._estimator.estimate(p, p_star)
+        p = np.asarray(p, dtype=float)
+        p_star = np.asarray(p_star, dtype=float)
+        m = np.column_stack([p, np.ones(len(p))]) @ self._A_hat_inv.T
+        m_d = np.column_stack([p_star, np.ones(len(p))]) @ self._A_hat_inv.T
+        image_error = float(np.sqrt(np.mean((m[:, :2] - m_d[:, :2]) ** 2)))
+        zero = np.zeros(3)
+        if est.status != "ok":
+            return zero, zero, BaselineTick(zero, zero, image_error, est.status, est.message)
+        e_w = rotation_error(est.R_hat_d)
+        e_v = translation_error(est.m1, est.m1d, est.alpha_1)
+        n = est.n / np.linalg.norm(est.n)
+        if self.kind == "ibvs":
+            d_star = self.Z1_star_hat * float(n @ m_d[0])
+            along = m_d @ n
+            H_row = est.H_n[2]
+            w = m_d @ H_row  # 1 / depth ratio alpha_i = Z_i / Z*_i (eq. 22)
+            if np.any(along <= 0.0) or np.any(w <= 0.0):
+                return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate",
+                                                "a point's estimated depth is not positive")
+            Z_d = d_star / along
+            Z = Z_d * w
+            v_C, w_C = ibvs_twist(m, m_d, Z, Z_d, self.lam, self.interaction)
+        else:
+            v_C, w_C, _ = pbvs_twist(est.H_n, est.R_hat_d, n, m_d[0], self.Z1_star_hat,
+                                     self.lambda_v, self.lambda_w)
+        w_E, v_E = self.R_EC_hat @ w_C, self.R_EC_hat @ v_C
+        if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
+            return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate",
+                                            "the twist is not finite")
+        return w_E, v_E, BaselineTick(e_w, e_v, image_error, "ok", "")
