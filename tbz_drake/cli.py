@@ -3,6 +3,8 @@
     tbz-drake run [SCENARIO.yaml] [--scenario_text YAML] [--out DIR] [--meshcat]
                   [--camera ideal|rendered] [--no-replay] [--no-figures]
     tbz-drake diagram SCENARIO.yaml [--out FILE.svg]
+    tbz-drake sweep SCENARIO.yaml --runs N --controllers tbz,ibvs,pbvs --workers K --out DIR
+                    [--executor dask://HOST:PORT]   (see tbz_drake.sweep)
 
 ``run`` simulates the scenario (with no file, the default teach-by-zooming scenario, the
 defaults of :class:`tbz_drake.scenario.Scenario`) and writes into DIR (default ``out``):
@@ -203,6 +205,64 @@ def _diagram(args):
     return 0
 
 
+def _sweep(args):
+    from tbz_drake.sweep import (
+        SweepConfig,
+        execute,
+        format_table,
+        make_tasks,
+        summarize,
+        write_outputs as write_sweep_outputs,
+    )
+
+    _load(args)  # a clear one-line error for a bad file, before any worker starts
+    controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
+    bad = [c for c in controllers if c not in ("tbz", "ibvs", "pbvs")]
+    if bad or not controllers:
+        raise SystemExit(f"tbz-drake: --controllers: unknown controller {bad[0] if bad else ''!r}"
+                         "; choose from tbz, ibvs, pbvs")
+    if args.runs < 1 or args.workers < 1:
+        raise SystemExit("tbz-drake: --runs and --workers must be at least 1")
+    text = Path(args.scenario).read_text()
+    if args.scenario_text:
+        from tbz_drake.scenario import _parse
+
+        data = _parse(text, args.scenario) or {}
+        data.update(_parse(args.scenario_text, "scenario_text") or {})
+        import yaml
+
+        text = yaml.safe_dump(data)
+    config = SweepConfig(runs=args.runs, controllers=controllers, focal=args.focal,
+                         principal=args.principal, skew=args.skew, rotation=args.rotation,
+                         start=args.start, seed=args.seed, duration=args.duration,
+                         timeout_s=args.timeout)
+    try:
+        tasks = make_tasks(text, config)
+    except ValueError as error:
+        raise SystemExit(f"tbz-drake: bad sweep: {_first_line(error)}") from None
+    start = time.perf_counter()
+
+    def progress(done, total):
+        sys.stderr.write(f"\r  runs {done} / {total}" if sys.stderr.isatty()
+                         else (f"  runs {done} / {total}\n" if done % max(total // 10, 1) == 0
+                               or done == total else ""))
+        sys.stderr.flush()
+
+    rows = execute(tasks, workers=args.workers, executor=args.executor, progress=progress)
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    summary = summarize(rows, controllers)
+    written = write_sweep_outputs(rows, summary, args.out)
+    print(format_table(summary))
+    failed = [r for r in rows if r.get("outcome") != "ok"]
+    for row in failed[:10]:
+        print(f"  failed: {row['controller']} trial {row['trial']}: {row['reason']}")
+    print(f"{len(rows)} runs in {time.perf_counter() - start:.1f} s on "
+          f"{args.executor or f'{args.workers} local worker(s)'}; wrote into {args.out}/: "
+          + ", ".join(p.name for p in written))
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="tbz-drake", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -221,12 +281,35 @@ def main(argv=None):
     diagram_parser.add_argument("scenario", help="scenario YAML")
     diagram_parser.add_argument("--out", help="SVG path (default: beside the YAML)")
     diagram_parser.set_defaults(scenario_text=None, camera=None)
+    sweep_parser = sub.add_parser("sweep", help="Monte-Carlo runs under calibration errors")
+    sweep_parser.add_argument("scenario", help="scenario YAML")
+    sweep_parser.add_argument("--scenario_text", help="inline YAML overriding the file")
+    sweep_parser.add_argument("--runs", type=int, default=20, help="trials (default 20)")
+    sweep_parser.add_argument("--controllers", default="tbz,ibvs,pbvs")
+    sweep_parser.add_argument("--workers", type=int, default=2)
+    sweep_parser.add_argument("--executor", help="dask://HOST:PORT of a Dask scheduler")
+    sweep_parser.add_argument("--out", default="out/sweep")
+    sweep_parser.add_argument("--focal", type=float, default=0.2,
+                              help="relative focal error bound (default 0.2)")
+    sweep_parser.add_argument("--principal", type=float, default=20.0,
+                              help="principal point error bound [px] (default 20)")
+    sweep_parser.add_argument("--skew", type=float, default=0.02,
+                              help="skew angle error bound [rad] (default 0.02)")
+    sweep_parser.add_argument("--rotation", type=float, default=5.0,
+                              help="camera-to-hand rotation error bound [deg] (default 5)")
+    sweep_parser.add_argument("--start", type=float, default=0.1,
+                              help="start joint offset bound [rad] (default 0.1)")
+    sweep_parser.add_argument("--seed", type=int, default=0)
+    sweep_parser.add_argument("--duration", type=float, help="override the duration [s]")
+    sweep_parser.add_argument("--timeout", type=float, default=300.0,
+                              help="wall-clock limit of one run [s] (default 300)")
+    sweep_parser.set_defaults(camera=None)
     args = parser.parse_args(argv)
     if args.scenario is not None and not Path(args.scenario).is_file():
         print(f"tbz-drake: no scenario file {args.scenario}", file=sys.stderr)
         return 2
     try:
-        return _run(args) if args.command == "run" else _diagram(args)
+        return {"run": _run, "diagram": _diagram, "sweep": _sweep}[args.command](args)
     except SystemExit as exit_:
         if isinstance(exit_.code, str):
             print(exit_.code, file=sys.stderr)
