@@ -1,0 +1,73 @@
+"""Monte-Carlo sweeps: the sampling, local and Dask execution, and runs that fail, crash or
+hang without stopping the others."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from tbz_drake.cli import main
+from tbz_drake.geometry import rotation_angle
+from tbz_drake.scenario import load_scenario
+from tbz_drake.sweep import SweepConfig, execute, make_tasks, sample_trial, summarize
+
+TBS = "mode: tbs\nduration: 3.0\n"
+
+
+def test_trials_are_seeded_and_stay_inside_their_bounds():
+    s = load_scenario(text=TBS)
+    config = SweepConfig(focal=0.2, principal=20.0, skew=0.02, rotation=5.0, start=0.1, seed=3)
+    for trial in range(5):
+        o = sample_trial(s, config, trial)
+        assert o == sample_trial(s, config, trial)  # reproducible
+        assert abs(o["A_hat"]["l1"] / s.A.l1 - 1) <= 0.2
+        assert abs(o["A_hat"]["u0"] - s.A.u0) <= 20.0
+        assert abs(o["A_hat"]["phi"] - s.A.phi) <= 0.02
+        assert np.all(np.abs(np.asarray(o["q0"]) - s.q0) <= 0.1)
+        from tbz_drake.scenario import Pose
+
+        R_hat = Pose(**o["X_EC_hat"]).matrix()[:3, :3]
+        assert np.degrees(rotation_angle(s.X_EC.matrix()[:3, :3].T @ R_hat)) <= 5.0 + 1e-9
+    assert sample_trial(s, config, 0) != sample_trial(s, config, 1)
+
+
+def test_failed_crashed_and_hung_runs_are_recorded_and_the_rest_go_on():
+    config = SweepConfig(runs=2, controllers=("tbz", "ibvs"), timeout_s=5.0)
+    faults = {("tbz", 0): "crash", ("ibvs", 0): "hang", ("tbz", 1): "raise"}
+    tasks = make_tasks(TBS, config, faults)
+    rows = execute(tasks, workers=2)
+    by = {(r["controller"], r["trial"]): r for r in rows}
+    assert by[("tbz", 0)]["reason"] == "worker process died"
+    assert by[("ibvs", 0)]["reason"].startswith("hung")
+    assert by[("tbz", 1)]["reason"] == "RuntimeError: injected failure"
+    assert all(by[k]["outcome"] == "failed" for k in faults)
+    assert by[("ibvs", 1)]["outcome"] == "ok"
+    summary = {s["controller"]: s for s in summarize(rows, config.controllers)}
+    assert summary["tbz"]["failed"] == 2 and summary["ibvs"]["failed"] == 1
+
+
+def test_a_small_sweep_on_a_dask_local_cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        config = SweepConfig(runs=2, controllers=("tbz",))
+        rows = execute(make_tasks(TBS, config), executor=f"dask://{cluster.scheduler_address}")
+    assert [r["outcome"] for r in rows] == ["ok", "ok"]
+    assert all(r["image_error_px"] < 50.0 for r in rows)
+
+
+def test_the_sweep_cli_writes_its_table_csv_and_plots(tmp_path, capsys):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(TBS)
+    out = tmp_path / "out"
+    assert main(["sweep", str(scenario), "--runs", "2", "--controllers", "tbz,pbvs",
+                 "--workers", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "converged" in printed and "pbvs" in printed
+    with open(out / "runs.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 4 and {r["controller"] for r in rows} == {"tbz", "pbvs"}
+    for name in ("summary.csv", "image_error.png", "beta0_vs_success.png"):
+        assert (out / name).stat().st_size > 0
+    assert main(["sweep", str(scenario), "--controllers", "tbz,lqr"]) == 2
+    assert "unknown controller 'lqr'" in capsys.readouterr().err
