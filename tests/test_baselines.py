@@ -90,3 +90,14 @@ def test_the_scenario_refuses_unknown_controllers():
         load_scenario(text="{controller: lqr}")
     with pytest.raises(ValueError, match="ibvs_interaction: must be"):
         load_scenario(text="{ibvs_interaction: both}")
+
+
+def test_a_large_rotation_about_the_optical_axis_defeats_ibvs_but_not_tbz():
+    from tbz_drake.builder import MODELS
+
+    path = MODELS.parent / "diagrams" / "optical_axis_rotation.yaml"
+    tbz = run(scenario=load_scenario(path))
+    assert tbz["final"]["converged"]
+    ibvs = run(scenario=load_scenario(path, text="{controller: ibvs, duration: 4}"))
+    assert not ibvs["final"]["converged"]
+    assert ibvs["final"]["status"] == "features_lost"
