@@ -53,12 +53,21 @@ def _check_configuration(p, name):
     """Reject duplicates, and 3 collinear points out of 4; ``p`` is Hartley-normalised."""
     unit = p / np.linalg.norm(p, axis=1, keepdims=True)
     n = len(p)
-    i, j = np.triu_indices(n, 1)
-    # Points equal up to scale have a vanishing cross product.
-    gaps = np.linalg.norm(np.cross(unit[i], unit[j]), axis=1)
-    hit = np.flatnonzero(gaps < DUPLICATE_TOL)
-    if hit.size:
-        raise ValueError(f"{name} has duplicate points (rows {i[hit[0]]} and {j[hit[0]]})")
+    # Points equal up to scale have a vanishing cross product. Compare each point with the
+    # ones after it in the order of one coordinate, only while that coordinate is within the
+    # tolerance (a sweep; all pairs would cost O(N^2)). Sign-normalise first: p ~ -p.
+    signed = unit * np.where(unit[:, 2:3] < 0.0, -1.0, 1.0)
+    order = np.argsort(signed[:, 0], kind="stable")
+    sorted_ = signed[order]
+    for offset in range(1, n):
+        close = np.abs(sorted_[offset:, 0] - sorted_[:-offset, 0]) < DUPLICATE_TOL
+        if not close.any():
+            break
+        gaps = np.linalg.norm(np.cross(sorted_[offset:], sorted_[:-offset]), axis=1)
+        hit = np.flatnonzero(close & (gaps < DUPLICATE_TOL))
+        if hit.size:
+            a, b = sorted((int(order[hit[0]]), int(order[hit[0] + offset])))
+            raise ValueError(f"{name} has duplicate points (rows {a} and {b})")
     if n == 4:
         for skip in range(4):
             rows = [k for k in range(4) if k != skip]
@@ -168,7 +177,8 @@ def estimate_homography(p_from, p_to, refine=True, conditioning="hartley"):
     _check_configuration(a_n, "p_from")
     _check_configuration(b_n, "p_to")
     M = _dlt_rows(a_n, b_n, all_rows=not hartley)
-    _, s, Vt = np.linalg.svd(M, full_matrices=True)
+    # Only the 9x9 right factor is needed; the full left factor is (2N)^2 and costly for large N.
+    _, s, Vt = np.linalg.svd(M, full_matrices=M.shape[0] < 9)
     if s[7] < RANK_TOL * s[0]:
         raise ValueError("the DLT system is rank deficient: the points do not fix a homography")
     G_n = Vt[8].reshape(3, 3)
