@@ -128,12 +128,16 @@ def _run(args):
         meshcat.SetCameraPose([1.5, -1.1, 1.1], [0.45, 0.0, 0.35])  # the arm and both cameras
         if args.meshcat:
             print(f"Meshcat: open {meshcat.web_url()} to watch the run live")
+    from tbz_drake.builder import build_diagram
+
     progress = ProgressBar(scenario.duration)
     try:
+        built = build_diagram(scenario, meshcat=meshcat)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", CalibrationWarning)
             results = run(scenario=scenario, meshcat=meshcat, record=not args.no_replay,
-                          realtime_rate=1.0 if args.meshcat else 0.0, monitor=progress)
+                          realtime_rate=1.0 if args.meshcat else 0.0, monitor=progress,
+                          built=built)
     except ValueError as error:  # the scenario cannot start (tbz_drake.builder.check_geometry)
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
     except (RendererUnavailable, ImportError) as error:
@@ -144,7 +148,7 @@ def _run(args):
     for warning in caught:
         print(f"tbz-drake: warning: {_first_line(warning.message)}", file=sys.stderr)
     written = write_outputs(results, scenario, out, meshcat=None if args.no_replay else meshcat,
-                            figures=not args.no_figures)
+                            figures=not args.no_figures, diagram=built.diagram)
     print(summary(results, scenario, results["wall_time_s"]))
     print(f"wrote into {out}/: " + ", ".join(p.name for p in written))
     if args.meshcat and sys.stdin.isatty():
@@ -152,12 +156,12 @@ def _run(args):
     return 0 if results["final"]["converged"] else 1
 
 
-def write_outputs(results, scenario, out, meshcat=None, figures=True):
+def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=None):
     """Write everything a run produces into ``out``; returns the paths written.
 
     ``results`` is :func:`tbz_drake.run.run`'s dictionary (its ``wall_time_s`` goes to
     ``timing.json``, the rest to ``results.json``); ``meshcat`` a recorded instance for
-    ``replay.html``.
+    ``replay.html``; ``diagram`` the run's Diagram for ``diagram.svg`` (default: built again).
     """
     from tbz_drake.builder import build_diagram
     from tbz_drake.figures import write_figures
@@ -176,8 +180,9 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True):
         written += write_figures(results, scenario, out)
     if meshcat is not None:
         written.append(write_replay(meshcat, out / "replay.html"))
-    picture, message = write_diagram_picture(build_diagram(scenario).diagram,
-                                             out / "diagram.svg")
+    if diagram is None:
+        diagram = build_diagram(scenario).diagram
+    picture, message = write_diagram_picture(diagram, out / "diagram.svg")
     written.append(picture)
     if message:
         print(f"tbz-drake: note: {message}", file=sys.stderr)

@@ -181,7 +181,7 @@ def diagnose(scenario, plant, arm, q, converged, status, intervals=None):
     return "not converged within the duration"
 
 
-def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None):
+def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None, built=None):
     """Build and simulate ``scenario``; return the ``results.json`` dictionary plus
     ``wall_time_s`` (which the CLI writes to ``timing.json``, so that ``results.json`` is the
     same for the same scenario and seed).
@@ -199,10 +199,14 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     :func:`tbz_drake.replay.write_replay`. ``realtime_rate`` > 0 paces the simulation (1.0 to
     watch it live).
 
+    ``built`` is an already built :class:`~tbz_drake.builder.TbzDiagram` of ``scenario`` (with
+    the same ``meshcat``), to simulate in place of building one; it is used once.
+
     Warns with :class:`CalibrationWarning` before simulating when ``beta0 <= 0`` (eq. 45's
     condition fails, so exponential convergence is not guaranteed).
     """
-    built = build_diagram(scenario, meshcat=meshcat)
+    if built is None:
+        built = build_diagram(scenario, meshcat=meshcat)
     truths = truth(scenario, built.plant, built.arm)
     if truths["beta0"] <= 0:
         warnings.warn(
