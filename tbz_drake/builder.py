@@ -242,23 +242,12 @@ def _teach_image_source(pixels, valid):
 
 
 @dataclass
-class TbzControllerPorts:
-    """What :func:`add_tbz_controller` added, and the ports to wire."""
+class ArmPorts:
+    """What :func:`add_twist_to_arm` added, and the ports to wire to the arm."""
 
-    estimator: object
-    rotation: object
-    translation: object
     mapper: object
     integrator: object
     arm_controller: object
-    pixels: object
-    """Input: the on-board camera's pixels (2N)."""
-    valid: object
-    """Input: their validity flags (N)."""
-    p_star: object
-    """Input: the desired pixels (2N)."""
-    recorded: object
-    """Input: 1 once ``p_star`` holds the desired image."""
     arm_state: tuple
     """Inputs (two) that need the arm's ``[q, v]``: the Jacobian's and the inverse dynamics'."""
     actuation: object
@@ -270,6 +259,23 @@ class TbzControllerPorts:
         for port in self.arm_state:
             builder.Connect(state_output, port)
         builder.Connect(self.actuation, actuation_input)
+
+
+@dataclass
+class TbzControllerPorts(ArmPorts):
+    """What :func:`add_tbz_controller` added, and the ports to wire."""
+
+    estimator: object
+    rotation: object
+    translation: object
+    pixels: object
+    """Input: the on-board camera's pixels (2N)."""
+    valid: object
+    """Input: their validity flags (N)."""
+    p_star: object
+    """Input: the desired pixels (2N)."""
+    recorded: object
+    """Input: 1 once ``p_star`` holds the desired image."""
 
 
 def add_tbz_controller(builder, *, control_plant, frame_E, num_markers, A_hat, R_EC_hat,
@@ -310,29 +316,9 @@ def add_tbz_controller(builder, *, control_plant, frame_E, num_markers, A_hat, R
                            q0=q0, control_rate_hz=control_rate_hz, time_step=time_step, kp=kp,
                            kd=kd)
     return TbzControllerPorts(
-        estimator=estimator, rotation=rotation, translation=translation, mapper=arm.mapper,
-        integrator=arm.integrator, arm_controller=arm.arm_controller,
+        **vars(arm), estimator=estimator, rotation=rotation, translation=translation,
         pixels=estimator.GetInputPort("pixels"), valid=estimator.GetInputPort("valid"),
-        p_star=estimator.GetInputPort("p_star"), recorded=estimator.GetInputPort("recorded"),
-        arm_state=arm.arm_state, actuation=arm.actuation)
-
-
-@dataclass
-class ArmPorts:
-    """What :func:`add_twist_to_arm` added."""
-
-    mapper: object
-    integrator: object
-    arm_controller: object
-    arm_state: tuple
-    actuation: object
-    estimator: object = None
-
-    def connect_arm(self, builder, state_output, actuation_input):
-        """Connect the arm's state to both ``arm_state`` inputs, and ``actuation`` to it."""
-        for port in self.arm_state:
-            builder.Connect(state_output, port)
-        builder.Connect(self.actuation, actuation_input)
+        p_star=estimator.GetInputPort("p_star"), recorded=estimator.GetInputPort("recorded"))
 
 
 def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_rate_hz=30.0,

@@ -17,7 +17,8 @@ from pydrake.systems.framework import DiagramBuilder
 from tbz_drake.builder import add_scene
 from tbz_drake.geometry import look_at
 from tbz_drake.scenario import Scenario
-from tbz_drake.systems import ZoomSchedule, ZoomingRenderedCamera, add_renderer
+from tbz_drake.systems import add_renderer
+from tbz_drake.systems.rendered_camera import render_image
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
 from tbz_drake.vision.markers import extract_markers, plane_layout
 
@@ -78,9 +79,7 @@ class TargetRenderer:
 
     def render(self, X_WC, A, width=640, height=480, supersample=1):
         """The (height, width, 4) uint8 image of the skewed camera ``A`` at ``X_WC``."""
-        camera = ZoomingRenderedCamera(schedule=ZoomSchedule(A, A), X_PC=X_WC, width=width,
-                                       height=height, supersample=supersample)
-        return camera.render(self.query, 0.0)[0]
+        return render_image(self.query, A, X_WC, width, height, supersample)
 
 
 def measure(poses, A, renderer, supersample=1):

@@ -42,7 +42,8 @@ def render_camera_views(scenario, q_start, q_end, p_star, path):
 
     from tbz_drake.builder import add_scene
     from tbz_drake.run import onboard_camera_pose
-    from tbz_drake.systems import ZoomSchedule, ZoomingRenderedCamera, add_renderer
+    from tbz_drake.systems import add_renderer
+    from tbz_drake.systems.rendered_camera import render_image
     from tbz_drake.vision.markers import extract_markers, plane_layout
 
     s = scenario
@@ -59,10 +60,8 @@ def render_camera_views(scenario, q_start, q_end, p_star, path):
         plant.SetPositions(plant_context, arm, q)
         query = scene_graph.get_query_output_port().Eval(
             scene_graph.GetMyContextFromRoot(context))
-        camera = ZoomingRenderedCamera(schedule=ZoomSchedule(A_view, A_view), X_PC=X_WC,
-                                       width=s.image_width, height=s.image_height,
-                                       supersample=s.render_supersample)
-        image = camera.render(query, 0.0)[0]
+        image = render_image(query, A_view, X_WC, s.image_width, s.image_height,
+                             s.render_supersample)
         return image, extract_markers(image, layout=layout).pixels
 
     if s.mode == "tbz":

@@ -1,5 +1,6 @@
 """Simulate a Scenario's diagram and collect the ``results.json`` contract."""
 
+import functools
 import time
 import warnings
 
@@ -51,14 +52,14 @@ def camera_pose(plant, arm, q, X_EC):
     return body_poses_at(plant, q)[flange].GetAsMatrix4() @ X_EC
 
 
-_CONTROL_PLANT = []
+@functools.lru_cache(maxsize=1)
+def _control_plant():
+    return make_control_plant()
 
 
 def onboard_camera_pose(scenario, q):
     """``X_WC`` (4x4) of ``scenario``'s on-board camera (true ``X_EC``) with the arm at ``q``."""
-    if not _CONTROL_PLANT:
-        _CONTROL_PLANT.append(make_control_plant())
-    plant = _CONTROL_PLANT[0]
+    plant = _control_plant()
     return camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), q,
                        scenario.X_EC.matrix())
 
@@ -104,17 +105,14 @@ def true_image_errors(scenario, q_series):
     at each ``q`` and the noise-free desired image (TBS: the teach pose's; TBZ: the zoomed
     fixed camera's). Unlike ``e_p`` these carry no measurement noise."""
     s = scenario
-    plant = make_control_plant()
-    arm = plant.GetModelInstanceByName("iiwa_like")
     p_WM = marker_positions(s)
     if s.mode == "tbs":
-        X_star = camera_pose(plant, arm, s.q_teach, s.X_EC.matrix())
-        desired = project_points(p_WM, X_star, s.A.matrix())[0]
+        desired = project_points(p_WM, onboard_camera_pose(s, s.q_teach), s.A.matrix())[0]
     else:
         desired = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
     out = []
     for q in np.asarray(q_series, dtype=float):
-        X_WC = camera_pose(plant, arm, q, s.X_EC.matrix())
+        X_WC = onboard_camera_pose(s, q)
         out.append(np.linalg.norm(project_points(p_WM, X_WC, s.A.matrix())[0] - desired, axis=1))
     return np.asarray(out)
 

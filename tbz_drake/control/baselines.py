@@ -24,6 +24,7 @@ from tbz_drake._checks import finite_array, positive_scalar
 from tbz_drake.control.controller import TbzController
 from tbz_drake.control.rotation import rotation_error
 from tbz_drake.control.translation import translation_error
+from tbz_drake.vision.homography import depth_ratios
 
 INTERACTIONS = ("current", "desired", "mean")
 
@@ -132,13 +133,15 @@ class BaselineController:
         if self.kind == "ibvs":
             d_star = self.Z1_star_hat * float(n @ m_d[0])
             along = m_d @ n
-            H_row = est.H_n[2]
-            w = m_d @ H_row  # 1 / depth ratio alpha_i = Z_i / Z*_i (eq. 22)
-            if np.any(along <= 0.0) or np.any(w <= 0.0):
+            try:
+                alpha = depth_ratios(est.H_n, m_d)  # Z*_i / Z_i (eq. 22)
+            except ValueError as error:
+                return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate", str(error))
+            if np.any(along <= 0.0):
                 return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate",
                                                 "a point's estimated depth is not positive")
             Z_d = d_star / along
-            Z = Z_d * w
+            Z = Z_d / alpha
             v_C, w_C = ibvs_twist(m, m_d, Z, Z_d, self.lam, self.interaction)
         else:
             v_C, w_C, _ = pbvs_twist(est.H_n, est.R_hat_d, n, m_d[0], self.Z1_star_hat,

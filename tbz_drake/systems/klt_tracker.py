@@ -9,7 +9,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from tbz_drake._checks import positive_scalar
-from tbz_drake.vision.markers import REASONS, TARGET_COLORS, extract_markers
+from tbz_drake.vision.markers import REASONS, TARGET_COLORS, MarkerDetector
 
 
 def _cv2():
@@ -50,14 +50,9 @@ class KltFeatureTracker(LeafSystem):
                  max_error=12.0, **options):
         super().__init__()
         self._cv2 = _cv2()
-        self._colors = np.asarray(colors, dtype=int)
-        self._layout = None if layout is None else np.asarray(layout, dtype=float)
-        self._options = options
+        self._detector = MarkerDetector(colors, layout, **options)
         self._max_error = float(max_error)
-        n = len(self._colors)
-        self._n = n
-        extract_markers(np.zeros((4, 4, 4), np.uint8), self._colors, layout=self._layout,
-                        **options)  # validates the arguments now
+        n = self._n = len(self._detector)
         self._image = self.DeclareAbstractInputPort("color_image",
                                                     AbstractValue.Make(ImageRgba8U()))
         self._track = self.DeclareAbstractState(AbstractValue.Make({"gray": None}))
@@ -73,7 +68,7 @@ class KltFeatureTracker(LeafSystem):
         """How many times the markers were detected (rather than tracked), all contexts."""
 
     def _detect(self, rgba):
-        det = extract_markers(rgba, self._colors, layout=self._layout, **self._options)
+        det = self._detector(rgba)
         self.detections += 1
         radius = np.sqrt(np.maximum(det.area, 1.0) / np.pi)
         return det.pixels, det.valid, [REASONS.index(r) for r in det.reason], radius

@@ -5,7 +5,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageRgba8U
 
-from tbz_drake.vision.markers import REASONS, TARGET_COLORS, extract_markers
+from tbz_drake.vision.markers import REASONS, TARGET_COLORS, MarkerDetector
 
 
 class MarkerFeatureExtractor(LeafSystem):
@@ -34,12 +34,8 @@ class MarkerFeatureExtractor(LeafSystem):
 
     def __init__(self, *, colors=TARGET_COLORS, layout=None, **options):
         super().__init__()
-        self._colors = np.asarray(colors, dtype=int)
-        self._layout = None if layout is None else np.asarray(layout, dtype=float)
-        self._options = options
-        n = len(self._colors)
-        extract_markers(np.zeros((4, 4, 4), np.uint8), self._colors, layout=self._layout,
-                        **options)  # validates the arguments now, not mid-run
+        self._detector = MarkerDetector(colors, layout, **options)
+        n = len(self._detector)
         self._image = self.DeclareAbstractInputPort("color_image",
                                                     AbstractValue.Make(ImageRgba8U()))
         self._cache = self.DeclareCacheEntry(
@@ -53,7 +49,7 @@ class MarkerFeatureExtractor(LeafSystem):
 
     def detect(self, image):
         """The :class:`~tbz_drake.vision.markers.MarkerDetections` of an ``ImageRgba8U``."""
-        return extract_markers(image.data, self._colors, layout=self._layout, **self._options)
+        return self._detector(image.data)
 
     def _detect(self, context, value):
         value.set_value(self.detect(self._image.Eval(context)))

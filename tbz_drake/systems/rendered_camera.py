@@ -87,6 +87,18 @@ def finish_image(image_u, A, width, geometry, supersample):
     return apply_skew(box_downsample(image_u, supersample), A, width, geometry.pad)
 
 
+def render_image(query, A, X_PC, width, height, supersample=1, parent_frame_id=None):
+    """The ``(height, width, 4)`` uint8 image of the skewed camera ``A`` at ``X_PC`` on the
+    geometry frame ``parent_frame_id`` (``None``: the world), rendered through ``query`` and
+    finished by :func:`finish_image`."""
+    A = check_intrinsics(A, "A")
+    g, info = camera_info(A, width, height, supersample)
+    parent = parent_frame_id if parent_frame_id is not None else query.inspector().world_frame_id()
+    X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+    image_u = query.RenderColorImage(color_camera(info), parent, X_PC).data
+    return finish_image(image_u, A, width, g, supersample)
+
+
 class SkewWarp(LeafSystem):
     """Turns a raw render into the skewed camera's image: averages ``supersample`` x
     ``supersample`` blocks (anti-aliasing), then applies the pixel map ``A A_u^-1``
@@ -173,11 +185,9 @@ class ZoomingRenderedCamera(LeafSystem):
     def render(self, query, t):
         """``(image (H, W, 4) uint8, A)``: the skewed camera's image at time ``t``."""
         A = np.asarray(self._schedule(t))
-        g, info = camera_info(A, self._width, self._height, self._supersample)
-        parent = self._parent if self._parent is not None else query.inspector().world_frame_id()
-        image_u = query.RenderColorImage(color_camera(info), parent, self._X_PC).data
         self.frames_rendered += 1
-        return finish_image(image_u, A, self._width, g, self._supersample), A
+        return render_image(query, A, self._X_PC, self._width, self._height, self._supersample,
+                            self._parent), A
 
     def _update(self, context, state):
         if self._recorded.HasValue(context) and self._recorded.Eval(context)[0] > 0.5:

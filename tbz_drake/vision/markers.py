@@ -293,3 +293,21 @@ def extract_markers(image, colors=TARGET_COLORS, *, layout=None, core_threshold=
             line = np.linalg.inv(H).T @ np.array([0.0, 0.0, 1.0])
             pixels[ok] = _poles(centres[ok], covs[ok], line)
     return MarkerDetections(pixels, valid, tuple(reason), area, residual, gap, centres)
+
+
+class MarkerDetector:
+    """:func:`extract_markers` with its arguments fixed and checked once, at construction
+    (so a bad argument fails when a system is built, not mid-run)."""
+
+    def __init__(self, colors=TARGET_COLORS, layout=None, **options):
+        self.colors = _check_colors(colors)
+        self.layout = None if layout is None else np.asarray(layout, dtype=float)
+        self.options = options
+        self(np.zeros((4, 4, 4), np.uint8))  # raises ValueError for bad arguments
+
+    def __len__(self):
+        return len(self.colors)
+
+    def __call__(self, image):
+        """The :class:`MarkerDetections` of an (H, W, 3 or 4) uint8 image."""
+        return extract_markers(image, self.colors, layout=self.layout, **self.options)
