@@ -24,8 +24,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.math import RigidTransform
 
 from tbz_drake.builder import build_diagram, make_control_plant
-from tbz_drake.feature_accuracy import TargetRenderer
-from tbz_drake.run import camera_pose
+from tbz_drake.app.feature_accuracy import TargetRenderer
+from tbz_drake.scene import camera_pose
 from tbz_drake.scenario import Scenario
 from tbz_drake.systems.rendered_camera import camera_info, color_camera, finish_image
 from tbz_drake.vision.markers import extract_markers, plane_layout

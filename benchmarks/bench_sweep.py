@@ -10,7 +10,7 @@ this one process.
 import argparse
 import time
 
-from tbz_drake.sweep import SweepConfig, execute, make_tasks
+from tbz_drake.app.sweep import SweepConfig, execute, make_tasks
 
 
 def main():

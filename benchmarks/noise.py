@@ -3,7 +3,7 @@
 For each sigma, runs teach by showing and teach by zooming with ``noise_px: sigma`` on both
 cameras (the desired image is recorded from a noisy frame too), at the default rotation gain
 and at a quarter of it, and prints the RMS over the
-last 5 s of the noise-free image error (:func:`tbz_drake.run.true_image_errors`), as px and as a
+last 5 s of the noise-free image error (:func:`tbz_drake.app.run.true_image_errors`), as px and as a
 multiple of sigma, against the same run without noise. tests/test_reliability.py asserts
 the bound on a shorter run.
 
@@ -14,7 +14,8 @@ import argparse
 
 import numpy as np
 
-from tbz_drake.run import run, true_image_errors
+from tbz_drake.app.run import run
+from tbz_drake.scene import true_image_errors
 from tbz_drake.scenario import load_scenario
 
 

@@ -13,7 +13,7 @@ import argparse
 import numpy as np
 
 from tbz_drake.geometry import pose_error
-from tbz_drake.run import run
+from tbz_drake.app.run import run
 from tbz_drake.scenario import load_scenario
 
 

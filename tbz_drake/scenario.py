@@ -153,7 +153,7 @@ class Scenario:
     geometry; see :class:`FeatureFault`)."""
     converged_e_w: Optional[float] = None
     """A run has converged when ``|e_w|`` ends below this [rad]; default 1e-4 with ideal
-    cameras, 1e-2 with rendered ones (noise-limited; :mod:`tbz_drake.run`)."""
+    cameras, 1e-2 with rendered ones (noise-limited; :mod:`tbz_drake.app.run`)."""
     converged_e_v: Optional[float] = None
     """Likewise for ``|e_v|``; default 1e-4 ideal, 2e-3 rendered."""
 

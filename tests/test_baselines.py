@@ -12,7 +12,7 @@ from tbz_drake.control.baselines import (
     point_interaction_matrix,
 )
 from tbz_drake.geometry import pose_error
-from tbz_drake.run import run
+from tbz_drake.app.run import run
 from tbz_drake.scenario import load_scenario
 
 

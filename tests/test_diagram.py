@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from tbz_drake.builder import MODELS, build_diagram, make_control_plant
-from tbz_drake.cli import main
+from tbz_drake.app.cli import main
 from tbz_drake.geometry import pose_error
-from tbz_drake.run import run
+from tbz_drake.app.run import run
 from tbz_drake.scenario import Scenario, load_scenario
 
 
@@ -129,7 +129,7 @@ def test_every_scenario_file_in_diagrams_loads_and_builds(path):
 
 
 def test_convergence_bounds_default_by_camera_and_can_be_set():
-    from tbz_drake.run import convergence_thresholds
+    from tbz_drake.app.run import convergence_thresholds
 
     assert convergence_thresholds(Scenario()) == (1e-4, 1e-4)
     assert convergence_thresholds(Scenario(camera="rendered")) == (1e-2, 2e-3)

@@ -13,10 +13,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tbz_drake.builder import build_diagram, make_control_plant
-from tbz_drake.cli import main
+from tbz_drake.app.cli import main
 from tbz_drake.control import TbzController
 from tbz_drake.geometry import pose_error
-from tbz_drake.run import SINGULAR, CalibrationWarning, run, true_image_errors
+from tbz_drake.app.run import SINGULAR, CalibrationWarning, run
+from tbz_drake.scene import true_image_errors
 from tbz_drake.scenario import Scenario, load_scenario
 from tbz_drake.vision.camera import intrinsic_matrix
 from tbz_drake.vision.homography import estimate_homography

@@ -11,9 +11,10 @@ from pydrake.geometry import SceneGraph
 from pydrake.systems.analysis import Simulator
 
 from tbz_drake.builder import build_diagram
-from tbz_drake.feature_accuracy import TargetRenderer, accuracy_poses, measure
+from tbz_drake.app.feature_accuracy import TargetRenderer, accuracy_poses, measure
 from tbz_drake.geometry import pose_error
-from tbz_drake.run import camera_pose, marker_positions, run
+from tbz_drake.app.run import run
+from tbz_drake.scene import camera_pose, marker_positions
 from tbz_drake.scenario import Scenario, load_scenario
 from tbz_drake.systems import RendererUnavailable, add_renderer
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
@@ -99,7 +100,7 @@ def test_teach_by_zooming_with_rendered_cameras_reaches_the_ideal_runs_equilibri
     ideal = run(scenario=load_scenario(text=text % "ideal"))
     rendered = run(scenario=load_scenario(text=text % "rendered"))
     assert rendered["final"]["status"] == "ok"
-    assert rendered["final"]["converged"]  # under the rendered bounds of tbz_drake.run
+    assert rendered["final"]["converged"]  # under the rendered bounds of tbz_drake.app.run
     distance, angle = pose_error(np.array(rendered["final"]["X_WC"]),
                                  np.array(ideal["final"]["X_WC"]))
     assert distance < 2e-3 and np.degrees(angle) < 0.2, (distance, np.degrees(angle))
@@ -141,7 +142,7 @@ def test_a_renderer_that_cannot_start_says_so_and_suggests_ideal_cameras(monkeyp
 def test_the_cli_reports_a_renderer_failure_in_one_line(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     result = subprocess.run(
-        [sys.executable, "-m", "tbz_drake.cli", "run", "--scenario_text",
+        [sys.executable, "-m", "tbz_drake.app.cli", "run", "--scenario_text",
          "{camera: rendered, render_backend: GLX}", "--out", str(tmp_path)],
         capture_output=True, text=True, env=env, timeout=120)
     assert result.returncode == 2

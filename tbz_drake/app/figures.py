@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tbz_drake.run import marker_positions, onboard_camera_pose  # noqa: E402
+from tbz_drake.scene import marker_positions, onboard_camera_pose  # noqa: E402
 from tbz_drake.vision.camera import project_points  # noqa: E402
 
 COMPONENTS = ("x", "y", "z")

@@ -4,13 +4,13 @@
                   [--camera ideal|rendered] [--no-replay] [--no-figures]
     tbz-drake diagram SCENARIO.yaml [--out FILE.svg]
     tbz-drake sweep SCENARIO.yaml --runs N --controllers tbz,ibvs,pbvs --workers K --out DIR
-                    [--executor dask://HOST:PORT]   (see tbz_drake.sweep)
+                    [--executor dask://HOST:PORT]   (see tbz_drake.app.sweep)
 
 ``run`` simulates the scenario (with no file, the default teach-by-zooming scenario, the
 defaults of :class:`tbz_drake.scenario.Scenario`) and writes into DIR (default ``out``):
 
 * ``results.json`` -- the same for the same scenario and seed -- and ``timing.json``;
-* the figures of :mod:`tbz_drake.figures` (``fig2``-``fig7``, image trajectories, camera path);
+* the figures of :mod:`tbz_drake.app.figures` (``fig2``-``fig7``, image trajectories, camera path);
 * ``replay.html`` -- a self-contained Meshcat recording;
 * ``diagram.svg`` (``diagram.dot`` without Graphviz);
 * ``camera_views.png`` with rendered cameras.
@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tbz_drake.app.progress import SimulationProgress, SweepProgress
 from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario
 
@@ -46,43 +47,6 @@ def _load(args):
         return scenario
     except (ValueError, OSError) as error:
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
-
-
-class ProgressBar:
-    """A simulator monitor that shows simulated time on stderr: redrawn in place on a
-    terminal, a line every quarter otherwise."""
-
-    def __init__(self, duration, stream=None, width=30):
-        self.duration = float(duration)
-        self.stream = sys.stderr if stream is None else stream
-        self.width = width
-        self.tty = self.stream.isatty()
-        self._last_wall = 0.0
-        self._last_quarter = -1
-
-    def __call__(self, context):
-        t = context.get_time()
-        fraction = min(1.0, t / self.duration) if self.duration > 0 else 1.0
-        now = time.perf_counter()
-        if self.tty:
-            if now - self._last_wall > 0.1 or fraction >= 1.0:
-                self._last_wall = now
-                filled = int(round(fraction * self.width))
-                bar = "#" * filled + "-" * (self.width - filled)
-                self.stream.write(f"\r  simulating [{bar}] {t:6.2f} / {self.duration:.2f} s")
-                self.stream.flush()
-        else:
-            quarter = int(fraction * 4)
-            if quarter > self._last_quarter:
-                self._last_quarter = quarter
-                self.stream.write(f"  simulated {t:.2f} / {self.duration:.2f} s\n")
-                self.stream.flush()
-        return None  # continue
-
-    def finish(self):
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 def summary(results, scenario, wall):
@@ -109,7 +73,7 @@ def summary(results, scenario, wall):
 
 
 def _run(args):
-    from tbz_drake.run import CalibrationWarning, run
+    from tbz_drake.app.run import CalibrationWarning, run
     from tbz_drake.systems import RendererUnavailable
 
     scenario = _load(args)
@@ -130,7 +94,7 @@ def _run(args):
             print(f"Meshcat: open {meshcat.web_url()} to watch the run live")
     from tbz_drake.builder import build_diagram
 
-    progress = ProgressBar(scenario.duration)
+    progress = SimulationProgress(scenario.duration)
     try:
         built = build_diagram(scenario, meshcat=meshcat)
         with warnings.catch_warnings(record=True) as caught:
@@ -159,14 +123,14 @@ def _run(args):
 def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=None):
     """Write everything a run produces into ``out``; returns the paths written.
 
-    ``results`` is :func:`tbz_drake.run.run`'s dictionary (its ``wall_time_s`` goes to
+    ``results`` is :func:`tbz_drake.app.run.run`'s dictionary (its ``wall_time_s`` goes to
     ``timing.json``, the rest to ``results.json``); ``meshcat`` a recorded instance for
     ``replay.html``; ``diagram`` the run's Diagram for ``diagram.svg`` (default: built again).
     """
     from tbz_drake.builder import build_diagram
-    from tbz_drake.figures import write_figures
-    from tbz_drake.pictures import render_camera_views, write_diagram_picture
-    from tbz_drake.replay import write_replay
+    from tbz_drake.app.figures import write_figures
+    from tbz_drake.app.pictures import render_camera_views, write_diagram_picture
+    from tbz_drake.app.replay import write_replay
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -195,7 +159,7 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=No
 
 def _diagram(args):
     from tbz_drake.builder import build_diagram
-    from tbz_drake.pictures import write_diagram_picture
+    from tbz_drake.app.pictures import write_diagram_picture
 
     scenario = _load(args)
     path = Path(args.out) if args.out else Path(args.scenario).with_suffix(".svg")
@@ -211,7 +175,7 @@ def _diagram(args):
 
 
 def _sweep(args):
-    from tbz_drake.sweep import (
+    from tbz_drake.app.sweep import (
         SweepConfig,
         execute,
         format_table,
@@ -247,15 +211,11 @@ def _sweep(args):
         raise SystemExit(f"tbz-drake: bad sweep: {_first_line(error)}") from None
     start = time.perf_counter()
 
-    def progress(done, total):
-        sys.stderr.write(f"\r  runs {done} / {total}" if sys.stderr.isatty()
-                         else (f"  runs {done} / {total}\n" if done % max(total // 10, 1) == 0
-                               or done == total else ""))
-        sys.stderr.flush()
-
-    rows = execute(tasks, workers=args.workers, executor=args.executor, progress=progress)
-    if sys.stderr.isatty():
-        sys.stderr.write("\n")
+    progress = SweepProgress(len(tasks))
+    try:
+        rows = execute(tasks, workers=args.workers, executor=args.executor, progress=progress)
+    finally:
+        progress.finish()
     summary = summarize(rows, controllers)
     written = write_sweep_outputs(rows, summary, args.out)
     print(format_table(summary))

@@ -62,7 +62,7 @@ def sample_trial(scenario, config, trial):
     """The scenario overrides (a dict) of trial ``trial``."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from tbz_drake.builder import add_scene, check_geometry
+    from tbz_drake.scene import add_scene, check_geometry
     from tbz_drake.geometry import rotation_from_axis_angle
     from tbz_drake.scenario import Intrinsics
 
@@ -119,7 +119,8 @@ def run_trial(task):
     :data:`COLUMNS`. ``fault`` (``"raise"``, ``"crash"``, ``"hang"``) exercises the harness."""
     import os
 
-    from tbz_drake.run import run, true_image_errors
+    from tbz_drake.app.run import run
+    from tbz_drake.scene import true_image_errors
     from tbz_drake.scenario import load_scenario
 
     start = time.perf_counter()
@@ -205,13 +206,20 @@ def _failed(task, reason):
             "reason": reason}
 
 
+def _report(progress, rows):
+    if progress:
+        done = [r for r in rows if r is not None]
+        progress(len(done), len(rows), sum(r.get("outcome") != "ok" for r in done))
+
+
 def execute(tasks, workers=1, executor=None, progress=None):
     """Run ``tasks``; returns rows in task order.
 
     ``executor`` ``None`` runs a local ``ProcessPoolExecutor`` (spawn); ``"dask://HOST:PORT"``
     submits to that Dask scheduler's ``concurrent.futures`` executor. A worker that dies
     fails only the task it held (the pool is restarted for the rest); a task past its
-    ``timeout_s`` (plus a margin) is recorded as hung.
+    ``timeout_s`` (plus a margin) is recorded as hung. ``progress(done, total, failed)`` is
+    called after each run (e.g. :class:`tbz_drake.app.progress.SweepProgress`).
     """
     rows = [None] * len(tasks)
     if executor is not None and str(executor).startswith("dask://"):
@@ -226,8 +234,7 @@ def execute(tasks, workers=1, executor=None, progress=None):
                     rows[k] = future.result()
                 except Exception as error:  # noqa: BLE001 - a lost worker fails one task
                     rows[k] = _failed(tasks[k], f"worker lost: {type(error).__name__}")
-                if progress:
-                    progress(sum(r is not None for r in rows), len(tasks))
+                _report(progress, rows)
         return rows
     if executor is not None:
         raise ValueError(f"executor must be empty or dask://HOST:PORT, got {executor!r}")
@@ -260,8 +267,8 @@ def _run_local(tasks, rows, pending, workers, progress):
                 except concurrent.futures.process.BrokenProcessPool:
                     suspects.append(k)
                     broken = True
-                if progress and rows[k] is not None:
-                    progress(sum(r is not None for r in rows), len(tasks))
+                if rows[k] is not None:
+                    _report(progress, rows)
             now = time.perf_counter()
             for future, (k, started) in list(futures.items()):
                 limit = float(tasks[k].get("timeout_s", 300.0))
@@ -354,7 +361,7 @@ def write_outputs(rows, summary, out):
         writer = csv.DictWriter(f, fieldnames=list(summary[0]))
         writer.writeheader()
         writer.writerows(summary)
-    from tbz_drake.figures import plt
+    from tbz_drake.app.figures import plt
 
     controllers = [s["controller"] for s in summary]
     ok = [r for r in rows if r.get("outcome") == "ok"]

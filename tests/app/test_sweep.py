@@ -6,10 +6,10 @@ import csv
 import numpy as np
 import pytest
 
-from tbz_drake.cli import main
+from tbz_drake.app.cli import main
 from tbz_drake.geometry import rotation_angle
 from tbz_drake.scenario import load_scenario
-from tbz_drake.sweep import SweepConfig, execute, make_tasks, sample_trial, summarize
+from tbz_drake.app.sweep import SweepConfig, execute, make_tasks, sample_trial, summarize
 
 TBS = "mode: tbs\nduration: 3.0\n"
 

@@ -1,6 +1,6 @@
 """How well rendered-and-extracted features match the ideal projection of the marker centres.
 
-    python -m tbz_drake.feature_accuracy [--supersample 1] [--poses 48]
+    python -m tbz_drake.app.feature_accuracy [--supersample 1] [--poses 48]
 
 renders the target from poses square-on, tilted up to 40 deg, near the image border and at
 several distances, with the paper's on-board intrinsics both skewed (phi = 1.53) and
@@ -14,7 +14,7 @@ import argparse
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from tbz_drake.builder import add_scene
+from tbz_drake.scene import add_scene
 from tbz_drake.geometry import look_at
 from tbz_drake.scenario import Scenario
 from tbz_drake.systems import add_renderer

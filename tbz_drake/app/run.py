@@ -1,6 +1,5 @@
 """Simulate a Scenario's diagram and collect the ``results.json`` contract."""
 
-import functools
 import time
 import warnings
 
@@ -8,8 +7,15 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
-from tbz_drake.builder import FLANGE, body_poses_at, build_diagram, make_control_plant
+from tbz_drake.builder import build_diagram
 from tbz_drake.control import beta0
+from tbz_drake.scene import (  # noqa: F401 (true_image_errors: re-exported)
+    FLANGE,
+    camera_pose,
+    marker_positions,
+    onboard_camera_pose,
+    true_image_errors,
+)
 from tbz_drake.systems import STATUS
 from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.realizability import best_camera_pose
@@ -38,30 +44,6 @@ def convergence_thresholds(scenario):
     if e_v is None:
         e_v = CONVERGED_RENDERED_E_V if rendered else CONVERGED_E_V
     return e_w, e_v
-
-
-def marker_positions(scenario):
-    """``p_WM`` (N, 3) of the target's markers."""
-    X_WT = scenario.X_WT.matrix()
-    return np.asarray(scenario.markers_T) @ X_WT[:3, :3].T + X_WT[:3, 3]
-
-
-def camera_pose(plant, arm, q, X_EC):
-    """``X_WC`` (4x4) of the on-board camera with the arm at ``q``."""
-    flange = plant.GetBodyByName(FLANGE, arm).index()
-    return body_poses_at(plant, q)[flange].GetAsMatrix4() @ X_EC
-
-
-@functools.lru_cache(maxsize=1)
-def _control_plant():
-    return make_control_plant()
-
-
-def onboard_camera_pose(scenario, q):
-    """``X_WC`` (4x4) of ``scenario``'s on-board camera (true ``X_EC``) with the arm at ``q``."""
-    plant = _control_plant()
-    return camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), q,
-                       scenario.X_EC.matrix())
 
 
 def truth(scenario, plant, arm):
@@ -98,23 +80,6 @@ def _jsonable(value):
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
     return value
-
-
-def true_image_errors(scenario, q_series):
-    """``(T, N)`` distances [px] between the noise-free projection of the markers with the arm
-    at each ``q`` and the noise-free desired image (TBS: the teach pose's; TBZ: the zoomed
-    fixed camera's). Unlike ``e_p`` these carry no measurement noise."""
-    s = scenario
-    p_WM = marker_positions(s)
-    if s.mode == "tbs":
-        desired = project_points(p_WM, onboard_camera_pose(s, s.q_teach), s.A.matrix())[0]
-    else:
-        desired = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
-    out = []
-    for q in np.asarray(q_series, dtype=float):
-        X_WC = onboard_camera_pose(s, q)
-        out.append(np.linalg.norm(project_points(p_WM, X_WC, s.A.matrix())[0] - desired, axis=1))
-    return np.asarray(out)
 
 
 class CalibrationWarning(UserWarning):
@@ -194,7 +159,7 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
 
     With ``meshcat`` the run is shown there (arm, target, frustums, rays); with ``record`` it
     is also recorded and the recording published, ready for
-    :func:`tbz_drake.replay.write_replay`. ``realtime_rate`` > 0 paces the simulation (1.0 to
+    :func:`tbz_drake.app.replay.write_replay`. ``realtime_rate`` > 0 paces the simulation (1.0 to
     watch it live).
 
     ``built`` is an already built :class:`~tbz_drake.builder.TbzDiagram` of ``scenario`` (with

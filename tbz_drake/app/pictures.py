@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tbz_drake.figures import MARKER_COLORS, plt
+from tbz_drake.app.figures import MARKER_COLORS, plt
 
 
 def write_diagram_picture(diagram, path, max_depth=1):
@@ -40,8 +40,7 @@ def render_camera_views(scenario, q_start, q_end, p_star, path):
     view at the end, each with the extracted features (o) and the desired ones (+)."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from tbz_drake.builder import add_scene
-    from tbz_drake.run import onboard_camera_pose
+    from tbz_drake.scene import add_scene, onboard_camera_pose
     from tbz_drake.systems import add_renderer
     from tbz_drake.systems.rendered_camera import render_image
     from tbz_drake.vision.markers import extract_markers, plane_layout

@@ -1,6 +1,6 @@
 """Reproduce the paper's Section 6 experiment and measure its claims.
 
-    python -m tbz_drake.reproduce [--out docs/reproduction]
+    python -m tbz_drake.app.reproduce [--out docs/reproduction]
 
 Runs ``diagrams/paper_experiment.yaml`` (the paper's cameras, eq. (63)'s ``R_r_hat`` with the
 true rotation 4 deg from it), writes its figures (Figs. 2-7), and prints:
@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from tbz_drake.control import predicted_rotation_rate
-from tbz_drake.figures import write_figures
-from tbz_drake.run import run
+from tbz_drake.app.figures import write_figures
+from tbz_drake.app.run import run
 from tbz_drake.scenario import load_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "diagrams" / "paper_experiment.yaml"

@@ -1,10 +1,5 @@
-"""Meshcat: the arm and target (``MeshcatVisualizer``), plus both cameras' frustums and the rays
-from the camera-in-hand to the markers (:class:`MeshcatOverlay`), live and in a recording.
-
-:func:`write_replay` saves a recorded run as one self-contained HTML page (``StaticHtml``).
-"""
-
-from pathlib import Path
+"""Meshcat drawing of what the cameras see: both cameras' frustums and the rays from the
+camera-in-hand to the markers (:class:`MeshcatOverlay`), live and in a recording."""
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -107,10 +102,3 @@ class MeshcatOverlay(LeafSystem):
             A = np.asarray(self._schedule(t))
             scale = [self._wide[0, 0] / A[0, 0], self._wide[1, 1] / A[1, 1], 1.0]
             meshcat.SetProperty(f"{PREFIX}/fixed_camera/frustum", "scale", scale, **recording)
-
-
-def write_replay(meshcat, path):
-    """Write the meshcat scene and its published recording to ``path`` (one HTML page)."""
-    path = Path(path)
-    path.write_text(meshcat.StaticHtml())
-    return path

@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from tbz_drake.cli import main
+from tbz_drake.app.cli import main
 
 FIGURES = ("fig2_features.png", "fig3_rotation_error.png", "fig4_translation_error.png",
            "fig5_angular_velocity.png", "fig6_linear_velocity.png", "fig7_image_error.png",
@@ -98,7 +98,7 @@ def test_diagram_writes_svg_beside_the_scenario_or_dot_without_graphviz(tmp_path
 def test_the_committed_diagram_pictures_are_current():
     from pathlib import Path
 
-    diagrams = Path(__file__).resolve().parents[1] / "diagrams"
+    diagrams = Path(__file__).resolve().parents[2] / "diagrams"
     for yaml_path in sorted(diagrams.glob("*.yaml")):
         svg = yaml_path.with_suffix(".svg")
         assert svg.is_file(), f"run: tbz-drake diagram {yaml_path.name}"

@@ -4,7 +4,7 @@ The arm is replaced by an end-effector that follows the commanded twist exactly
 (:mod:`tbz_drake.control.kinematic`). Cameras use the paper's Section 6 intrinsics; the
 controller knows only perturbed estimates of them and of the camera-to-hand rotation.
 
-    python -m tbz_drake.demo
+    python -m tbz_drake.app.demo
 """
 
 import numpy as np

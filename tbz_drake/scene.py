@@ -1,0 +1,166 @@
+"""The scene and its geometry: the arm, the target on its stand, and where the cameras and
+markers are. Shared by the diagram builder and everything that needs the ground truth of a run
+(figures, pictures, sweeps)."""
+
+import functools
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import BodyIndex
+
+from tbz_drake.vision.camera import project_points
+
+
+def _models_dir():
+    """``models/`` of a source checkout, else the installed ``tbz_drake_models`` package."""
+    checkout = Path(__file__).resolve().parents[1] / "models"
+    if (checkout / "package.xml").is_file():
+        return checkout
+    import tbz_drake_models
+
+    return Path(tbz_drake_models.__file__).resolve().parent
+
+
+MODELS = _models_dir()
+ARM_URL = "package://tbz_drake_models/iiwa_like.urdf"
+FLANGE = "iiwa_link_ee"
+def add_parser(plant):
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS / "package.xml"))
+    return parser
+
+
+def add_arm(plant):
+    """The iiwa-like arm, base welded to the world; returns its model instance."""
+    arm = add_parser(plant).AddModels(url=ARM_URL)[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
+    return arm
+
+
+def make_control_plant():
+    """An arm-only plant for the controllers (Jacobians, inverse dynamics)."""
+    plant = MultibodyPlant(0.0)
+    add_arm(plant)
+    plant.Finalize()
+    return plant
+
+
+def body_poses_at(plant, q):
+    """The plant's body poses (world frame) with the arm at ``q``."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    return [plant.EvalBodyPoseInWorld(context, plant.get_body(BodyIndex(index)))
+            for index in range(plant.num_bodies())]
+
+
+def add_scene(builder, scenario):
+    """The plant and scene graph of ``scenario``: the arm, the target on its stand and, with
+    ``rotation_estimate: vanishing_points``, the rig. Returns ``(plant, scene_graph, arm)``."""
+    s = scenario
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, s.time_step)
+    arm = add_arm(plant)
+    parser = add_parser(plant)
+    target = parser.AddModels(url="package://tbz_drake_models/target.sdf")[0]
+    stand = parser.AddModels(url="package://tbz_drake_models/stand.sdf")[0]
+    X_WT = s.X_WT.transform()
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", target), X_WT)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", stand),
+                     X_WT @ RigidTransform([0.0, 0.0, -0.01]))
+    if s.rotation_estimate == "vanishing_points":
+        rig = parser.AddModels(url="package://tbz_drake_models/vp_rig.sdf")[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("rig", rig),
+                         s.X_WV.transform())
+    plant.Finalize()
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    return plant, scene_graph, arm
+
+
+def check_geometry(scenario, plant, arm):
+    """Raise ``ValueError`` naming the field when ``scenario`` cannot start: a joint angle
+    outside the arm's limits, or the target behind or outside the image of a camera that must
+    see it (the on-board camera at ``q0``; the teach pose in TBS; the fixed camera after its
+    zoom in TBZ)."""
+    s = scenario
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    for name in ("q0", "q_teach"):
+        q = np.asarray(getattr(s, name), dtype=float)
+        bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
+        if bad.size:
+            k = bad[0]
+            raise ValueError(f"{name}: joint {k + 1} is {q[k]:.3f} rad, outside its limits "
+                             f"[{lower[k]:.3f}, {upper[k]:.3f}]")
+    flange = plant.GetBodyByName(FLANGE, arm).index()
+    X_WT = s.X_WT.matrix()
+    p_WM = np.asarray(s.markers_T, dtype=float) @ X_WT[:3, :3].T + X_WT[:3, 3]
+
+    def onboard(q):
+        return body_poses_at(plant, q)[flange].GetAsMatrix4() @ s.X_EC.matrix()
+
+    views = [("q0", onboard(s.q0), s.A.matrix(), "the on-board camera")]
+    if s.mode == "tbs":
+        views.append(("q_teach", onboard(s.q_teach), s.A.matrix(),
+                      "the on-board camera at the teach pose"))
+    else:
+        views.append(("X_WF", s.X_WF.matrix(), s.A_star.matrix(),
+                      "the fixed camera after its zoom"))
+    for name, X_WC, A, what in views:
+        X_CW = np.linalg.inv(X_WC)
+        p_CM = p_WM @ X_CW[:3, :3].T + X_CW[:3, 3]
+        depth = p_CM[:, 2]
+        if depth.min() <= 1e-6:
+            k = int(depth.argmin())
+            raise ValueError(f"{name}: the target is behind {what} (marker {k + 1} at depth "
+                             f"{depth[k]:.3f} m)")
+        uv = (p_CM / depth[:, None]) @ A.T
+        outside = ((uv[:, 0] < 0) | (uv[:, 0] > s.image_width) | (uv[:, 1] < 0)
+                   | (uv[:, 1] > s.image_height))
+        if outside.any():
+            k = int(np.flatnonzero(outside)[0])
+            raise ValueError(f"{name}: marker {k + 1} is outside the {s.image_width}x"
+                             f"{s.image_height} image of {what} (u = {uv[k, 0]:.1f}, "
+                             f"v = {uv[k, 1]:.1f} px)")
+
+
+def marker_positions(scenario):
+    """``p_WM`` (N, 3) of the target's markers."""
+    X_WT = scenario.X_WT.matrix()
+    return np.asarray(scenario.markers_T) @ X_WT[:3, :3].T + X_WT[:3, 3]
+
+
+def camera_pose(plant, arm, q, X_EC):
+    """``X_WC`` (4x4) of the on-board camera with the arm at ``q``."""
+    flange = plant.GetBodyByName(FLANGE, arm).index()
+    return body_poses_at(plant, q)[flange].GetAsMatrix4() @ X_EC
+
+
+@functools.lru_cache(maxsize=1)
+def _control_plant():
+    return make_control_plant()
+
+
+def onboard_camera_pose(scenario, q):
+    """``X_WC`` (4x4) of ``scenario``'s on-board camera (true ``X_EC``) with the arm at ``q``."""
+    plant = _control_plant()
+    return camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), q,
+                       scenario.X_EC.matrix())
+
+
+def true_image_errors(scenario, q_series):
+    """``(T, N)`` distances [px] between the noise-free projection of the markers with the arm
+    at each ``q`` and the noise-free desired image (TBS: the teach pose's; TBZ: the zoomed
+    fixed camera's). Unlike ``e_p`` these carry no measurement noise."""
+    s = scenario
+    p_WM = marker_positions(s)
+    if s.mode == "tbs":
+        desired = project_points(p_WM, onboard_camera_pose(s, s.q_teach), s.A.matrix())[0]
+    else:
+        desired = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
+    out = []
+    for q in np.asarray(q_series, dtype=float):
+        X_WC = onboard_camera_pose(s, q)
+        out.append(np.linalg.norm(project_points(p_WM, X_WC, s.A.matrix())[0] - desired, axis=1))
+    return np.asarray(out)
