@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- An iiwa14-like 7-DOF arm written for tbz_drake: iiwa14 link offsets and joint limits,
-     primitive visual geometry only (no collision geometry, see DESIGN.md section 5).
+     primitive visual geometry only (no collision geometry, see docs/design.md section 9.1).
      In the zero configuration the arm points straight up; joint axes alternate z / y. -->
 <robot name="iiwa_like">
   <link name="iiwa_link_0">

@@ -168,7 +168,7 @@ class Scenario:
             raise ValueError(
                 "rotation_estimate: 'vanishing_points' is invalid in teach by zooming: the "
                 "desired image came from another camera, whose vanishing points scale with its "
-                "focal length (DESIGN.md 2.4); use 'planar'")
+                "focal length (docs/design.md section 2.4); use 'planar'")
         if self.controller not in ("tbz", "ibvs", "pbvs"):
             raise ValueError(f"controller: must be 'tbz', 'ibvs' or 'pbvs', got "
                              f"{self.controller!r}")

@@ -82,7 +82,7 @@ def test_teach_by_zooming_reaches_the_equilibrium(tbz):
     assert np.linalg.norm(final["e_v"]) < 1e-5
     assert final["pixel_error"][0] < 0.01
     # The other markers keep the residual of an image the on-board camera cannot reproduce
-    # (DESIGN.md section 3); with the target facing the fixed camera it is about 1-2 px.
+    # (docs/design.md section 5); with the target facing the fixed camera it is about 1-2 px.
     assert max(final["pixel_error"][1:]) < 2.0
     assert 0.0 < tbz["truth"]["realizability_residual_px"] < 1.0
     assert tbz["truth"]["beta0"] > 0.0

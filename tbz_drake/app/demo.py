@@ -46,7 +46,7 @@ def main():
     _run("teach by showing", project_points(P_WM, X_WD, A)[0], X_WC0, 20.0, X_WD)
     _run("teach by zooming", project_points(P_WM, X_WF, A_STAR)[0], X_WC0, 20.0)
     print("Teach by zooming matches point 1 exactly; the others keep the residual of an image "
-          "that the on-board camera cannot reproduce exactly (DESIGN.md section 3).")
+          "that the on-board camera cannot reproduce exactly (docs/design.md section 5).")
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@
 * ``image_trajectories.png`` -- every marker's path in the image, from start to end;
 * ``camera_path_3d.png`` -- the camera's path in the world, against the teach pose (TBS) or
   the pose that best reproduces the zoomed image (TBZ; the loop's equilibrium is not that
-  pose, DESIGN.md section 3).
+  pose, docs/design.md section 5).
 """
 
 from pathlib import Path

@@ -68,8 +68,8 @@ class SweepProgress:
         self.total = int(total)
         self._bar, self._tty = _bar(
             self.total, stream, "  runs", "run",
-            "{desc} {n_fmt}/{total_fmt} |{bar}| {postfix} [{elapsed}<{remaining}, {rate_fmt}]",
-            "  runs {n_fmt} / {total_fmt}, {postfix} [{elapsed} elapsed, {remaining} left]")
+            "{desc} {n_fmt}/{total_fmt} |{bar}|{postfix} [{elapsed}<{remaining}, {rate_fmt}]",
+            "  runs {n_fmt} / {total_fmt}{postfix} [{elapsed} elapsed, {remaining} left]")
         self._bar.set_postfix_str("0 failed", refresh=False)
         self._last_tenth = -1
 

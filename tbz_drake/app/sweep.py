@@ -15,7 +15,7 @@ Each trial draws, from a generator seeded by ``(seed, trial)``:
 
 Every controller runs on the same trials. Workers build their own diagrams from the scenario
 text (Diagrams do not pickle), in ``spawn``-started processes (a forked worker hangs once its
-parent has rendered, DESIGN.md section 5). A run that raises, exceeds its wall-clock limit, or
+parent has rendered, docs/design.md section 9.7). A run that raises, exceeds its wall-clock limit, or
 kills its worker process is recorded as failed with its reason, and the sweep goes on.
 """
 

@@ -1,6 +1,6 @@
 """One tick of the teach-by-zooming controller: pixels in, end-effector twist out.
 
-The pipeline is DESIGN.md section 2: homography (eq. 18), estimated Euclidean homography
+The pipeline is docs/design.md section 2: homography (eq. 18), estimated Euclidean homography
 (eq. 23), rotation estimate (eqs. 24-25), rotation error (eqs. 38-39), depth ratio (eq. 57),
 translation error (eq. 53), rotation law (eq. 42) and translation law (eqs. 60-61).
 """
@@ -27,7 +27,7 @@ from tbz_drake.vision.homography import (
     select_decomposition,
 )
 
-#: Gains in SI units that converge smoothly at about 1/s (DESIGN.md section 2, step 9).
+#: Gains in SI units that converge smoothly at about 1/s (docs/design.md section 4.3).
 DEFAULT_GAINS = {"lambda_w": 1.0, "k_n0": 1.0, "k_n1": 0.5, "k_n2": 0.5}
 
 MODES = ("planar", "vanishing_points")
@@ -118,10 +118,10 @@ class TbzController:
         :data:`DEFAULT_GAINS`.
     mode : {"planar", "vanishing_points"}
         How ``R_hat_d`` is estimated. ``"vanishing_points"`` is valid only when the on-board
-        camera took the desired image itself (teach by showing, DESIGN.md 2.4).
+        camera took the desired image itself (teach by showing, docs/design.md section 2.4).
     normal_policy : {"prior", "first", "reestimate"}
         Which plane normal the planar mode holds: the prior ``n_prior`` (default; 40/40 in the
-        reference sweep of DESIGN.md 2.4), the first tick's decomposition, or a re-decomposition
+        sweep of docs/design.md section 4.2), the first tick's decomposition, or a re-decomposition
         whenever ``|x_h| > reestimate_threshold``.
     n_prior : (3,) array_like
         Prior plane normal in the desired frame; ``[0, 0, 1]`` means the target faces the

@@ -1,4 +1,4 @@
-"""Rendered cameras: Drake's VTK renderer, skew applied as a pixel map (DESIGN.md section 5).
+"""Rendered cameras: Drake's VTK renderer, skew applied as a pixel map (docs/design.md section 9.3).
 
 * :func:`make_onboard_camera` -- the camera-in-hand: an ``RgbdSensor`` on the arm's flange at
   the true extrinsics, a sample-and-hold of its colour image at the frame rate, the skew warp,

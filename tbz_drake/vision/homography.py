@@ -301,7 +301,7 @@ def select_decomposition(solutions, m_from=None, n_held=(0.0, 0.0, 1.0)):
         if every point lies in front of the plane's camera side, ``n^T m_from > 0``.
     n_held : (3,) array_like
         The plane normal held from earlier ticks, or the prior ``[0, 0, 1]`` (target roughly
-        facing the from camera, see DESIGN.md section 2, step 4).
+        facing the from camera, see docs/design.md section 4.2).
 
     Raises
     ------
@@ -319,7 +319,7 @@ def select_decomposition(solutions, m_from=None, n_held=(0.0, 0.0, 1.0)):
 
 
 def normal_constrained_rotation(H, n):
-    """Rotation estimate from ``H`` given the plane normal ``n`` (DESIGN.md section 2, step 4).
+    """Rotation estimate from ``H`` given the plane normal ``n`` (docs/design.md section 2.3).
 
     For in-plane directions ``v`` (``n^T v = 0``) eq. (21) gives ``H v = R v``. With ``v1, v2``
     orthonormal and orthogonal to ``n``, ``M = [H v1, H v2, H v1 x H v2] [v1, v2, n]^T`` is
@@ -349,7 +349,7 @@ def rotation_from_vanishing_points(q_from, q_to, A_hat):
     directions, no 3 coplanar (their vanishing points would be collinear). The result is similar
     to the true rotation, ``A_tilde R_d A_tilde^-1`` (eq. 25), **only when one camera took both
     images** (teach by showing): under zoom the vanishing points scale with the focal length and
-    the result is not similar to a rotation (DESIGN.md section 2, step 4).
+    the result is not similar to a rotation (docs/design.md section 2.4).
     """
     A_hat = check_intrinsics(A_hat, "A_hat")
     # On the rays A_hat^-1 q the DLT is well conditioned and returns A_hat^-1 G_inf A_hat.

@@ -1,4 +1,4 @@
-"""How well can an on-board camera reproduce a desired image? (DESIGN.md section 3)."""
+"""How well can an on-board camera reproduce a desired image? (docs/design.md section 5)."""
 
 import numpy as np
 

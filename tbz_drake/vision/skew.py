@@ -1,4 +1,4 @@
-"""Rendering a skewed camera with a skew-free renderer (DESIGN.md section 5).
+"""Rendering a skewed camera with a skew-free renderer (docs/design.md section 9.3).
 
 Drake's ``CameraInfo`` has no skew term, but the paper's cameras do (eq. 9, phi = 1.53 rad). A
 skewed camera's image is the skew-free image under the affine pixel map ``A A_u^-1``, where
@@ -13,7 +13,7 @@ on a disc's centroid. Rendering ``f`` times finer and averaging ``f x f`` blocks
 
 Pixel convention: as in the rest of the project, a pixel ``[u, v]`` is ``A m`` (eq. 5). The
 renderer's pixel ``(row i, column j)`` covers ``[j, j+1) x [i, i+1)`` in those coordinates, so
-its centre is ``(j + 0.5, i + 0.5)`` (DESIGN.md section 5, "half-pixel offset").
+its centre is ``(j + 0.5, i + 0.5)`` (docs/design.md section 9.3, "half-pixel offset").
 """
 
 from typing import NamedTuple

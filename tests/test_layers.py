@@ -1,0 +1,91 @@
+"""The library never imports the application (tbz_drake.app), not even lazily inside a
+function; and the project cites only what ships with it."""
+
+import ast
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "tbz_drake"
+LIBRARY = sorted(p for p in PACKAGE.rglob("*.py") if "app" not in p.relative_to(PACKAGE).parts)
+
+
+def imported_modules(path):
+    """Every module named by an import statement anywhere in ``path``."""
+    names = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.append(node.module)
+            names += [f"{node.module}.{alias.name}" for alias in node.names]
+    return names
+
+
+def test_the_library_is_most_of_the_package():
+    names = {p.relative_to(PACKAGE).as_posix() for p in LIBRARY}
+    assert {"builder.py", "controllers.py", "scene.py", "scenario.py",
+            "control/controller.py", "systems/meshcat_overlay.py"} <= names
+
+
+@pytest.mark.parametrize("path", LIBRARY, ids=lambda p: p.relative_to(PACKAGE).as_posix())
+def test_no_library_module_imports_the_application(path):
+    bad = [name for name in imported_modules(path)
+           if name == "tbz_drake.app" or name.startswith("tbz_drake.app.")]
+    assert not bad, f"{path.relative_to(ROOT)} imports the application: {bad}"
+
+
+def test_the_check_itself_catches_a_lazy_import(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text("def f():\n    from tbz_drake.app.run import run\n    return run\n")
+    assert "tbz_drake.app.run" in imported_modules(probe)
+
+
+def tracked_files():
+    out = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                         check=True).stdout.split()
+    return [ROOT / name for name in out if not name.startswith(".ci/")]
+
+
+def test_nothing_points_outside_the_repository():
+    pattern = re.compile(r"DESIGN\.md|\.\./shared")
+    hits = []
+    for path in tracked_files():
+        if path.suffix in (".png", ".svg", ".html") or not path.is_file():
+            continue
+        for k, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if pattern.search(line) and path.name != "test_layers.py":
+                hits.append(f"{path.relative_to(ROOT)}:{k}")
+    assert not hits, hits
+
+
+DESIGN = ROOT / "docs" / "design.md"
+CITATION = re.compile(r"docs/design\.md,? sections? (\d+(?:\.\d+)?)")
+
+
+def design_sections():
+    return {m.group(1) for m in re.finditer(r"^#{2,3} (\d+(?:\.\d+)?)\. ", DESIGN.read_text(),
+                                            flags=re.M)}
+
+
+def test_design_notes_have_numbered_sections():
+    sections = design_sections()
+    assert {"1", "2", "3", "4", "5"} <= sections
+
+
+def test_every_design_citation_resolves_to_a_section():
+    sections = design_sections()
+    cited, missing = 0, []
+    for path in tracked_files():
+        if path.suffix in (".png", ".svg", ".html") or not path.is_file():
+            continue
+        for k, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            for match in CITATION.finditer(line):
+                cited += 1
+                if match.group(1) not in sections:
+                    missing.append(f"{path.relative_to(ROOT)}:{k} cites section {match.group(1)}")
+    assert cited >= 15, f"only {cited} citations found: has the citation form changed?"
+    assert not missing, missing
