@@ -9,4 +9,6 @@ A_star: {l1: 1596.0, l2: 1597.0, u0: 302.0, v0: 272.0, phi: 1.53}
 X_EC: {xyz: [0.06, 0.0, 0.02], rpy_deg: [0.0, 4.0, 0.0]}
 X_EC_hat: {xyz: [0.06, 0.0, 0.02], rpy_deg: [4.15, 0.0, 0.0]}
 gains: {lambda_w: 1.0, k_n0: 1.0, k_n1: 0.5, k_n2: 0.5}
+# Exactly the paper's controller: no precision stage.
+refine: none
 duration: 20.0

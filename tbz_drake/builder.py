@@ -305,16 +305,15 @@ def build_diagram(scenario, meshcat=None):
         builder.Connect(recorder.GetOutputPort("recorded"), teacher.GetInputPort("recorded"))
 
     servo = CONTROLLERS[s.controller](builder, s)
-    builder.Connect(onboard.GetOutputPort("pixels"), servo.inputs["pixels"])
-    builder.Connect(onboard.GetOutputPort("valid"), servo.inputs["valid"])
-    builder.Connect(recorder.GetOutputPort("p_star"), servo.inputs["p_star"])
-    builder.Connect(recorder.GetOutputPort("recorded"), servo.inputs["recorded"])
+    servo.connect(builder, "pixels", onboard.GetOutputPort("pixels"))
+    servo.connect(builder, "valid", onboard.GetOutputPort("valid"))
+    servo.connect(builder, "p_star", recorder.GetOutputPort("p_star"))
+    servo.connect(builder, "recorded", recorder.GetOutputPort("recorded"))
     if use_vp:
         builder.Connect(teacher.GetOutputPort("vanishing_points"),
                         recorder.GetInputPort("vanishing_points"))
-        builder.Connect(onboard.GetOutputPort("vanishing_points"),
-                        servo.inputs["vanishing_points"])
-        builder.Connect(recorder.GetOutputPort("q_star"), servo.inputs["q_star"])
+        servo.connect(builder, "vanishing_points", onboard.GetOutputPort("vanishing_points"))
+        servo.connect(builder, "q_star", recorder.GetOutputPort("q_star"))
 
     control_plant = make_control_plant()
     arm_ports = add_twist_to_arm(
@@ -329,6 +328,8 @@ def build_diagram(scenario, meshcat=None):
               ("v_E", out["v_E"]), ("pixels", onboard.GetOutputPort("pixels")),
               ("p_star", recorder.GetOutputPort("p_star")), ("status", out["status"]),
               ("state", plant.get_state_output_port(arm))]
+    if "stage" in out:
+        logged.append(("stage", out["stage"]))
     logger, log_slices = _add_logger(builder, logged, 1.0 / s.camera_rate_hz)
     visualizer = None if meshcat is None else _add_meshcat(builder, scene, meshcat)
     diagram = builder.Build()

@@ -20,9 +20,11 @@ from tbz_drake.systems import (
     EndEffectorTwistToJointVelocity,
     HomographyEstimator,
     JointVelocityIntegrator,
+    PrecisionStageSystem,
     RotationController,
     TranslationController,
 )
+from tbz_drake.vision.markers import plane_layout
 
 #: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
 KP, KI, KD = 400.0, 0.0, 40.0
@@ -42,18 +44,29 @@ class ServoPorts:
     systems: dict
     """Name -> system added to the builder."""
     inputs: dict
-    """:data:`SOCKET_INPUTS` -> input port (plus ``vanishing_points`` and ``q_star`` for the
-    vanishing-point estimate)."""
+    """:data:`SOCKET_INPUTS` -> the list of input ports that take that signal (plus
+    ``vanishing_points`` and ``q_star`` for the vanishing-point estimate)."""
     outputs: dict
     """:data:`SOCKET_OUTPUTS` -> output port (a controller may add more, e.g. ``stage``)."""
 
+    def connect(self, builder, name, output_port):
+        """Connect ``output_port`` to every input of the socket's ``name``."""
+        for port in self.inputs[name]:
+            builder.Connect(output_port, port)
+
 
 def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
-                  camera_rate_hz=30.0, num_directions=0):
+                  camera_rate_hz=30.0, num_directions=0, refine=None):
     """The paper's controller: :class:`~tbz_drake.systems.HomographyEstimator` (eqs. 18-28) ->
     :class:`~tbz_drake.systems.RotationController` (eq. 42) and
     :class:`~tbz_drake.systems.TranslationController` (eq. 60). ``gains`` has ``lambda_w,
-    k_n0, k_n1, k_n2``. Returns :class:`ServoPorts`."""
+    k_n0, k_n1, k_n2``.
+
+    With ``refine`` (a dict: ``layout`` (N, 2) the features' planar layout, ``p_EC_hat`` the
+    camera's estimated position in E, ``params`` a :class:`~tbz_drake.control.refine.RefineParams`)
+    a :class:`~tbz_drake.systems.PrecisionStageSystem` follows the laws (docs/design.md section
+    10); its twist and status are the socket's, and it adds the output ``stage``.
+    Returns :class:`ServoPorts`."""
     frame = 1.0 / camera_rate_hz
     R_EC_hat = np.asarray(R_EC_hat, dtype=float)
     estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
@@ -69,16 +82,29 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
         offset=3 * STAGE * frame))
     for name in ("m1_hat", "m1d_hat", "alpha_1", "status"):
         builder.Connect(estimator.GetOutputPort(name), translation.GetInputPort(name))
-    inputs = {name: estimator.GetInputPort(name) for name in SOCKET_INPUTS}
+    inputs = {name: [estimator.GetInputPort(name)] for name in SOCKET_INPUTS}
     if num_directions:
-        inputs.update({name: estimator.GetInputPort(name)
+        inputs.update({name: [estimator.GetInputPort(name)]
                        for name in ("vanishing_points", "q_star")})
-    return ServoPorts(
-        systems={"estimator": estimator, "rotation": rotation, "translation": translation},
-        inputs=inputs,
-        outputs={"w_E": rotation.GetOutputPort("w_E"), "v_E": translation.GetOutputPort("v_E"),
-                 "e_w": rotation.GetOutputPort("e_w"), "e_v": translation.GetOutputPort("e_v"),
-                 "status": estimator.GetOutputPort("status")})
+    systems = {"estimator": estimator, "rotation": rotation, "translation": translation}
+    outputs = {"w_E": rotation.GetOutputPort("w_E"), "v_E": translation.GetOutputPort("v_E"),
+               "e_w": rotation.GetOutputPort("e_w"), "e_v": translation.GetOutputPort("e_v"),
+               "status": estimator.GetOutputPort("status")}
+    if refine is not None:
+        stage = builder.AddNamedSystem("precision_stage", PrecisionStageSystem(
+            num_markers=num_markers, A_hat=A_hat, R_EC_hat=R_EC_hat,
+            p_EC_hat=refine["p_EC_hat"], layout=refine["layout"], Z1_star_hat=Z1_star_hat,
+            params=refine.get("params"), rate_hz=camera_rate_hz, offset=4 * STAGE * frame))
+        for source, sink in ((outputs["w_E"], "w_tbz"), (outputs["v_E"], "v_tbz"),
+                             (estimator.GetOutputPort("alpha_1"), "alpha_1"),
+                             (outputs["status"], "tbz_status")):
+            builder.Connect(source, stage.GetInputPort(sink))
+        inputs["pixels"].append(stage.GetInputPort("pixels"))
+        inputs["p_star"].append(stage.GetInputPort("p_star"))
+        systems["precision_stage"] = stage
+        outputs.update({name: stage.GetOutputPort(name)
+                        for name in ("w_E", "v_E", "status", "stage")})
+    return ServoPorts(systems=systems, inputs=inputs, outputs=outputs)
 
 
 def add_baseline_servo(builder, *, kind, num_markers, A_hat, R_EC_hat, Z1_star_hat, gain=1.0,
@@ -91,7 +117,7 @@ def add_baseline_servo(builder, *, kind, num_markers, A_hat, R_EC_hat, Z1_star_h
         Z1_star_hat=Z1_star_hat, gain=gain, interaction=interaction, rate_hz=camera_rate_hz,
         offset=2 * STAGE * frame))
     return ServoPorts(systems={"controller": system},
-                      inputs={name: system.GetInputPort(name) for name in SOCKET_INPUTS},
+                      inputs={name: [system.GetInputPort(name)] for name in SOCKET_INPUTS},
                       outputs={name: system.GetOutputPort(name) for name in SOCKET_OUTPUTS})
 
 
@@ -103,14 +129,20 @@ def _calibration(scenario):
 
 
 def tbz_from_scenario(builder, scenario):
-    """``controller: tbz``: :func:`add_tbz_servo` with the scenario's estimates and gains."""
+    """``controller: tbz``: :func:`add_tbz_servo` with the scenario's estimates and gains, and
+    with ``refine: image`` the precision stage on the target's layout."""
     n_vp = 0
     if scenario.rotation_estimate == "vanishing_points":
         from tbz_drake.scenario import VP_DIRECTIONS
 
         n_vp = len(VP_DIRECTIONS)
+    refine = None
+    if scenario.refine == "image":
+        refine = {"layout": plane_layout(scenario.markers_T),
+                  "p_EC_hat": scenario.X_EC_hat.matrix()[:3, 3],
+                  "params": scenario.refinement}
     return add_tbz_servo(builder, gains=scenario.gains.as_dict(), num_directions=n_vp,
-                         **_calibration(scenario))
+                         refine=refine, **_calibration(scenario))
 
 
 def baseline_from_scenario(builder, scenario):
@@ -204,4 +236,4 @@ def add_tbz_controller(builder, *, control_plant, frame_E, num_markers, A_hat, R
                            w_E=servo.outputs["w_E"], v_E=servo.outputs["v_E"], q0=q0,
                            control_rate_hz=control_rate_hz, time_step=time_step, kp=kp, kd=kd)
     return TbzControllerPorts(**vars(arm), servo=servo,
-                              **{name: servo.inputs[name] for name in SOCKET_INPUTS})
+                              **{name: servo.inputs[name][0] for name in SOCKET_INPUTS})

@@ -16,6 +16,7 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw
 
+from tbz_drake.control.refine import RefineParams
 from tbz_drake.vision.camera import intrinsic_matrix
 
 #: Marker centres in the plate frame T (top surface z = 0); must match models/target.sdf.
@@ -136,6 +137,13 @@ class Scenario:
     """``tbz`` (eqs. 42, 60), or a baseline on the same features and calibration: ``ibvs``
     (``-lambda L^+ e``) or ``pbvs`` (pose from the homography); see
     :mod:`tbz_drake.control.baselines`."""
+    refine: str = "image"
+    """``controller: tbz`` only: ``image`` (the default) adds the precision stage, which keeps
+    the paper's laws for the large motion and lands near the goal where the image error over
+    all the features is least (beyond the paper; docs/design.md section 10). ``none`` is
+    exactly the paper's controller."""
+    refinement: RefineParams = field(default_factory=RefineParams)
+    """The precision stage's switch and gains (:class:`tbz_drake.control.refine.RefineParams`)."""
     ibvs_interaction: str = "mean"
     """IBVS's interaction matrix: ``current``, ``desired`` or ``mean``."""
     baseline_gain: float = 1.0
@@ -156,6 +164,10 @@ class Scenario:
     cameras, 1e-2 with rendered ones (noise-limited; :mod:`tbz_drake.app.run`)."""
     converged_e_v: Optional[float] = None
     """Likewise for ``|e_v|``; default 1e-4 ideal, 2e-3 rendered."""
+    converged_twist: Optional[float] = None
+    """A twist-settled controller (IBVS, PBVS, TBZ with ``refine: image``) has converged when
+    its twist, averaged over the last second, is below this [rad/s and m/s]; default 1e-4 with
+    ideal noise-free cameras, 2e-3 with rendered ones, 0.02 per px of ``noise_px``."""
 
     def check(self):
         """Raise ``ValueError`` naming the first invalid field."""
@@ -172,6 +184,9 @@ class Scenario:
         if self.controller not in ("tbz", "ibvs", "pbvs"):
             raise ValueError(f"controller: must be 'tbz', 'ibvs' or 'pbvs', got "
                              f"{self.controller!r}")
+        if self.refine not in ("none", "image"):
+            raise ValueError(f"refine: must be 'none' or 'image', got {self.refine!r}")
+        self.refinement.check("refinement")
         if self.ibvs_interaction not in ("current", "desired", "mean"):
             raise ValueError(f"ibvs_interaction: must be 'current', 'desired' or 'mean', got "
                              f"{self.ibvs_interaction!r}")
@@ -240,7 +255,7 @@ class Scenario:
         for name, value in self.gains.as_dict().items():
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"gains.{name}: must be a positive finite number, got {value}")
-        for name in ("converged_e_w", "converged_e_v"):
+        for name in ("converged_e_w", "converged_e_v", "converged_twist"):
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value <= 0):
                 raise ValueError(f"{name}: must be a positive finite number, got {value}")

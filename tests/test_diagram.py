@@ -47,17 +47,25 @@ def test_cli_reports_bad_input_in_one_line(capsys):
     assert main(["run", "no/such/file.yaml"]) == 2
 
 
+# The paper's controller (refine: none): its errors e_w, e_v are what it drives to zero.
 @pytest.fixture(scope="module")
 def tbs():
-    return run(scenario=load_scenario(text="{mode: tbs, duration: 20.0}"))
+    return run(scenario=load_scenario(text="{mode: tbs, duration: 20.0, refine: none}"))
 
 
 @pytest.fixture(scope="module")
 def tbz():
-    return run(scenario=load_scenario(text="{mode: tbz, duration: 20.0}"))
+    return run(scenario=load_scenario(text="{mode: tbz, duration: 20.0, refine: none}"))
 
 
-def test_teach_by_showing_returns_to_the_teach_pose(tbs):
+@pytest.fixture(scope="module")
+def tbs_refined():
+    return run(scenario=load_scenario(text="{mode: tbs, duration: 20.0}"))
+
+
+@pytest.mark.parametrize("run_name", ["tbs", "tbs_refined"])
+def test_teach_by_showing_returns_to_the_teach_pose(run_name, request):
+    tbs = request.getfixturevalue(run_name)
     distance, angle = pose_error(np.array(tbs["final"]["X_WC"]),
                                  np.array(tbs["truth"]["X_WC_teach"]))
     assert distance < 1e-3

@@ -30,8 +30,56 @@ CONVERGED_RENDERED_E_W = 1e-2
 CONVERGED_RENDERED_E_V = 2e-3
 
 
-#: A baseline (IBVS, PBVS) has converged when its twist ends below this [rad/s and m/s].
+#: A twist-settled controller (IBVS, PBVS, TBZ with ``refine: image``) has converged when its
+#: twist, averaged over the verdict window, is below a bound [rad/s and m/s]: this with ideal
+#: noise-free cameras; :data:`SETTLED_RENDERED` with rendered (or quantised) features; and
+#: :data:`SETTLED_PER_PX` times ``noise_px`` with pixel noise. The twist then carries the noise,
+#: amplified by the weak tilt-against-shift direction of close features: at 0.5 px its mean
+#: over a second was measured at 2.7e-3 to 6.8e-3 for every controller, seeds 3 and 4.
 BASELINE_SETTLED = 1e-4
+SETTLED_RENDERED = 2e-3
+SETTLED_PER_PX = 2e-2
+#: The verdict looks at the last this many seconds of the run, not its last sample.
+VERDICT_WINDOW = 1.0
+
+
+def settled_bound(scenario):
+    """The twist bound [rad/s and m/s] of a twist-settled controller's verdict."""
+    if scenario.converged_twist is not None:
+        return scenario.converged_twist
+    s = scenario
+    return max(BASELINE_SETTLED, SETTLED_PER_PX * s.noise_px,
+               SETTLED_RENDERED if s.camera == "rendered" or s.quantize else 0.0)
+
+
+def verdict(scenario, t, series):
+    """``(converged, detail)`` over the last :data:`VERDICT_WINDOW` seconds (docs/design.md
+    section 10.4), for every controller, so that the noise of one sample cannot flip it.
+
+    The status must be ``ok`` throughout the window. Then:
+
+    * the paper's controller (``controller: tbz, refine: none``): the means of ``|e_w|`` and
+      ``|e_v|`` over the window are below :func:`convergence_thresholds`;
+    * every other controller: the twist, averaged over the window, is below
+      :func:`settled_bound` -- it has died out, so the law's own equilibrium (for the
+      precision stage, the least image error over all the features) is reached; the precision
+      stage must also be in its image stage throughout.
+    """
+    t = np.asarray(t)
+    window = t >= t[-1] - VERDICT_WINDOW - 1e-9
+    if not np.all(series["status"][window, 0] == STATUS["ok"]):
+        return False, "status not ok throughout the last second"
+    if scenario.controller == "tbz" and scenario.refine == "none":
+        bound_w, bound_v = convergence_thresholds(scenario)
+        e_w = float(np.linalg.norm(series["e_w"][window], axis=1).mean())
+        e_v = float(np.linalg.norm(series["e_v"][window], axis=1).mean())
+        return e_w < bound_w and e_v < bound_v, f"mean |e_w| {e_w:.2e}, mean |e_v| {e_v:.2e}"
+    if "stage" in series and not np.all(series["stage"][window, 0] == 1.0):
+        return False, "the precision stage is not in its image stage"
+    bound = settled_bound(scenario)
+    w = float(np.linalg.norm(series["w_E"][window].mean(axis=0)))
+    v = float(np.linalg.norm(series["v_E"][window].mean(axis=0)))
+    return w < bound and v < bound, f"mean twist |w_E| {w:.2e} rad/s, |v_E| {v:.2e} m/s"
 
 
 def convergence_thresholds(scenario):
@@ -209,16 +257,8 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     pixel_error = np.linalg.norm(final_pixels - p_star[-1].reshape(-1, 2), axis=1)
     e_w, e_v = series["e_w"][-1], series["e_v"][-1]
     status_code = series["status"][-1][0]
-    bound_w, bound_v = convergence_thresholds(scenario)
-    if scenario.controller == "tbz":
-        converged = bool(status_code == 0.0 and np.linalg.norm(e_w) < bound_w
-                         and np.linalg.norm(e_v) < bound_v)
-    else:
-        # A baseline's own equilibrium is not TBZ's (e_w, e_v are logged for comparison):
-        # it has converged when its commanded twist has died out.
-        converged = bool(status_code == 0.0
-                         and np.linalg.norm(series["w_E"][-1]) < BASELINE_SETTLED
-                         and np.linalg.norm(series["v_E"][-1]) < BASELINE_SETTLED)
+    converged, detail = verdict(scenario, t, series)
+    converged = bool(converged)
     status = next(name for name, code in STATUS.items() if code == status_code)
     intervals = status_intervals(t, series["status"])
     results = {
@@ -227,8 +267,9 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
         "qdot": series["state"][:, nq:],
         "desired_pixels": p_star[-1].reshape(-1, 2),
         "intervals": intervals,
+        **({"stage": series["stage"][:, 0]} if "stage" in series else {}),
         "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
-                  "converged": converged, "status": status,
+                  "converged": converged, "verdict": detail, "status": status,
                   "reason": diagnose(scenario, built.plant, built.arm, q_final, converged,
                                      status, intervals)},
         "truth": truths,

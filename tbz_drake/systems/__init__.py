@@ -12,6 +12,7 @@ from tbz_drake.systems.joint_velocity_integrator import JointVelocityIntegrator
 from tbz_drake.systems.klt_tracker import KltFeatureTracker
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
 from tbz_drake.systems.meshcat_overlay import MeshcatOverlay
+from tbz_drake.systems.precision_stage import PrecisionStageSystem
 from tbz_drake.systems.rendered_camera import (
     RendererUnavailable,
     SkewWarp,
@@ -27,7 +28,7 @@ from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVel
 __all__ = [
     "BaselineServoController", "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
     "IdealPointCamera", "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor",
-    "MeshcatOverlay",
+    "MeshcatOverlay", "PrecisionStageSystem",
     "RendererUnavailable", "RotationController", "STATUS", "SkewWarp", "TranslationController",
     "ZoomSchedule", "ZoomingRenderedCamera", "add_renderer", "make_fixed_camera",
     "make_onboard_camera",

@@ -1,0 +1,228 @@
+"""The precision stage (``refine: image``): the paper's laws for the large motion, then, near the
+goal, a pixel-space image-based law on all the features that lands where the image error is
+least. This goes beyond the paper; docs/design.md section 10 gives the design, the measurements
+behind it and the stability argument.
+
+Pure numpy. The pieces:
+
+* :func:`layout_depths`: the features' depths relative to feature 1, from the homography between
+  the target's planar layout and the current image. Its third row gives them exactly, whatever
+  the intrinsics, because every intrinsic matrix has the third row ``[0, 0, 1]``.
+* :func:`pixel_interaction_matrix`: ``d p / d [v_C; w_C]`` through ``A_hat``.
+* :class:`PrecisionStage`: the switch with hysteresis and the gain schedule.
+"""
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
+from tbz_drake.control.baselines import point_interaction_matrix
+from tbz_drake.vision.camera import check_intrinsics
+from tbz_drake.vision.homography import estimate_homography
+
+STAGES = ("tbz", "image")
+INTERACTIONS = ("current", "desired", "mean")
+
+
+def layout_depths(p, layout):
+    """Depths ``Z_i / Z_1`` (N,) of coplanar features from one image (docs/design.md
+    section 10.2).
+
+    ``p`` (N, 2) pixels; ``layout`` (N, 2) the features' coordinates in their plane, known up to
+    any affine map of the plane (for example metres along two in-plane axes). With
+    ``p ~ G [x, y, 1]`` and ``G = s A [r1 r2 t]``, the third row of ``G`` is ``s`` times that of
+    ``[r1 r2 t]`` since ``A``'s third row is ``[0, 0, 1]``, so ``G[2] . [x_i, y_i, 1] = s Z_i``:
+    no intrinsics enter. Raises ``ValueError`` for a degenerate configuration or a feature that
+    would be behind the camera.
+    """
+    p = finite_array(p, "p", shape=(None, 2))
+    layout = finite_array(layout, "layout", shape=(len(p), 2))
+    G = estimate_homography(layout, p)
+    w = np.column_stack([layout, np.ones(len(p))]) @ G[2]
+    if w[0] == 0.0 or np.any(w / w[0] <= 0.0):
+        raise ValueError("layout_depths: the features do not lie in front of the camera")
+    return w / w[0]
+
+
+def pixel_interaction_matrix(p, Z, A_hat):
+    """``(2N, 6)`` image Jacobian ``d p / d [v_C; w_C]`` of pixels ``p`` (N, 2) at depths ``Z``
+    (N,) [m], through the estimated intrinsics ``A_hat``: ``A_hat``'s upper 2x2 block times the
+    normalised-point interaction matrix at ``m_hat = A_hat^-1 p``."""
+    A_hat = check_intrinsics(A_hat, "A_hat")
+    p = finite_array(p, "p", shape=(None, 2))
+    m = np.column_stack([p, np.ones(len(p))]) @ np.linalg.inv(A_hat).T
+    L = point_interaction_matrix(m, Z).reshape(len(p), 2, 6)
+    return np.einsum("ij,njk->nik", A_hat[:2, :2], L).reshape(-1, 6)
+
+
+@dataclass
+class RefineParams:
+    """Switch and gains of the precision stage."""
+
+    switch_px: float = 40.0
+    """Enter the image stage when the RMS image error over the features falls below this [px]."""
+    release_px: float = 80.0
+    """Go back to the paper's laws when it rises above this [px] (hysteresis)."""
+    gain: float = 2.0
+    """The image law's gain ``lambda`` [1/s] at and above ``near_px``."""
+    gain_near: float = 0.5
+    """Its gain at zero image error [1/s]: lower near the goal, where the pixel noise is most of
+    what the law sees."""
+    near_px: float = 2.0
+    """Below this RMS error [px] the gain falls linearly from ``gain`` to ``gain_near``."""
+    interaction: str = "mean"
+    """Where the image Jacobian is evaluated: ``current`` (the current pixels and depths),
+    ``desired`` (the desired image, depths from its own layout homography and ``Z1_star_hat``)
+    or ``mean`` (the average of the two)."""
+
+    def check(self, prefix="refinement"):
+        for name in ("switch_px", "release_px", "gain", "gain_near", "near_px"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{prefix}.{name}: must be a positive finite number, got "
+                                 f"{value}")
+        if self.release_px <= self.switch_px:
+            raise ValueError(f"{prefix}.release_px: must exceed switch_px ({self.switch_px:g})"
+                             f", got {self.release_px:g}")
+        if self.interaction not in INTERACTIONS:
+            raise ValueError(f"{prefix}.interaction: must be one of {', '.join(INTERACTIONS)}, "
+                             f"got {self.interaction!r}")
+        if self.gain_near > self.gain:
+            raise ValueError(f"{prefix}.gain_near: must not exceed gain ({self.gain:g}), got "
+                             f"{self.gain_near:g}")
+        return self
+
+
+class RefineTick(NamedTuple):
+    stage: str
+    """``"tbz"`` (the paper's twist passed through) or ``"image"``."""
+    image_error_px: float
+    """RMS over the features of ``p - p*`` [px]."""
+    status: str
+    """``"ok"``, or ``"degenerate"`` when the image law has no defined twist."""
+    message: str = ""
+
+
+class PrecisionStage:
+    """The precision stage's switch and image law, one call of :meth:`step` a frame.
+
+    Far from the goal it passes the paper's twist through (``stage == "tbz"``). Once the RMS
+    image error falls below ``params.switch_px`` it commands the pixel-space law
+
+        ``[v_C; w_C] = -lambda J_hat^+ (p - p*)``,
+
+    with ``J_hat`` = :func:`pixel_interaction_matrix` at the current pixels, the depths
+    ``Z_i = Z1_hat (Z_i / Z_1)`` (:func:`layout_depths`, ``Z1_hat = Z1_star_hat / alpha_1`` as
+    in eq. 59), and ``lambda`` the gain schedule of :class:`RefineParams`. Its equilibrium,
+    ``J_hat^T (p - p*) = 0``, is the least-squares pose up to the calibration error. It goes back
+    to the paper's laws above ``params.release_px``.
+
+    ``R_EC_hat`` and ``p_EC_hat`` (the camera's estimated pose in E) map the camera twist to
+    the end effector: ``w_E = R_EC_hat w_C``, ``v_E = R_EC_hat v_C - w_E x p_EC_hat``.
+    """
+
+    def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None):
+        self.A_hat = check_intrinsics(A_hat, "A_hat")
+        self.R_EC_hat = rotation_matrix(R_EC_hat, "R_EC_hat")
+        self.p_EC_hat = finite_array(p_EC_hat, "p_EC_hat", shape=(3,))
+        self.layout = finite_array(layout, "layout", shape=(None, 2))
+        self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
+        self.params = (params or RefineParams()).check()
+        self.stage = "tbz"
+        self._desired = (None, None)  # (p_star bytes, J at the desired image)
+
+    def reset(self):
+        self.stage = "tbz"
+        self._desired = (None, None)
+
+    def _desired_jacobian(self, p_star):
+        key = p_star.tobytes()
+        if self._desired[0] != key:
+            Z = self.Z1_star_hat * layout_depths(p_star, self.layout)
+            self._desired = (key, pixel_interaction_matrix(p_star, Z, self.A_hat))
+        return self._desired[1]
+
+    def gain(self, image_error_px):
+        """The image law's ``lambda`` [1/s] at an RMS image error [px]."""
+        q = self.params
+        return q.gain_near + (q.gain - q.gain_near) * min(1.0, image_error_px / q.near_px)
+
+    def step(self, p, p_star, w_tbz, v_tbz, alpha_1):
+        """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
+        ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57).
+
+        Never raises on finite input of matching shapes: a configuration the image law cannot
+        use gives a zero twist and ``status == "degenerate"``.
+        """
+        p = np.asarray(p, dtype=float)
+        p_star = np.asarray(p_star, dtype=float)
+        e = p - p_star
+        error = float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+        q = self.params
+        if self.stage == "tbz" and error < q.switch_px:
+            self.stage = "image"
+        elif self.stage == "image" and error > q.release_px:
+            self.stage = "tbz"
+        if self.stage == "tbz":
+            return np.asarray(w_tbz, float), np.asarray(v_tbz, float), RefineTick(
+                "tbz", error, "ok")
+        zero = np.zeros(3)
+        if not (np.isfinite(alpha_1) and alpha_1 > 0.0):
+            return zero, zero, RefineTick("image", error, "degenerate",
+                                          "no depth ratio for this frame")
+        try:
+            how = q.interaction
+            if how != "desired":
+                Z = (self.Z1_star_hat / alpha_1) * layout_depths(p, self.layout)
+                J = pixel_interaction_matrix(p, Z, self.A_hat)
+            if how != "current":
+                J_d = self._desired_jacobian(p_star)
+                J = J_d if how == "desired" else 0.5 * (J + J_d)
+        except ValueError as error_:
+            return zero, zero, RefineTick("image", error, "degenerate", str(error_))
+        twist = -self.gain(error) * np.linalg.lstsq(J, e.ravel(), rcond=None)[0]
+        w_E = self.R_EC_hat @ twist[3:]
+        v_E = self.R_EC_hat @ twist[:3] - np.cross(w_E, self.p_EC_hat)
+        if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
+            return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite")
+        return w_E, v_E, RefineTick("image", error, "ok")
+
+
+class RefinedTbzController:
+    """:class:`~tbz_drake.control.TbzController` followed by a :class:`PrecisionStage`, as one
+    controller with ``step(p, p_star, q=None, q_star=None) -> (w_E, v_E, TickDiagnostics)``
+    (for kinematic studies, :func:`tbz_drake.control.kinematic.simulate_kinematic`). The
+    diagnostics are the paper's of the same tick, with ``status`` ``"degenerate"`` when the
+    image law has no twist; :attr:`stage` is the stage in use.
+
+    ``tbz_kwargs`` go to :class:`~tbz_drake.control.TbzController` (``gains``, ``mode``,
+    ``normal_policy``, ...).
+    """
+
+    def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None,
+                 **tbz_kwargs):
+        from tbz_drake.control.controller import TbzController
+
+        self.tbz = TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat,
+                                 **tbz_kwargs)
+        self.precision = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
+                                        layout=layout, Z1_star_hat=Z1_star_hat, params=params)
+
+    @property
+    def stage(self):
+        return self.precision.stage
+
+    def reset(self):
+        self.tbz.reset()
+        self.precision.reset()
+
+    def step(self, p, p_star, q=None, q_star=None):
+        w_tbz, v_tbz, diag = self.tbz.step(p, p_star, q, q_star)
+        if diag.status != "ok":
+            return w_tbz, v_tbz, diag
+        w_E, v_E, tick = self.precision.step(p, p_star, w_tbz, v_tbz, diag.alpha_1)
+        if tick.status != "ok":
+            diag.status, diag.message = tick.status, tick.message
+        return w_E, v_E, diag

@@ -1,0 +1,72 @@
+"""The precision stage after the paper's laws (``refine: image``; docs/design.md section 10)."""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from tbz_drake._checks import positive_scalar
+from tbz_drake.control.refine import PrecisionStage
+from tbz_drake.systems.homography_estimator import STATUS
+
+
+class PrecisionStageSystem(LeafSystem):
+    """:class:`~tbz_drake.control.refine.PrecisionStage` once a frame: the paper's twist far from
+    the goal, the pixel-space image law on all the features near it.
+
+    .. pydrake_system::
+
+        name: PrecisionStageSystem
+        input_ports:
+        - pixels
+        - p_star
+        - w_tbz
+        - v_tbz
+        - alpha_1
+        - tbz_status
+        output_ports:
+        - w_E
+        - v_E
+        - stage
+        - status
+
+    ``w_tbz``, ``v_tbz`` are the rotation and translation controllers' outputs (eqs. 42, 60) of
+    the same frame, ``alpha_1`` and ``tbz_status`` the estimator's. ``stage`` is 0 while the
+    paper's twist is passed through and 1 in the image stage. ``status`` is ``tbz_status``, or
+    ``degenerate`` when the image law has no twist for the frame; the twist is zero unless it is
+    ``ok``. Sample and hold at ``rate_hz``, ``offset`` after the laws.
+    """
+
+    def __init__(self, *, num_markers, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat,
+                 params=None, rate_hz=30.0, offset=0.0):
+        super().__init__()
+        n = int(num_markers)
+        self._stage = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
+                                     layout=layout, Z1_star_hat=Z1_star_hat, params=params)
+        self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
+        self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
+        self._w_in = self.DeclareVectorInputPort("w_tbz", 3)
+        self._v_in = self.DeclareVectorInputPort("v_tbz", 3)
+        self._alpha_in = self.DeclareVectorInputPort("alpha_1", 1)
+        self._status_in = self.DeclareVectorInputPort("tbz_status", 1)
+        self._w = self.DeclareDiscreteState(3)
+        self._v = self.DeclareDiscreteState(3)
+        self._stage_state = self.DeclareDiscreteState(1)
+        self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
+        for name, index in (("w_E", self._w), ("v_E", self._v), ("stage", self._stage_state),
+                            ("status", self._status)):
+            self.DeclareStateOutputPort(name, index)
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
+                                                offset, self._update)
+
+    def _update(self, context, discrete_state):
+        status = self._status_in.Eval(context)[0]
+        w_E = v_E = np.zeros(3)
+        if status == STATUS["ok"]:
+            w_E, v_E, tick = self._stage.step(
+                self._pixels_in.Eval(context).reshape(-1, 2),
+                self._p_star_in.Eval(context).reshape(-1, 2), self._w_in.Eval(context),
+                self._v_in.Eval(context), self._alpha_in.Eval(context)[0])
+            status = STATUS[tick.status]
+        stage = 1.0 if self._stage.stage == "image" else 0.0
+        for index, value in ((self._w, w_E), (self._v, v_E), (self._stage_state, [stage]),
+                             (self._status, [status])):
+            discrete_state.get_mutable_vector(index).SetFromVector(value)
