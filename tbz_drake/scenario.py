@@ -236,6 +236,16 @@ class Scenario:
                 getattr(self, name).matrix()
             except ValueError as error:
                 raise ValueError(f"{name}: {error}") from None
+            for part in ("l1", "l2"):
+                value = getattr(getattr(self, name), part)
+                if not 1.0 <= value <= 1e6:
+                    raise ValueError(f"{name}.{part}: a focal length must be from 1 to 1e6 px, "
+                                     f"got {value:g}")
+            for part in ("u0", "v0"):
+                value = getattr(getattr(self, name), part)
+                if not abs(value) <= 1e6:
+                    raise ValueError(f"{name}.{part}: must be within 1e6 px of the origin, got "
+                                     f"{value:g}")
         for name in ("duration", "time_step", "camera_rate_hz", "control_rate_hz",
                      "Z1_star_hat"):
             value = getattr(self, name)

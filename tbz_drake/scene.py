@@ -164,3 +164,44 @@ def true_image_errors(scenario, q_series):
         X_WC = onboard_camera_pose(s, q)
         out.append(np.linalg.norm(project_points(p_WM, X_WC, s.A.matrix())[0] - desired, axis=1))
     return np.asarray(out)
+
+
+def tilted_target(scenario, tilt_deg, azimuth_deg, yaw_deg):
+    """``scenario.X_WT`` turned by ``yaw_deg`` about the vertical, then tilted by ``tilt_deg``
+    about the horizontal axis at ``azimuth_deg`` from world x (a ``Pose``; the sweep's
+    ``--tilt``)."""
+    from pydrake.math import RollPitchYaw, RotationMatrix
+
+    from tbz_drake.geometry import rotation_from_axis_angle
+    from tbz_drake.scenario import Pose
+
+    a = np.radians(azimuth_deg)
+    R = (rotation_from_axis_angle(np.array([np.cos(a), np.sin(a), 0.0]), np.radians(tilt_deg))
+         @ rotation_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.radians(yaw_deg))
+         @ scenario.X_WT.matrix()[:3, :3])
+    rpy = np.degrees(RollPitchYaw(RotationMatrix(R)).vector())
+    return Pose(list(scenario.X_WT.xyz), [float(x) for x in rpy])
+
+
+def goal_reachable(scenario, X_WC_goal, margin=0.0):
+    """Whether the arm can put the on-board camera (true ``X_EC``) at ``X_WC_goal``: Drake's
+    ``InverseKinematics`` on the arm's joint limits (shrunk by ``margin`` [rad]), started at
+    ``scenario.q0`` (within 0.1 mm and 1 mrad). Returns ``(reachable, q)``."""
+    from pydrake.math import RigidTransform, RotationMatrix
+    from pydrake.multibody.inverse_kinematics import InverseKinematics
+    from pydrake.solvers import Solve
+
+    plant = _control_plant()
+    X_WE = RigidTransform(np.asarray(X_WC_goal) @ np.linalg.inv(scenario.X_EC.matrix()))
+    ik = InverseKinematics(plant, with_joint_limits=False)
+    flange = plant.GetFrameByName(FLANGE)
+    world = plant.world_frame()
+    p = X_WE.translation()
+    ik.AddPositionConstraint(flange, np.zeros(3), world, p - 1e-4, p + 1e-4)
+    ik.AddOrientationConstraint(world, X_WE.rotation(), flange, RotationMatrix(), 1e-3)
+    q = ik.q()
+    lower = plant.GetPositionLowerLimits() + margin
+    upper = plant.GetPositionUpperLimits() - margin
+    ik.prog().AddBoundingBoxConstraint(lower, upper, q)
+    result = Solve(ik.prog(), np.clip(np.asarray(scenario.q0, dtype=float), lower, upper))
+    return bool(result.is_success()), result.GetSolution(q)

@@ -264,12 +264,13 @@ def test_with_pixel_noise_the_image_error_settles_within_a_multiple_of_sigma(sig
 
 def test_the_same_scenario_and_seed_give_identical_results_json(tmp_path):
     text = "{mode: tbs, noise_px: 0.5, seed: 7, duration: 3}"
-    paths = []
+    paths, codes = [], []
     for name in ("a", "b", "c"):
         seed_text = text if name != "c" else text.replace("seed: 7", "seed: 8")
-        assert main(["run", "--scenario_text", seed_text, "--out", str(tmp_path / name),
-                     "--no-replay", "--no-figures"]) == 1
+        codes.append(main(["run", "--scenario_text", seed_text, "--out", str(tmp_path / name),
+                           "--no-replay", "--no-figures"]))
         paths.append(tmp_path / name / "results.json")
+    assert codes[0] == codes[1] and set(codes) <= {0, 1}
     a, b, c = (p.read_bytes() for p in paths)
     assert a == b
     assert a != c

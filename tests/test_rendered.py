@@ -96,7 +96,7 @@ def test_teach_by_showing_with_rendered_cameras_reaches_the_teach_pose():
 
 
 def test_teach_by_zooming_with_rendered_cameras_reaches_the_ideal_runs_equilibrium():
-    text = "{mode: tbz, duration: 8, camera: %s}"
+    text = "{mode: tbz, duration: 8, camera: %s, refine: none}"  # the paper's controller
     ideal = run(scenario=load_scenario(text=text % "ideal"))
     rendered = run(scenario=load_scenario(text=text % "rendered"))
     assert rendered["final"]["status"] == "ok"

@@ -180,7 +180,8 @@ def control_plant():
 
 def test_twist_to_joint_velocity_is_damped_least_squares_within_limits(control_plant):
     plant = control_plant
-    dut = EndEffectorTwistToJointVelocity(plant=plant, frame_E=plant.GetFrameByName(FLANGE))
+    dut = EndEffectorTwistToJointVelocity(plant=plant, frame_E=plant.GetFrameByName(FLANGE),
+                                          null_gain=0.0)  # the null-space task: test_refine.py
     context = dut.CreateDefaultContext()
     q = np.array([0.1, 0.4, -0.3, -1.1, 0.1, 1.6, 1.4])
     w_E, v_E = np.array([0.01, -0.02, 0.03]), np.array([0.02, 0.0, -0.01])

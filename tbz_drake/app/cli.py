@@ -4,7 +4,7 @@
                   [--camera ideal|rendered] [--no-replay] [--no-figures]
     tbz-drake diagram SCENARIO.yaml [--out FILE.svg]
     tbz-drake sweep SCENARIO.yaml --runs N --controllers tbz,ibvs,pbvs --workers K --out DIR
-                    [--executor dask://HOST:PORT]   (see tbz_drake.app.sweep)
+                    [--tilt DEG] [--executor dask://HOST:PORT]   (see tbz_drake.app.sweep)
 
 ``run`` simulates the scenario (with no file, the default teach-by-zooming scenario, the
 defaults of :class:`tbz_drake.scenario.Scenario`) and writes into DIR (default ``out``):
@@ -176,6 +176,7 @@ def _diagram(args):
 
 def _sweep(args):
     from tbz_drake.app.sweep import (
+        VARIANTS,
         SweepConfig,
         execute,
         format_table,
@@ -186,10 +187,12 @@ def _sweep(args):
 
     _load(args)  # a clear one-line error for a bad file, before any worker starts
     controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
-    bad = [c for c in controllers if c not in ("tbz", "ibvs", "pbvs")]
+    bad = [c for c in controllers if c not in VARIANTS]
     if bad or not controllers:
         raise SystemExit(f"tbz-drake: --controllers: unknown controller {bad[0] if bad else ''!r}"
-                         "; choose from tbz, ibvs, pbvs")
+                         f"; choose from {', '.join(VARIANTS)}")
+    if args.tilt < 0 or args.tilt >= 90:
+        raise SystemExit(f"tbz-drake: --tilt: must be from 0 to 90 deg, got {args.tilt:g}")
     if args.runs < 1 or args.workers < 1:
         raise SystemExit("tbz-drake: --runs and --workers must be at least 1")
     text = Path(args.scenario).read_text()
@@ -203,7 +206,8 @@ def _sweep(args):
         text = yaml.safe_dump(data)
     config = SweepConfig(runs=args.runs, controllers=controllers, focal=args.focal,
                          principal=args.principal, skew=args.skew, rotation=args.rotation,
-                         start=args.start, seed=args.seed, duration=args.duration,
+                         start=args.start, seed=args.seed, tilt=args.tilt,
+                         duration=args.duration,
                          timeout_s=args.timeout)
     try:
         tasks = make_tasks(text, config)
@@ -265,6 +269,8 @@ def main(argv=None):
     sweep_parser.add_argument("--start", type=float, default=0.1,
                               help="start joint offset bound [rad] (default 0.1)")
     sweep_parser.add_argument("--seed", type=int, default=0)
+    sweep_parser.add_argument("--tilt", type=float, default=0.0,
+                              help="tilt the target by up to this [deg] (default 0)")
     sweep_parser.add_argument("--duration", type=float, help="override the duration [s]")
     sweep_parser.add_argument("--timeout", type=float, default=300.0,
                               help="wall-clock limit of one run [s] (default 300)")

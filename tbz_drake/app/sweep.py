@@ -11,7 +11,15 @@ Each trial draws, from a generator seeded by ``(seed, trial)``:
 * the estimate ``R_EC_hat``: the true ``R_EC`` turned by up to ``rotation`` deg about a random
   axis;
 * the start ``q0``: each joint of the scenario's ``q0`` moved by up to ``start`` rad, redrawn
-  until the target is in view.
+  until the target is in view;
+* with ``tilt`` > 0, the target plate tilted by up to ``tilt`` deg about a random horizontal
+  axis and turned about the vertical (redrawn until both cameras see it).
+
+Each trial's goal -- the teach pose, or in teach by zooming the pose that best reproduces the
+zoomed image -- is checked with Drake's ``InverseKinematics`` from the start; a trial whose goal
+the arm cannot reach is marked ``reachable = False`` and counted apart, not as a controller
+failure. The controller ``tbz_paper`` is ``tbz`` with ``refine: none`` (the paper's controller
+alone).
 
 Every controller runs on the same trials. Workers build their own diagrams from the scenario
 text (Diagrams do not pickle), in ``spawn``-started processes (a forked worker hangs once its
@@ -29,9 +37,14 @@ from pathlib import Path
 import numpy as np
 
 #: Columns of ``runs.csv``.
-COLUMNS = ("controller", "trial", "outcome", "converged", "status", "reason", "beta0",
-           "image_error_px", "pose_error_mm", "pose_error_deg", "time_to_converge_s",
-           "peak_w_rad_s", "peak_v_m_s", "wall_s")
+COLUMNS = ("controller", "trial", "outcome", "reachable", "converged", "status", "reason",
+           "beta0", "image_error_px", "best_px", "image_ratio", "pose_error_mm",
+           "pose_error_deg", "time_to_converge_s", "peak_w_rad_s", "peak_v_m_s", "wall_s")
+
+#: Sweep controller names -> scenario overrides.
+VARIANTS = {"tbz": {"controller": "tbz"},
+            "tbz_paper": {"controller": "tbz", "refine": "none"},
+            "ibvs": {"controller": "ibvs"}, "pbvs": {"controller": "pbvs"}}
 
 
 @dataclass
@@ -40,12 +53,16 @@ class SweepConfig:
 
     runs: int = 20
     controllers: tuple = ("tbz", "ibvs", "pbvs")
+    """Names of :data:`VARIANTS`."""
     focal: float = 0.2
     principal: float = 20.0
     skew: float = 0.02
     rotation: float = 5.0
     start: float = 0.1
     seed: int = 0
+    tilt: float = 0.0
+    """Tilt the target plate by up to this [deg] about a random horizontal axis (module
+    docstring)."""
     duration: float = None
     """Overrides the scenario's duration when set [s]."""
     timeout_s: float = 300.0
@@ -62,7 +79,7 @@ def sample_trial(scenario, config, trial):
     """The scenario overrides (a dict) of trial ``trial``."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from tbz_drake.scene import add_scene, check_geometry
+    from tbz_drake.scene import add_scene, check_geometry, tilted_target
     from tbz_drake.geometry import rotation_from_axis_angle
     from tbz_drake.scenario import Intrinsics
 
@@ -84,6 +101,10 @@ def sample_trial(scenario, config, trial):
     }
     for _ in range(100):
         q0 = list(np.asarray(scenario.q0) + rng.uniform(-config.start, config.start, 7))
+        if config.tilt > 0:
+            X_WT = tilted_target(scenario, rng.uniform(0.0, config.tilt),
+                                 rng.uniform(0.0, 360.0), rng.uniform(-180.0, 180.0))
+            overrides["X_WT"] = {"xyz": X_WT.xyz, "rpy_deg": X_WT.rpy_deg}
         candidate = _with(scenario, {**overrides, "q0": q0})
         try:
             plant, _, arm = add_scene(DiagramBuilder(), candidate)
@@ -104,8 +125,8 @@ def _with(scenario, overrides):
     for key, value in overrides.items():
         if key == "A_hat":
             s.A_hat = Intrinsics(**value)
-        elif key == "X_EC_hat":
-            s.X_EC_hat = Pose(**value)
+        elif key in ("X_EC_hat", "X_WT"):
+            setattr(s, key, Pose(**value))
         elif key == "gains":
             s.gains = Gains(**value)
         else:
@@ -124,7 +145,8 @@ def run_trial(task):
     from tbz_drake.scenario import load_scenario
 
     start = time.perf_counter()
-    row = {"controller": task["controller"], "trial": task["trial"]}
+    row = {"controller": task["controller"], "trial": task["trial"],
+           "reachable": task.get("reachable", True)}
     fault = task.get("fault")
     if fault == "crash":
         os._exit(3)
@@ -133,8 +155,8 @@ def run_trial(task):
     try:
         if fault == "raise":
             raise RuntimeError("injected failure")
-        scenario = _with(load_scenario(text=task["scenario_yaml"]), task["overrides"])
-        scenario.controller = task["controller"]
+        scenario = _with(load_scenario(text=task["scenario_yaml"]),
+                         {**task["overrides"], **VARIANTS[task["controller"]]})
         if task.get("duration"):
             scenario.duration = float(task["duration"])
         scenario.check()
@@ -170,6 +192,9 @@ def run_trial(task):
         outcome="ok", converged=bool(results["final"]["converged"]),
         status=results["final"]["status"], reason=results["final"]["reason"],
         beta0=results["truth"]["beta0"], image_error_px=float(rms[-1]),
+        best_px=float(results["truth"]["realizability_residual_px"]),
+        image_ratio=(float(rms[-1]) / results["truth"]["realizability_residual_px"]
+                     if results["truth"]["realizability_residual_px"] > 1e-6 else float("nan")),
         pose_error_mm=1e3 * distance, pose_error_deg=float(np.degrees(angle)),
         time_to_converge_s=t_conv,
         peak_w_rad_s=float(np.linalg.norm(results["w_E"], axis=1).max()),
@@ -178,18 +203,39 @@ def run_trial(task):
     return row
 
 
+def trial_goal_reachable(scenario):
+    """Whether the arm can reach ``scenario``'s goal from its start (module docstring): the
+    teach pose in TBS, the least-squares pose for the zoomed image in TBZ."""
+    from tbz_drake.scene import goal_reachable, marker_positions, onboard_camera_pose
+    from tbz_drake.vision.camera import project_points
+    from tbz_drake.vision.realizability import best_camera_pose
+
+    s = scenario
+    if s.mode == "tbs":
+        return True  # the arm was at the teach pose
+    p_WM = marker_positions(s)
+    p_star = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
+    X_best, _ = best_camera_pose(p_WM, s.A.matrix(), p_star, onboard_camera_pose(s, s.q0))
+    return goal_reachable(s, X_best)[0]
+
+
 def make_tasks(scenario_yaml, config, faults=None):
     """The tasks of a sweep: every controller on every trial."""
     from tbz_drake.scenario import load_scenario
 
     scenario = load_scenario(text=scenario_yaml)
+    unknown = [c for c in config.controllers if c not in VARIANTS]
+    if unknown:
+        raise ValueError(f"unknown controller {unknown[0]!r}; choose from "
+                         f"{', '.join(VARIANTS)}")
     tasks = []
     for trial in range(config.runs):
         overrides = sample_trial(scenario, config, trial)
+        reachable = trial_goal_reachable(_with(scenario, overrides))
         for controller in config.controllers:
             task = {"scenario_yaml": scenario_yaml, "overrides": overrides,
                     "controller": controller, "trial": trial, "duration": config.duration,
-                    "timeout_s": config.timeout_s}
+                    "timeout_s": config.timeout_s, "reachable": reachable}
             if faults and (controller, trial) in faults:
                 task["fault"] = faults[(controller, trial)]
             tasks.append(task)
@@ -308,6 +354,8 @@ def summarize(rows, controllers):
     out = []
     for controller in controllers:
         mine = [r for r in rows if r["controller"] == controller]
+        unreachable = [r for r in mine if not r.get("reachable", True)]
+        mine = [r for r in mine if r.get("reachable", True)]
         ok = [r for r in mine if r.get("outcome") == "ok"]
         conv = [r for r in ok if r["converged"]]
         positive = [r for r in ok if r["beta0"] > 0]
@@ -317,13 +365,16 @@ def summarize(rows, controllers):
             return float(np.percentile(values, q)) if values else float("nan")
 
         out.append({
-            "controller": controller, "runs": len(mine), "failed": len(mine) - len(ok),
+            "controller": controller, "runs": len(mine), "unreachable": len(unreachable),
+            "failed": len(mine) - len(ok),
             "converged": len(conv) / max(len(mine), 1),
             "converged_beta0_positive": (sum(r["converged"] for r in positive)
                                          / max(len(positive), 1)),
             "beta0_positive_runs": len(positive),
             "image_error_median": stat("image_error_px"),
             "image_error_p95": stat("image_error_px", q=95),
+            "image_ratio_median": stat("image_ratio"),
+            "image_ratio_p95": stat("image_ratio", q=95),
             "pose_error_mm_median": stat("pose_error_mm"),
             "pose_error_mm_p95": stat("pose_error_mm", q=95),
             "time_to_converge_median": stat("time_to_converge_s", conv),
@@ -333,15 +384,17 @@ def summarize(rows, controllers):
 
 
 def format_table(summary):
-    header = (f"{'controller':<11}{'runs':>5}{'failed':>7}{'converged':>10}"
-              f"{'(beta0>0)':>10}{'image px med':>13}{'p95':>7}{'pose mm med':>12}{'p95':>7}"
-              f"{'t_conv s':>9}{'peak v':>7}{'peak w':>7}")
+    header = (f"{'controller':<11}{'runs':>5}{'unreach':>8}{'failed':>7}{'converged':>10}"
+              f"{'(beta0>0)':>10}{'image px med':>13}{'p95':>8}{'x best med':>11}{'p95':>7}"
+              f"{'pose mm med':>12}{'p95':>7}{'t_conv s':>9}{'peak v':>7}{'peak w':>7}")
     lines = [header]
     for s in summary:
         lines.append(
-            f"{s['controller']:<11}{s['runs']:>5}{s['failed']:>7}{s['converged']:>10.1%}"
+            f"{s['controller']:<11}{s['runs']:>5}{s['unreachable']:>8}{s['failed']:>7}"
+            f"{s['converged']:>10.1%}"
             f"{s['converged_beta0_positive']:>10.1%}{s['image_error_median']:>13.3f}"
-            f"{s['image_error_p95']:>7.2f}{s['pose_error_mm_median']:>12.2f}"
+            f"{s['image_error_p95']:>8.2f}{s['image_ratio_median']:>11.3f}"
+            f"{s['image_ratio_p95']:>7.2f}{s['pose_error_mm_median']:>12.2f}"
             f"{s['pose_error_mm_p95']:>7.1f}{s['time_to_converge_median']:>9.2f}"
             f"{s['peak_v_median']:>7.3f}{s['peak_w_median']:>7.3f}")
     return "\n".join(lines)

@@ -178,7 +178,14 @@ class TbzController:
         if need:
             solutions = decompose_homography(H_n)
             prior = self.n_prior if self._n_held is None else self._n_held
-            self._n_held = select_decomposition(solutions, m_d, prior).n
+            try:
+                self._n_held = select_decomposition(solutions, m_d, prior).n
+            except ValueError:
+                # No solution keeps every point in front (a wrong calibration can do this on
+                # a tilted plane): keep the normal held so far; with none, the tick is
+                # degenerate.
+                if self._n_held is None:
+                    raise
         return self._n_held
 
     def _checked(self, p, p_star, q, q_star):
@@ -265,7 +272,10 @@ class TbzController:
         if self.normal_policy == "prior":
             n, basis = self._n_prior_list, self._prior_basis
         else:
-            n = self._held_normal(np.array(H_n), np.array(m_d)).tolist()
+            try:
+                n = self._held_normal(np.array(H_n), np.array(m_d)).tolist()
+            except ValueError:
+                return None  # the numpy path reports it as a degenerate tick
             basis = _tick.plane_basis(n)
         R, scale = _tick.normal_constrained_rotation(H_n, n, basis)
         H_n = [[h / scale for h in row] for row in H_n]

@@ -38,3 +38,34 @@ def limit_joint_velocity(qdot, q, q_lower, q_upper, v_max, margin):
     if ratio > 1.0:
         qdot /= ratio
     return qdot, bool(blocked.any() or ratio > 1.0)
+
+
+def null_space_projector(J, rcond=1e-6):
+    """``N = I - J^+ J`` (n x n) for a task Jacobian ``J`` (m x n): ``J N = 0``, so a joint
+    velocity ``N z`` leaves the task's velocity unchanged (the arm's self-motion)."""
+    J = np.asarray(J, dtype=float)
+    return np.eye(J.shape[1]) - np.linalg.pinv(J, rcond=rcond) @ J
+
+
+def joint_centering_velocity(q, q_lower, q_upper, gain):
+    """The secondary task of the redundant arm: ``z = -gain (q - q_mid) / (q_range / 2)``
+    [rad/s], the negative gradient of ``sum(((q - q_mid) / (q_range / 2))^2) / 2`` scaled so
+    that a joint at a limit is pushed back at ``gain`` rad/s (docs/design.md section 10.5)."""
+    q = np.asarray(q, dtype=float)
+    q_lower, q_upper = np.asarray(q_lower, dtype=float), np.asarray(q_upper, dtype=float)
+    half = 0.5 * (q_upper - q_lower)
+    return -float(gain) * (q - 0.5 * (q_upper + q_lower)) / half
+
+
+def redundant_joint_velocity(J, V, q, q_lower, q_upper, damping, null_gain, active_twist=0.05):
+    """Damped least squares for the task twist ``V`` plus joint centering in the null space:
+    ``qdot = J^T (J J^T + damping^2 I)^-1 V + s (I - J^+ J) z``, with ``z`` from
+    :func:`joint_centering_velocity` and ``s = min(1, |V| / active_twist)``. The null-space term
+    changes ``J qdot`` by nothing. It runs while the arm moves and fades with the twist, so an
+    arm whose loop has converged or paused (zero twist) holds still."""
+    qdot = damped_least_squares(J, V, damping)
+    scale = min(1.0, float(np.linalg.norm(V)) / active_twist) if active_twist > 0 else 1.0
+    if null_gain > 0.0 and scale > 0.0:
+        qdot = qdot + scale * (null_space_projector(J) @ joint_centering_velocity(
+            q, q_lower, q_upper, null_gain))
+    return qdot

@@ -4,7 +4,7 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
-from tbz_drake.control.joints import damped_least_squares, limit_joint_velocity, saturate_twist
+from tbz_drake.control.joints import limit_joint_velocity, redundant_joint_velocity, saturate_twist
 
 
 class EndEffectorTwistToJointVelocity(LeafSystem):
@@ -22,13 +22,15 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
 
     The twist is saturated (``max_angular`` [rad/s], ``max_linear`` [m/s]), mapped through the
     Jacobian ``CalcJacobianSpatialVelocity(kV, E, 0, W, E)`` (rows ``[w; v]``) with damped least
-    squares, then joints near a position limit stop moving towards it and the vector is scaled
-    to the speed limits. A non-finite twist gives zero joint velocity. ``state`` is the arm's
+    squares; the arm's redundancy keeps its joints away from their limits (joint centering in
+    the Jacobian's null space, gain ``null_gain`` [rad/s]; 0 turns it off), which leaves the
+    twist unchanged; then joints near a position limit stop moving towards it and the vector is
+    scaled to the speed limits. A non-finite twist gives zero joint velocity. ``state`` is the arm's
     ``[q, v]``; ``plant`` holds only the arm.
     """
 
     def __init__(self, *, plant, frame_E, damping=0.02, max_angular=0.6, max_linear=0.3,
-                 margin=0.02):
+                 margin=0.02, null_gain=0.2):
         super().__init__()
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
@@ -37,6 +39,7 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         self._damping = float(damping)
         self._max_w, self._max_v = float(max_angular), float(max_linear)
         self._margin = float(margin)
+        self._null_gain = float(null_gain)
         self._lower = plant.GetPositionLowerLimits()
         self._upper = plant.GetPositionUpperLimits()
         self._v_max = plant.GetVelocityUpperLimits()
@@ -58,7 +61,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         world = self._plant.world_frame()
         J = self._plant.CalcJacobianSpatialVelocity(
             self._plant_context, JacobianWrtVariable.kV, self._E, np.zeros(3), world, self._E)
-        qdot = damped_least_squares(J, np.concatenate([w_E, v_E]), self._damping)
+        qdot = redundant_joint_velocity(J, np.concatenate([w_E, v_E]), q, self._lower,
+                                        self._upper, self._damping, self._null_gain)
         return limit_joint_velocity(qdot, q, self._lower, self._upper, self._v_max,
                                     self._margin)[0]
 

@@ -1,0 +1,230 @@
+"""The precision stage (refine: image): its pieces against ground truth, its switch, the
+null-space task of the redundant arm, and the closed loop on tilted targets."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from synthetic import perturbed_intrinsics, random_intrinsics
+from tbz_drake.control import TbzController
+from tbz_drake.control.joints import (
+    damped_least_squares,
+    joint_centering_velocity,
+    null_space_projector,
+    redundant_joint_velocity,
+)
+from tbz_drake.control.kinematic import simulate_kinematic
+from tbz_drake.control.refine import (
+    PrecisionStage,
+    RefinedTbzController,
+    RefineParams,
+    layout_depths,
+    pixel_interaction_matrix,
+)
+from tbz_drake.geometry import inverse, look_at
+from tbz_drake.scenario import Scenario
+from tbz_drake.scene import make_control_plant, marker_positions, onboard_camera_pose, tilted_target
+from tbz_drake.vision.camera import project_points
+from tbz_drake.vision.markers import plane_layout
+from tbz_drake.vision.realizability import best_camera_pose
+
+LAYOUT = plane_layout(Scenario().markers_T)
+
+
+def plate_view(rng, A):
+    """Pixels and depths of the default plate seen from a random pose about 0.6 m away."""
+    eye = np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(0.4, 0.8)])
+    X_WC = look_at(eye, np.array([rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), 0.0]))
+    p_WM = np.asarray(Scenario().markers_T)
+    p, Z = project_points(p_WM, X_WC, A)
+    return p, Z, X_WC, p_WM
+
+
+def test_layout_depths_are_the_true_depth_ratios_whatever_the_intrinsics():
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        A = random_intrinsics(rng)
+        p, Z, _, _ = plate_view(rng, A)
+        np.testing.assert_allclose(layout_depths(p, LAYOUT), Z / Z[0], rtol=1e-9)
+        # Any affine map of the layout gives the same ratios.
+        M = np.array([[1.7, 0.3], [-0.2, 0.9]])
+        np.testing.assert_allclose(layout_depths(p, LAYOUT @ M.T + [0.3, -1.0]), Z / Z[0],
+                                   rtol=1e-9)
+
+
+def test_layout_depths_refuse_a_degenerate_configuration():
+    p = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])
+    with pytest.raises(ValueError, match="collinear|degenerate"):
+        layout_depths(p, LAYOUT)
+    with pytest.raises(ValueError, match="layout must have shape"):
+        layout_depths(p, LAYOUT[:3])
+
+
+def test_pixel_interaction_matrix_matches_finite_differences():
+    rng = np.random.default_rng(2)
+    A = random_intrinsics(rng)
+    p, Z, X_WC, p_WM = plate_view(rng, A)
+    J = pixel_interaction_matrix(p, Z, A)
+    h = 1e-7
+    for k in range(6):
+        twist = np.zeros(6)
+        twist[k] = h
+        X = X_WC.copy()  # [v; w] in the camera frame
+        X[:3, 3] += X[:3, :3] @ twist[:3]
+        from tbz_drake.geometry import rotation_from_vector
+
+        X[:3, :3] = X[:3, :3] @ rotation_from_vector(twist[3:])
+        numeric = (project_points(p_WM, X, A)[0] - p).ravel() / h
+        np.testing.assert_allclose(J[:, k], numeric, rtol=1e-4, atol=1e-3)
+
+
+def stage(**params):
+    s = Scenario()
+    return PrecisionStage(A_hat=s.A_hat.matrix(), R_EC_hat=np.eye(3), p_EC_hat=[0.06, 0, 0.02],
+                          layout=LAYOUT, Z1_star_hat=0.6, params=RefineParams(**params))
+
+
+def test_the_switch_has_hysteresis_and_passes_the_papers_twist_far_away():
+    rng = np.random.default_rng(3)
+    A = Scenario().A.matrix()
+    p, _, _, _ = plate_view(rng, A)
+    dut = stage(switch_px=10.0, release_px=20.0)
+    w_tbz, v_tbz = np.array([0.1, 0.2, 0.3]), np.array([0.01, 0.02, 0.03])
+    for offset, expected in ((30.0, "tbz"), (15.0, "tbz"), (5.0, "image"), (15.0, "image"),
+                             (25.0, "tbz"), (15.0, "tbz")):
+        w, v, tick = dut.step(p, p + offset / np.sqrt(2.0), w_tbz, v_tbz, 1.0)
+        assert tick.stage == expected == dut.stage, offset
+        assert tick.image_error_px == pytest.approx(offset)
+        if expected == "tbz":
+            np.testing.assert_array_equal(w, w_tbz)
+            np.testing.assert_array_equal(v, v_tbz)
+        else:
+            assert not np.allclose(w, w_tbz)
+
+
+def test_the_image_law_reduces_the_image_error_and_is_zero_at_the_goal():
+    rng = np.random.default_rng(4)
+    A = Scenario().A.matrix()
+    p, Z, X_WC, p_WM = plate_view(rng, A)
+    dut = PrecisionStage(A_hat=A, R_EC_hat=np.eye(3), p_EC_hat=np.zeros(3), layout=LAYOUT,
+                         Z1_star_hat=Z[0], params=RefineParams(interaction="current"))
+    w, v, tick = dut.step(p, p, np.zeros(3), np.zeros(3), 1.0)
+    assert tick.status == "ok" and np.allclose(w, 0.0) and np.allclose(v, 0.0)
+    p_star = p + rng.normal(0.0, 2.0, p.shape)
+    w, v, _ = dut.step(p, p_star, np.zeros(3), np.zeros(3), 1.0)
+    J = pixel_interaction_matrix(p, Z, A)
+    rate = J @ np.concatenate([v, w])  # E = C here
+    assert rate @ (p - p_star).ravel() < 0.0  # the error shrinks
+
+
+def test_the_gain_schedule_falls_near_the_goal():
+    dut = stage(gain=2.0, gain_near=0.5, near_px=2.0)
+    assert dut.gain(0.0) == 0.5 and dut.gain(1.0) == pytest.approx(1.25)
+    assert dut.gain(2.0) == dut.gain(50.0) == 2.0
+
+
+def test_a_frame_the_image_law_cannot_use_gives_a_zero_twist_and_degenerate():
+    dut = stage()
+    p = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])
+    w, v, tick = dut.step(p, p + 1.0, np.ones(3), np.ones(3), 1.0)
+    assert tick.stage == "image" and tick.status == "degenerate"
+    assert not w.any() and not v.any()
+    w, v, tick = dut.step(p, p + 1.0, np.ones(3), np.ones(3), float("nan"))
+    assert tick.status == "degenerate" and "depth ratio" in tick.message
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("release_px", 10.0, "release_px: must exceed switch_px"),
+    ("gain_near", 5.0, "gain_near: must not exceed gain"),
+    ("near_px", 0.0, "near_px: must be a positive finite number"),
+    ("interaction", "both", "interaction: must be one of current, desired, mean"),
+])
+def test_bad_refinement_parameters_are_named(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        RefineParams(**{field: value}).check()
+
+
+def test_the_null_space_task_does_not_change_the_end_effector_twist():
+    plant = make_control_plant()
+    context = plant.CreateDefaultContext()
+    frame = plant.GetFrameByName("iiwa_link_ee")
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q = rng.uniform(0.9 * lower, 0.9 * upper)
+        plant.SetPositions(context, q)
+        J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame,
+                                              np.zeros(3), plant.world_frame(), frame)
+        V = rng.normal(0.0, 0.1, 6)
+        plain = damped_least_squares(J, V, 0.02)
+        both = redundant_joint_velocity(J, V, q, lower, upper, 0.02, 0.5)
+        assert np.abs(J @ (both - plain)).max() < 1e-9
+        assert np.linalg.norm(both - plain) > 1e-3  # it does move the joints
+        np.testing.assert_allclose(J @ null_space_projector(J), 0.0, atol=1e-9)
+        # With no twist the arm holds still: the self-motion fades with the twist.
+        np.testing.assert_array_equal(
+            redundant_joint_velocity(J, np.zeros(6), q, lower, upper, 0.02, 0.5), np.zeros(7))
+
+
+def test_joint_centering_pushes_every_joint_towards_the_middle_of_its_range():
+    lower, upper = np.array([-1.0, -2.0, 0.0]), np.array([1.0, 2.0, 1.0])
+    z = joint_centering_velocity([0.9, -1.0, 0.5], lower, upper, 0.2)
+    np.testing.assert_allclose(z, [-0.18, 0.1, 0.0])
+
+
+def tilted_case(seed, tilt=30.0):
+    """A tilted-target TBZ scene with the sweep's calibration errors (focal 20%, centre 20 px,
+    R_EC 5 deg), its desired image and its best achievable error."""
+    rng = np.random.default_rng(seed)
+    s = Scenario()
+    s.X_WT = tilted_target(s, rng.uniform(0.6, 1.0) * tilt, rng.uniform(0, 360),
+                           rng.uniform(-180, 180))
+    A_hat = perturbed_intrinsics(s.A.matrix(), rng, focal=0.2, centre=20.0, skew=0.02)
+    from synthetic import random_rotation
+
+    R_EC_hat = s.X_EC.matrix()[:3, :3] @ random_rotation(rng, np.radians(5.0))
+    p_WM = marker_positions(s)
+    p_star = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
+    X_WC0 = onboard_camera_pose(s, s.q0)
+    _, best = best_camera_pose(p_WM, s.A.matrix(), p_star, X_WC0)
+    return s, A_hat, R_EC_hat, p_WM, p_star, X_WC0 @ inverse(s.X_EC.matrix()), best
+
+
+def final_rms(s, run, p_WM, p_star):
+    p = project_points(p_WM, run.X_WC[-1], s.A.matrix())[0]
+    return float(np.sqrt(np.mean(np.sum((p - p_star) ** 2, axis=1))))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_on_tilted_targets_the_precision_stage_lands_near_the_best_pose(seed):
+    s, A_hat, R_EC_hat, p_WM, p_star, X_WE0, best = tilted_case(seed)
+    args = dict(p_WM=p_WM, A=s.A.matrix(), X_EC=s.X_EC.matrix(), X_WE0=X_WE0, p_star=p_star,
+                duration=15.0, dt=1.0 / 30.0)
+    refined = RefinedTbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=s.X_EC_hat.xyz,
+                                   layout=LAYOUT, Z1_star_hat=s.Z1_star_hat)
+    ratio = final_rms(s, simulate_kinematic(refined, **args), p_WM, p_star) / best
+    paper = TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=s.Z1_star_hat)
+    ratio_paper = final_rms(s, simulate_kinematic(paper, **args), p_WM, p_star) / best
+    assert refined.stage == "image"
+    assert ratio < 1.1, (ratio, ratio_paper)
+    assert ratio < ratio_paper
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), tilt=st.floats(0.0, 40.0),
+       policy=st.sampled_from(["prior", "first", "reestimate"]))
+def test_no_tick_raises_on_tilted_planes(seed, tilt, policy):
+    s, A_hat, R_EC_hat, p_WM, p_star, X_WE0, _ = tilted_case(seed, tilt)
+    args = dict(p_WM=p_WM, A=s.A.matrix(), X_EC=s.X_EC.matrix(), X_WE0=X_WE0, p_star=p_star,
+                duration=3.0, dt=0.1)
+    for controller in (TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=0.6,
+                                     normal_policy=policy),
+                       RefinedTbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=[0, 0, 0],
+                                            layout=LAYOUT, Z1_star_hat=0.6,
+                                            normal_policy=policy)):
+        run = simulate_kinematic(controller, **args)
+        assert set(run.status) <= {"ok", "degenerate"}
+        assert np.all(np.isfinite(run.X_WC))
