@@ -1,27 +1,34 @@
-"""Steady-state image error of the closed loop under Gaussian pixel noise (ideal cameras).
+"""Steady-state image error of every controller under Gaussian pixel noise (ideal cameras).
 
-For each sigma, runs teach by showing and teach by zooming with ``noise_px: sigma`` on both
-cameras (the desired image is recorded from a noisy frame too), at the default rotation gain
-and at a quarter of it, and prints the RMS over the
-last 5 s of the noise-free image error (:func:`tbz_drake.app.run.true_image_errors`), as px and as a
-multiple of sigma, against the same run without noise. tests/test_reliability.py asserts
-the bound on a shorter run.
+For teach by showing and teach by zooming, runs each controller -- the default (TBZ with the
+precision stage, ``refine: image``), the paper's controller alone (``refine: none``), IBVS and
+PBVS -- with ``noise_px: sigma`` on both cameras (the desired image is recorded from a noisy
+frame too), on the same seed, and prints the RMS over the last 5 s of the noise-free image error
+(:func:`tbz_drake.scene.true_image_errors`), as px and as a multiple of sigma, and each
+controller's ratio to IBVS's in the same run. The issue's bar: the default's ratio <= 1.0 at
+0.5 px in both modes. tests/test_reliability.py checks the comparison on a shorter run.
 
-    python benchmarks/noise.py [--duration 20] [--seed 0]
+    python benchmarks/noise.py [--duration 25] [--seed 3] [--sigma 0.5]
 """
 
 import argparse
 
 import numpy as np
+import yaml
 
 from tbz_drake.app.run import run
 from tbz_drake.scene import true_image_errors
 from tbz_drake.scenario import load_scenario
 
+CONTROLLERS = {"default": "{}", "tbz_paper": "{refine: none}", "ibvs": "{controller: ibvs}",
+               "pbvs": "{controller: pbvs}"}
 
-def steady_state(mode, sigma, duration, seed, lambda_w=1.0):
-    s = load_scenario(text=f"{{mode: {mode}, noise_px: {sigma}, duration: {duration}, "
-                           f"seed: {seed}, gains: {{lambda_w: {lambda_w}}}}}")
+
+def steady_state(mode, sigma, duration, seed, overrides="{}"):
+    """RMS [px] over the last 5 s of the noise-free image error, and the final status."""
+    data = {"mode": mode, "noise_px": sigma, "duration": duration, "seed": seed,
+            **(yaml.safe_load(overrides) or {})}
+    s = load_scenario(text=yaml.safe_dump(data))
     results = run(scenario=s)
     t = np.asarray(results["t"])
     errors = true_image_errors(s, np.asarray(results["q"])[t >= duration - 5.0])
@@ -30,18 +37,20 @@ def steady_state(mode, sigma, duration, seed, lambda_w=1.0):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=20.0)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--duration", type=float, default=25.0)
+    parser.add_argument("--seed", type=int, default=3)
+    parser.add_argument("--sigma", type=float, nargs="+", default=[0.5])
     args = parser.parse_args()
-    print(f"{'mode':6s} {'lambda_w':>9s} {'sigma px':>9s} {'image error RMS px':>19s} "
-          f"{'/ sigma':>8s} {'status':>8s}")
+    print(f"{'mode':5s} {'sigma px':>8s} {'controller':>10s} {'steady RMS px':>14s} "
+          f"{'/ sigma':>8s} {'/ IBVS':>7s} {'status':>8s}")
     for mode in ("tbs", "tbz"):
-        for lambda_w in (1.0, 0.25):
-            for sigma in (0.0, 0.1, 0.5, 1.0):
-                rms, status = steady_state(mode, sigma, args.duration, args.seed, lambda_w)
-                ratio = f"{rms / sigma:8.2f}" if sigma else f"{'':8s}"
-                print(f"{mode:6s} {lambda_w:9.2f} {sigma:9.1f} {rms:19.3f} {ratio} "
-                      f"{status:>8s}")
+        for sigma in args.sigma:
+            rows = {name: steady_state(mode, sigma, args.duration, args.seed, text)
+                    for name, text in CONTROLLERS.items()}
+            ibvs = rows["ibvs"][0]
+            for name, (rms, status) in rows.items():
+                print(f"{mode:5s} {sigma:8.2f} {name:>10s} {rms:14.3f} {rms / sigma:8.2f} "
+                      f"{rms / ibvs:7.2f} {status:>8s}")
 
 
 if __name__ == "__main__":

@@ -142,3 +142,18 @@ def test_convergence_bounds_default_by_camera_and_can_be_set():
     assert convergence_thresholds(Scenario()) == (1e-4, 1e-4)
     assert convergence_thresholds(Scenario(camera="rendered")) == (1e-2, 2e-3)
     assert convergence_thresholds(Scenario(converged_e_w=3e-3)) == (3e-3, 1e-4)
+
+
+def test_on_a_tilted_target_the_default_lands_at_the_best_pose_and_the_paper_alone_does_not():
+    path = MODELS.parent / "diagrams" / "tilted_target.yaml"
+    default = run(scenario=load_scenario(path))
+    paper = run(scenario=load_scenario(path, text="{refine: none}"))
+    best = default["truth"]["realizability_residual_px"]
+
+    def rms(results):
+        return float(np.sqrt(np.mean(np.square(results["final"]["pixel_error"]))))
+
+    assert default["final"]["converged"], default["final"]["verdict"]
+    assert rms(default) < 1.05 * best
+    assert rms(paper) > 3.0 * best
+    assert "joint 6 at its limit" in paper["final"]["reason"]

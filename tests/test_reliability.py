@@ -244,19 +244,36 @@ def test_good_calibration_does_not_warn():
 # ---------------------------------------------------------------------------------------------
 # 6. Noise.
 
-@pytest.mark.parametrize("sigma", [0.1, 0.5, 1.0])
-def test_with_pixel_noise_the_image_error_settles_within_a_multiple_of_sigma(sigma):
-    s = load_scenario(text=f"{{mode: tbs, noise_px: {sigma}, duration: 15, seed: 4}}")
+def steady_error(text):
+    """RMS over the last 5 s of the noise-free image error of the run of ``text``."""
+    s = load_scenario(text=text)
     results = run(scenario=s)
     assert_all_finite(results)
     assert results["final"]["status"] == "ok"
     t = np.asarray(results["t"])
-    errors = true_image_errors(s, np.asarray(results["q"])[t >= 10.0])
-    rms = np.sqrt((errors ** 2).mean())
-    # Measured about 8 sigma at lambda_w = 1 (benchmarks/noise.py; README).
-    assert rms < 10.0 * sigma, rms
+    errors = true_image_errors(s, np.asarray(results["q"])[t >= t[-1] - 5.0])
+    return float(np.sqrt((errors ** 2).mean())), s
+
+
+# The paper's controller settles to about 8 sigma at lambda_w = 1, the default (precision stage)
+# to 1-2 sigma (benchmarks/noise.py; README).
+@pytest.mark.parametrize("sigma", [0.1, 0.5, 1.0])
+@pytest.mark.parametrize("refine, bound", [("none", 10.0), ("image", 3.0)])
+def test_with_pixel_noise_the_image_error_settles_within_a_multiple_of_sigma(sigma, refine,
+                                                                              bound):
+    rms, s = steady_error(f"{{mode: tbs, noise_px: {sigma}, duration: 15, seed: 4, "
+                          f"refine: {refine}}}")
+    assert rms < bound * sigma, rms
     start = true_image_errors(s, [s.q0])
     assert rms < 0.2 * np.sqrt((start ** 2).mean())  # it did converge, to a noise band
+
+
+@pytest.mark.parametrize("mode", ["tbs", "tbz"])
+def test_under_noise_the_default_controller_settles_no_worse_than_ibvs(mode):
+    text = f"{{mode: {mode}, noise_px: 0.5, duration: 15, seed: 3, controller: %s}}"
+    default, _ = steady_error(text % "tbz")
+    ibvs, _ = steady_error(text % "ibvs")
+    assert default <= ibvs, (default, ibvs)
 
 
 # ---------------------------------------------------------------------------------------------
