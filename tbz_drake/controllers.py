@@ -109,7 +109,7 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
 
 def add_baseline_servo(builder, *, kind, num_markers, A_hat, R_EC_hat, Z1_star_hat, gain=1.0,
                        interaction="mean", camera_rate_hz=30.0):
-    """IBVS or PBVS (``kind``) as one :class:`~tbz_drake.systems.BaselineServoController`.
+    """IBVS, PBVS or HBVS (``kind``) as one :class:`~tbz_drake.systems.BaselineServoController`.
     Returns :class:`ServoPorts`."""
     frame = 1.0 / camera_rate_hz
     system = builder.AddNamedSystem(f"{kind}_controller", BaselineServoController(
@@ -146,14 +146,15 @@ def tbz_from_scenario(builder, scenario):
 
 
 def baseline_from_scenario(builder, scenario):
-    """``controller: ibvs | pbvs``: :func:`add_baseline_servo` on the same calibration."""
+    """``controller: ibvs | pbvs | hbvs``: :func:`add_baseline_servo` on the same
+    calibration."""
     return add_baseline_servo(builder, kind=scenario.controller, gain=scenario.baseline_gain,
                               interaction=scenario.ibvs_interaction, **_calibration(scenario))
 
 
 #: ``Scenario.controller`` -> factory ``(builder, scenario) -> ServoPorts``.
 CONTROLLERS = {"tbz": tbz_from_scenario, "ibvs": baseline_from_scenario,
-               "pbvs": baseline_from_scenario}
+               "pbvs": baseline_from_scenario, "hbvs": baseline_from_scenario}
 
 
 @dataclass

@@ -135,7 +135,8 @@ class Scenario:
     gains: Gains = field(default_factory=Gains)
     controller: str = "tbz"
     """``tbz`` (eqs. 42, 60), or a baseline on the same features and calibration: ``ibvs``
-    (``-lambda L^+ e``) or ``pbvs`` (pose from the homography); see
+    (``-lambda L^+ e``), ``pbvs`` (pose from the homography) or ``hbvs`` (Benhimane and
+    Malis' homography-based 2D servoing, no decomposition); see
     :mod:`tbz_drake.control.baselines`."""
     refine: str = "image"
     """``controller: tbz`` only: ``image`` (the default) adds the precision stage, which keeps
@@ -147,7 +148,7 @@ class Scenario:
     ibvs_interaction: str = "mean"
     """IBVS's interaction matrix: ``current``, ``desired`` or ``mean``."""
     baseline_gain: float = 1.0
-    """IBVS's ``lambda``, and PBVS's ``lambda_v`` and ``lambda_w`` [1/s]."""
+    """IBVS's ``lambda``, and PBVS's and HBVS's ``lambda_v`` and ``lambda_w`` [1/s]."""
     Z1_star_hat: float = 0.6
     noise_px: float = 0.0
     quantize: bool = False
@@ -181,8 +182,8 @@ class Scenario:
                 "rotation_estimate: 'vanishing_points' is invalid in teach by zooming: the "
                 "desired image came from another camera, whose vanishing points scale with its "
                 "focal length (docs/design.md section 2.4); use 'planar'")
-        if self.controller not in ("tbz", "ibvs", "pbvs"):
-            raise ValueError(f"controller: must be 'tbz', 'ibvs' or 'pbvs', got "
+        if self.controller not in ("tbz", "ibvs", "pbvs", "hbvs"):
+            raise ValueError(f"controller: must be 'tbz', 'ibvs', 'pbvs' or 'hbvs', got "
                              f"{self.controller!r}")
         if self.refine not in ("none", "image"):
             raise ValueError(f"refine: must be 'none' or 'image', got {self.refine!r}")

@@ -1,4 +1,4 @@
-"""IBVS and PBVS baselines: the math against finite differences and synthetic truth, and closed
+"""IBVS, PBVS and HBVS baselines: the math against finite differences and synthetic truth, and closed
 loops in the diagram on the same pixels and calibration as TBZ."""
 
 import numpy as np
@@ -7,6 +7,8 @@ from synthetic import plane_scene, random_intrinsics
 
 from tbz_drake.control.baselines import (
     BaselineController,
+    hbvs_errors,
+    hbvs_twist,
     ibvs_twist,
     pbvs_twist,
     point_interaction_matrix,
@@ -62,7 +64,7 @@ def test_pbvs_drives_its_translation_estimate_to_zero():
 def test_baseline_controllers_are_zero_at_the_goal_and_refuse_bad_arguments():
     rng = np.random.default_rng(3)
     scene = plane_scene(rng, A=random_intrinsics(rng))
-    for kind in ("ibvs", "pbvs"):
+    for kind in ("ibvs", "pbvs", "hbvs"):
         ctrl = BaselineController(kind, A_hat=scene.A, R_EC_hat=np.eye(3), Z1_star_hat=1.0)
         w_E, v_E, tick = ctrl.step(scene.p_D, scene.p_D)
         assert tick.status == "ok"
@@ -71,11 +73,11 @@ def test_baseline_controllers_are_zero_at_the_goal_and_refuse_bad_arguments():
         collinear = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 5.0]])
         w_E, v_E, tick = ctrl.step(collinear, scene.p_D)
         assert tick.status == "degenerate" and not w_E.any() and not v_E.any()
-    with pytest.raises(ValueError, match="kind must be 'ibvs' or 'pbvs'"):
+    with pytest.raises(ValueError, match="kind must be one of ibvs, pbvs, hbvs"):
         BaselineController("tbz", A_hat=scene.A, R_EC_hat=np.eye(3), Z1_star_hat=1.0)
 
 
-@pytest.mark.parametrize("controller", ["ibvs", "pbvs"])
+@pytest.mark.parametrize("controller", ["ibvs", "pbvs", "hbvs"])
 def test_baselines_servo_the_arm_to_the_teach_pose(controller):
     s = load_scenario(text=f"{{mode: tbs, controller: {controller}, duration: 15}}")
     results = run(scenario=s)
@@ -86,7 +88,7 @@ def test_baselines_servo_the_arm_to_the_teach_pose(controller):
 
 
 def test_the_scenario_refuses_unknown_controllers():
-    with pytest.raises(ValueError, match="controller: must be 'tbz', 'ibvs' or 'pbvs'"):
+    with pytest.raises(ValueError, match="controller: must be 'tbz', 'ibvs', 'pbvs' or 'hbvs'"):
         load_scenario(text="{controller: lqr}")
     with pytest.raises(ValueError, match="ibvs_interaction: must be"):
         load_scenario(text="{ibvs_interaction: both}")
@@ -101,3 +103,68 @@ def test_a_large_rotation_about_the_optical_axis_defeats_ibvs_but_not_tbz():
     ibvs = run(scenario=load_scenario(path, text="{controller: ibvs, duration: 4}"))
     assert not ibvs["final"]["converged"]
     assert ibvs["final"]["status"] == "features_lost"
+
+
+# --- HBVS (Benhimane and Malis 2006) -------------------------------------------------------
+
+def euclidean_homography(R_CD, p_CD, n_D, d):
+    """``H = R_CD + p_CD n^T / d``: ``m_C ~ H m_D`` for points on the plane ``n . X_D = d``."""
+    return R_CD + np.outer(p_CD, n_D) / d
+
+
+def test_hbvs_errors_vanish_at_the_identity_at_any_scale_and_under_similarity():
+    rng = np.random.default_rng(7)
+    m1d = np.array([0.1, -0.05, 1.0])
+    for scale in (1.0, 2.5, -0.3):
+        e_v, e_w = hbvs_errors(scale * np.eye(3), m1d)
+        np.testing.assert_allclose(e_v, 0.0, atol=1e-12)
+        np.testing.assert_allclose(e_w, 0.0, atol=1e-12)
+    # A wrong calibration conjugates H (eq. 25): the goal is still H = I.
+    A_tilde = np.array([[1.1, 0.02, 0.03], [0.0, 0.9, -0.02], [0.0, 0.0, 1.0]])
+    e_v, e_w = hbvs_errors(A_tilde @ np.eye(3) @ np.linalg.inv(A_tilde), m1d)
+    assert np.abs(e_v).max() < 1e-12 and np.abs(e_w).max() < 1e-12
+    with pytest.raises(ValueError, match="singular"):
+        hbvs_errors(np.zeros((3, 3)), m1d)
+
+
+def test_hbvs_error_dynamics_match_finite_differences_at_the_goal():
+    """At the goal ``de_v/dt = -v / Z*_1 + m*_1 (n . v) / (3 d*) - w x m*_1`` (the middle term
+    from the ``det H = 1`` scale) and ``de_w/dt = -2 w - n x v / d*``, for a camera moving with
+    ``(v, w)`` in its own frame (docs/design.md section 11)."""
+    rng = np.random.default_rng(8)
+    n = np.array([0.2, -0.1, 1.0])
+    n /= np.linalg.norm(n)
+    d = 0.6
+    m1d = np.array([0.05, 0.08, 1.0])
+    Z1 = d / (n @ m1d)
+    for _ in range(5):
+        v, w = rng.normal(0, 0.1, 3), rng.normal(0, 0.1, 3)
+        h = 1e-7
+        # The desired frame seen from the moved camera: R = exp(-[w] h), p = -v h.
+        from tbz_drake.geometry import rotation_from_vector
+
+        H = euclidean_homography(rotation_from_vector(-w * h), -v * h, n, d)
+        e_v, e_w = hbvs_errors(H, m1d)
+        expected = -v / Z1 + m1d * (n @ v) / (3.0 * d) - np.cross(w, m1d)
+        np.testing.assert_allclose(e_v / h, expected, rtol=1e-5, atol=1e-7)
+        np.testing.assert_allclose(e_w / h, -2 * w - np.cross(n, v) / d, rtol=1e-5, atol=1e-7)
+
+
+def test_the_hbvs_law_drives_a_plane_scene_to_its_goal():
+    """Its signs: integrating the camera twist from a nearby pose reaches H = I."""
+    rng = np.random.default_rng(9)
+    scene = plane_scene(rng, motion=0.1, max_rotation=0.2)
+    R, p, n, d = scene.R, scene.x_h * scene.d, scene.n, scene.d
+    m1d = np.append(np.linalg.solve(scene.A, np.append(scene.p_D[0], 1.0))[:2], 1.0)
+    from tbz_drake.geometry import rotation_from_vector
+
+    start = np.linalg.norm(np.concatenate(hbvs_errors(euclidean_homography(R, p, n, d), m1d)))
+    dt = 0.01
+    for _ in range(3000):
+        v, w = hbvs_twist(euclidean_homography(R, p, n, d), m1d, 1.0, 1.0)
+        # X_CD under the camera's own twist: dR = -[w] R dt, dp = (-v - w x p) dt.
+        p = p + dt * (-v - np.cross(w, p))
+        R = rotation_from_vector(-w * dt) @ R
+    end = np.linalg.norm(np.concatenate(hbvs_errors(euclidean_homography(R, p, n, d), m1d)))
+    assert end < 1e-4 * start
+    assert np.linalg.norm(p) < 1e-5 and np.abs(R - np.eye(3)).max() < 1e-5

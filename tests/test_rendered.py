@@ -168,3 +168,24 @@ def test_bad_rendered_scenarios_are_refused(text, match):
 
 def test_scenario_default_is_still_the_ideal_camera():
     assert Scenario().camera == "ideal"
+
+
+def rendered_steady(text):
+    """The run of ``text`` and its noise-free image error RMS over the last 5 s."""
+    from tbz_drake.scene import true_image_errors
+
+    s = load_scenario(text=text)
+    results = run(scenario=s)
+    t = np.asarray(results["t"])
+    errors = true_image_errors(s, np.asarray(results["q"])[t >= t[-1] - 5.0])
+    return results, float(np.sqrt((errors ** 2).mean()))
+
+
+@pytest.mark.parametrize("features", ["markers", "klt"])
+def test_the_rendered_default_converges_and_settles_no_worse_than_rendered_ibvs(features):
+    text = f"{{camera: rendered, features: {features}, controller: %s}}"
+    default, default_steady = rendered_steady(text % "tbz")
+    _, ibvs_steady = rendered_steady(text % "ibvs")
+    assert default["final"]["converged"], default["final"]["verdict"]  # tbz-drake: exit 0
+    assert default_steady <= ibvs_steady, (default_steady, ibvs_steady)
+    assert default_steady < 1.2 * default["truth"]["realizability_residual_px"]

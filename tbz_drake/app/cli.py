@@ -58,7 +58,17 @@ def summary(results, scenario, wall):
             ("|e_v| at the end", f"{np.linalg.norm(final['e_v']):.2e}")]
     for k, error in enumerate(final["pixel_error"]):
         rows.append((f"pixel error, marker {k + 1}", f"{error:.3f} px"))
-    rows.append(("realizability residual", f"{truth['realizability_residual_px']:.3f} px RMS"))
+    rms = float(np.sqrt(np.mean(np.square(final["pixel_error"]))))
+    best = truth["realizability_residual_px"]
+    rows.append(("image error", f"{rms:.3f} px RMS" + (f" ({rms / best:.3f} x the best)"
+                                                       if best > 1e-6 else "")))
+    rows.append(("realizability residual", f"{best:.3f} px RMS (the best any pose can do)"))
+    if "stage" in results:
+        stage = np.asarray(results["stage"])
+        since = (f"since {results['t'][int(np.argmax(stage > 0.5))]:.2f} s" if stage.any()
+                 else "never entered")
+        rows.append(("precision stage", f"image law {since}"))
+    rows.append(("verdict (last second)", final.get("verdict", "")))
     if "X_WC_teach" in truth:
         distance, angle = pose_error(np.array(final["X_WC"]), np.array(truth["X_WC_teach"]))
         rows.append(("distance to the teach pose",

@@ -44,7 +44,8 @@ COLUMNS = ("controller", "trial", "outcome", "reachable", "converged", "status",
 #: Sweep controller names -> scenario overrides.
 VARIANTS = {"tbz": {"controller": "tbz"},
             "tbz_paper": {"controller": "tbz", "refine": "none"},
-            "ibvs": {"controller": "ibvs"}, "pbvs": {"controller": "pbvs"}}
+            "ibvs": {"controller": "ibvs"}, "pbvs": {"controller": "pbvs"},
+            "hbvs": {"controller": "hbvs"}}
 
 
 @dataclass

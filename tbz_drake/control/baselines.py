@@ -12,7 +12,16 @@ visual servoing, from exactly the same pixels, desired image and wrong calibrati
   current camera, with ``x_h = (H_n - R_hat_d) n`` (eq. 21) and ``d* = Z1*_hat (n . m*_1)``.
   ``w_C = lambda_w e_w`` and ``v_C = lambda_v t - w_C x t``, which makes ``dt/dt = -lambda_v t``.
 
-Both map the camera twist to the end effector with ``R_EC_hat`` alone, as the TBZ laws do
+* **HBVS** (Benhimane and Malis, "Homography-based 2D visual servoing", ICRA 2006): no
+  decomposition. With ``H = A_hat^-1 G A_hat`` scaled to ``det H = 1`` (so that ``H = I`` at the
+  goal whatever the calibration, since ``H`` is then similar to the identity) and ``m*_1`` the
+  normalised desired image of point 1: ``e_v = (H - I) m*_1``, ``e_w = vex(H - H^T)``,
+  ``v_C = lambda_v e_v``, ``w_C = lambda_w e_w``. The signs follow from ``m ~ H m*`` with
+  ``H = R_CD + p_CD n^T / d*``: at the goal
+  ``de_v/dt = -v_C / Z*_1 + m*_1 (n . v_C) / (3 d*) - w_C x m*_1`` and
+  ``de_w/dt = -2 w_C - n x v_C / d*`` (docs/design.md section 11).
+
+All map the camera twist to the end effector with ``R_EC_hat`` alone, as the TBZ laws do
 (eqs. 42, 60), and give a zero twist when the features do not fix a homography.
 """
 
@@ -27,6 +36,7 @@ from tbz_drake.control.translation import translation_error
 from tbz_drake.vision.homography import depth_ratios
 
 INTERACTIONS = ("current", "desired", "mean")
+KINDS = ("ibvs", "pbvs", "hbvs")
 
 
 def point_interaction_matrix(m, Z):
@@ -61,6 +71,30 @@ def ibvs_twist(m, m_d, Z, Z_d, lam, interaction="mean"):
     return twist[:3], twist[3:]
 
 
+def vex(S):
+    """``(S[2,1], S[0,2], S[1,0])`` of a 3x3 matrix: the vector of its skew part's cross
+    product, for a skew ``S = [s]_x``."""
+    S = np.asarray(S, dtype=float)
+    return np.array([S[2, 1], S[0, 2], S[1, 0]])
+
+
+def hbvs_errors(H_hat, m1d):
+    """Benhimane and Malis' errors ``(e_v, e_w)`` from an estimated Euclidean homography
+    ``H_hat`` (any scale; ``m ~ H_hat m*``) and the normalised desired point ``m1d``."""
+    H = finite_array(H_hat, "H_hat", shape=(3, 3))
+    det = np.linalg.det(H)
+    if not np.isfinite(det) or abs(det) < 1e-12:
+        raise ValueError("the homography is singular")
+    H = H / np.cbrt(det)
+    return (H - np.eye(3)) @ finite_array(m1d, "m1d", shape=(3,)), vex(H - H.T)
+
+
+def hbvs_twist(H_hat, m1d, lambda_v, lambda_w):
+    """Camera twist ``(v_C, w_C)`` of HBVS (module docstring)."""
+    e_v, e_w = hbvs_errors(H_hat, m1d)
+    return positive_scalar(lambda_v, "lambda_v") * e_v, positive_scalar(lambda_w, "lambda_w") * e_w
+
+
 def pbvs_twist(H_n, R_hat_d, n, m1d, Z1_star_hat, lambda_v, lambda_w):
     """Camera twist ``(v_C, w_C)`` of PBVS from a decomposed homography (module docstring).
 
@@ -90,18 +124,18 @@ class BaselineTick(NamedTuple):
 
 
 class BaselineController:
-    """IBVS or PBVS as a drop-in for :class:`~tbz_drake.control.TbzController`'s ``step``.
+    """IBVS, PBVS or HBVS as a drop-in for :class:`~tbz_drake.control.TbzController`'s ``step``.
 
     ``kind`` is ``"ibvs"`` (``interaction``: ``"current"``, ``"desired"`` or ``"mean"``, gain
-    ``lam`` [1/s]) or ``"pbvs"`` (gains ``lambda_v``, ``lambda_w`` [1/s]). The estimate --
+    ``lam`` [1/s]), ``"pbvs"`` or ``"hbvs"`` (gains ``lambda_v``, ``lambda_w`` [1/s]). The estimate --
     homography, ``R_hat_d``, plane normal, depth ratio -- is the TBZ controller's, with the
     same ``A_hat``, ``R_EC_hat`` and ``Z1_star_hat``.
     """
 
     def __init__(self, kind, *, A_hat, R_EC_hat, Z1_star_hat, lam=1.0, lambda_v=1.0,
                  lambda_w=1.0, interaction="mean"):
-        if kind not in ("ibvs", "pbvs"):
-            raise ValueError(f"kind must be 'ibvs' or 'pbvs', got {kind!r}")
+        if kind not in KINDS:
+            raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
         if interaction not in INTERACTIONS:
             raise ValueError(f"interaction must be one of {INTERACTIONS}, got {interaction!r}")
         self.kind = kind
@@ -143,6 +177,11 @@ class BaselineController:
             Z_d = d_star / along
             Z = Z_d / alpha
             v_C, w_C = ibvs_twist(m, m_d, Z, Z_d, self.lam, self.interaction)
+        elif self.kind == "hbvs":
+            try:
+                v_C, w_C = hbvs_twist(est.H_n, m_d[0], self.lambda_v, self.lambda_w)
+            except ValueError as error:
+                return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate", str(error))
         else:
             v_C, w_C, _ = pbvs_twist(est.H_n, est.R_hat_d, n, m_d[0], self.Z1_star_hat,
                                      self.lambda_v, self.lambda_w)

@@ -1,4 +1,4 @@
-"""IBVS and PBVS as diagram controllers, in place of the TBZ estimator and laws."""
+"""IBVS, PBVS and HBVS as diagram controllers, in place of the TBZ estimator and laws."""
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
