@@ -108,14 +108,14 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
 
 
 def add_baseline_servo(builder, *, kind, num_markers, A_hat, R_EC_hat, Z1_star_hat, gain=1.0,
-                       interaction="mean", camera_rate_hz=30.0):
+                       interaction="mean", camera_rate_hz=30.0, layout=None):
     """IBVS, PBVS or HBVS (``kind``) as one :class:`~tbz_drake.systems.BaselineServoController`.
     Returns :class:`ServoPorts`."""
     frame = 1.0 / camera_rate_hz
     system = builder.AddNamedSystem(f"{kind}_controller", BaselineServoController(
         kind=kind, num_markers=num_markers, A_hat=A_hat, R_EC_hat=R_EC_hat,
         Z1_star_hat=Z1_star_hat, gain=gain, interaction=interaction, rate_hz=camera_rate_hz,
-        offset=2 * STAGE * frame))
+        offset=2 * STAGE * frame, layout=layout))
     return ServoPorts(systems={"controller": system},
                       inputs={name: [system.GetInputPort(name)] for name in SOCKET_INPUTS},
                       outputs={name: system.GetOutputPort(name) for name in SOCKET_OUTPUTS})
@@ -148,8 +148,10 @@ def tbz_from_scenario(builder, scenario):
 def baseline_from_scenario(builder, scenario):
     """``controller: ibvs | pbvs | hbvs``: :func:`add_baseline_servo` on the same
     calibration."""
+    layout = plane_layout(scenario.markers_T) if scenario.ibvs_depths == "layout" else None
     return add_baseline_servo(builder, kind=scenario.controller, gain=scenario.baseline_gain,
-                              interaction=scenario.ibvs_interaction, **_calibration(scenario))
+                              interaction=scenario.ibvs_interaction, layout=layout,
+                              **_calibration(scenario))
 
 
 #: ``Scenario.controller`` -> factory ``(builder, scenario) -> ServoPorts``.

@@ -147,6 +147,10 @@ class Scenario:
     """The precision stage's switch and gains (:class:`tbz_drake.control.refine.RefineParams`)."""
     ibvs_interaction: str = "mean"
     """IBVS's interaction matrix: ``current``, ``desired`` or ``mean``."""
+    ibvs_depths: str = "homography"
+    """IBVS's depths: ``homography`` (the homography's depth ratios with the held prior normal,
+    as the TBZ estimate has them) or ``layout`` (from the target layout's homographies, as the
+    precision stage has them; docs/design.md section 10.2)."""
     baseline_gain: float = 1.0
     """IBVS's ``lambda``, and PBVS's and HBVS's ``lambda_v`` and ``lambda_w`` [1/s]."""
     Z1_star_hat: float = 0.6
@@ -191,6 +195,9 @@ class Scenario:
         if self.ibvs_interaction not in ("current", "desired", "mean"):
             raise ValueError(f"ibvs_interaction: must be 'current', 'desired' or 'mean', got "
                              f"{self.ibvs_interaction!r}")
+        if self.ibvs_depths not in ("homography", "layout"):
+            raise ValueError(f"ibvs_depths: must be 'homography' or 'layout', got "
+                             f"{self.ibvs_depths!r}")
         if not np.isfinite(self.baseline_gain) or self.baseline_gain <= 0:
             raise ValueError(f"baseline_gain: must be a positive finite number, got "
                              f"{self.baseline_gain}")

@@ -168,3 +168,20 @@ def test_the_hbvs_law_drives_a_plane_scene_to_its_goal():
     end = np.linalg.norm(np.concatenate(hbvs_errors(euclidean_homography(R, p, n, d), m1d)))
     assert end < 1e-4 * start
     assert np.linalg.norm(p) < 1e-5 and np.abs(R - np.eye(3)).max() < 1e-5
+
+
+def test_ibvs_with_the_layout_depths_lands_at_the_best_pose_on_a_tilted_target():
+    """The precision stage's depths given to IBVS too: the same equilibrium, a fair peer."""
+    from tbz_drake.builder import MODELS
+
+    path = MODELS.parent / "diagrams" / "tilted_target.yaml"
+    results = {depths: run(scenario=load_scenario(
+        path, text=f"{{controller: ibvs, ibvs_depths: {depths}}}"))
+        for depths in ("homography", "layout")}
+    best = results["layout"]["truth"]["realizability_residual_px"]
+    rms = {k: float(np.sqrt(np.mean(np.square(r["final"]["pixel_error"]))))
+           for k, r in results.items()}
+    assert results["layout"]["final"]["converged"]
+    assert rms["layout"] < 1.02 * best < rms["homography"], rms
+    with pytest.raises(ValueError, match="ibvs_depths: must be 'homography' or 'layout'"):
+        load_scenario(text="{ibvs_depths: true_depths}")

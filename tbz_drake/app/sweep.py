@@ -45,7 +45,8 @@ COLUMNS = ("controller", "trial", "outcome", "reachable", "converged", "status",
 VARIANTS = {"tbz": {"controller": "tbz"},
             "tbz_paper": {"controller": "tbz", "refine": "none"},
             "ibvs": {"controller": "ibvs"}, "pbvs": {"controller": "pbvs"},
-            "hbvs": {"controller": "hbvs"}}
+            "hbvs": {"controller": "hbvs"},
+            "ibvs_layout": {"controller": "ibvs", "ibvs_depths": "layout"}}
 
 
 @dataclass

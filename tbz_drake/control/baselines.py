@@ -6,7 +6,9 @@ visual servoing, from exactly the same pixels, desired image and wrong calibrati
   points (through ``A_hat``, eq. 11) and ``L`` their stacked interaction matrices, evaluated at
   the current points (``"current"``), the desired ones (``"desired"``) or the mean of the two
   (``"mean"``). Depths are estimated the way the TBZ controller does: ``Z*_1 = Z1*_hat`` and the
-  plane's normal give ``Z*_i``, and the homography's depth ratios (eq. 22) give ``Z_i``.
+  plane's normal give ``Z*_i``, and the homography's depth ratios (eq. 22) give ``Z_i``; or,
+  given the target's ``layout``, from the layout homographies as the precision stage does
+  (:func:`tbz_drake.control.refine.layout_depths`).
 * **PBVS** from the same homography decomposition: the rotation ``R_hat_d`` and its error
   ``e_w`` as in eq. (42), and the translation ``t = d* x_h`` of the desired frame's origin in the
   current camera, with ``x_h = (H_n - R_hat_d) n`` (eq. 21) and ``d* = Z1*_hat (n . m*_1)``.
@@ -133,7 +135,7 @@ class BaselineController:
     """
 
     def __init__(self, kind, *, A_hat, R_EC_hat, Z1_star_hat, lam=1.0, lambda_v=1.0,
-                 lambda_w=1.0, interaction="mean"):
+                 lambda_w=1.0, interaction="mean", layout=None):
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
         if interaction not in INTERACTIONS:
@@ -149,6 +151,23 @@ class BaselineController:
             gains={"lambda_w": 1.0, "k_n0": 1.0, "k_n1": 1.0, "k_n2": 1.0})
         self.R_EC_hat = self._estimator.R_EC_hat
         self._A_hat_inv = np.linalg.inv(self._estimator.A_hat)
+        self.layout = None if layout is None else finite_array(layout, "layout",
+                                                               shape=(None, 2))
+
+    def _depths(self, est, n, p, p_star, m_d):
+        """IBVS's current and desired depths: from the homography with the held normal, or with
+        a ``layout``, from the layout homographies (the precision stage's depths)."""
+        if self.layout is not None:
+            from tbz_drake.control.refine import layout_depths
+
+            return ((self.Z1_star_hat / est.alpha_1) * layout_depths(p, self.layout),
+                    self.Z1_star_hat * layout_depths(p_star, self.layout))
+        along = m_d @ n
+        alpha = depth_ratios(est.H_n, m_d)  # Z*_i / Z_i (eq. 22)
+        if np.any(along <= 0.0):
+            raise ValueError("a point's estimated depth is not positive")
+        Z_d = self.Z1_star_hat * float(n @ m_d[0]) / along
+        return Z_d / alpha, Z_d
 
     def step(self, p, p_star):
         """``(w_E, v_E, BaselineTick)`` for current and desired pixels (N, 2), N >= 4."""
@@ -165,17 +184,10 @@ class BaselineController:
         e_v = translation_error(est.m1, est.m1d, est.alpha_1)
         n = est.n / np.linalg.norm(est.n)
         if self.kind == "ibvs":
-            d_star = self.Z1_star_hat * float(n @ m_d[0])
-            along = m_d @ n
             try:
-                alpha = depth_ratios(est.H_n, m_d)  # Z*_i / Z_i (eq. 22)
+                Z, Z_d = self._depths(est, n, p, p_star, m_d)
             except ValueError as error:
                 return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate", str(error))
-            if np.any(along <= 0.0):
-                return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate",
-                                                "a point's estimated depth is not positive")
-            Z_d = d_star / along
-            Z = Z_d / alpha
             v_C, w_C = ibvs_twist(m, m_d, Z, Z_d, self.lam, self.interaction)
         elif self.kind == "hbvs":
             try:

@@ -34,12 +34,13 @@ class BaselineServoController(LeafSystem):
     """
 
     def __init__(self, *, kind, num_markers, A_hat, R_EC_hat, Z1_star_hat, gain=1.0,
-                 interaction="mean", rate_hz=30.0, offset=0.0):
+                 interaction="mean", rate_hz=30.0, offset=0.0, layout=None):
         super().__init__()
         n = int(num_markers)
         self._ctrl = BaselineController(kind, A_hat=A_hat, R_EC_hat=R_EC_hat,
                                         Z1_star_hat=Z1_star_hat, lam=gain, lambda_v=gain,
-                                        lambda_w=gain, interaction=interaction)
+                                        lambda_w=gain, interaction=interaction,
+                                        layout=layout)
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
