@@ -48,11 +48,13 @@ def point_interaction_matrix(m, Z):
     Z = finite_array(Z, "Z", shape=(len(m),))
     if np.any(Z <= 0.0):
         raise ValueError("depths Z must be positive")
-    rows = []
-    for (x, y), z in zip(m[:, :2], Z):
-        rows.append([-1.0 / z, 0.0, x / z, x * y, -(1.0 + x * x), y])
-        rows.append([0.0, -1.0 / z, y / z, 1.0 + y * y, -x * y, -x])
-    return np.asarray(rows)
+    x, y, rho = m[:, 0], m[:, 1], 1.0 / Z
+    L = np.zeros((len(m), 2, 6))
+    L[:, 0, 0] = L[:, 1, 1] = -rho
+    L[:, 0, 2], L[:, 1, 2] = x * rho, y * rho
+    L[:, 0, 3], L[:, 0, 4], L[:, 0, 5] = x * y, -(1.0 + x * x), y
+    L[:, 1, 3], L[:, 1, 4], L[:, 1, 5] = 1.0 + y * y, -x * y, -x
+    return L.reshape(-1, 6)
 
 
 def ibvs_twist(m, m_d, Z, Z_d, lam, interaction="mean"):

@@ -44,7 +44,10 @@ def null_space_projector(J, rcond=1e-6):
     """``N = I - J^+ J`` (n x n) for a task Jacobian ``J`` (m x n): ``J N = 0``, so a joint
     velocity ``N z`` leaves the task's velocity unchanged (the arm's self-motion)."""
     J = np.asarray(J, dtype=float)
-    return np.eye(J.shape[1]) - np.linalg.pinv(J, rcond=rcond) @ J
+    try:  # full row rank, the arm away from singularities: J^+ = J^T (J J^T)^-1
+        return np.eye(J.shape[1]) - J.T @ np.linalg.solve(J @ J.T, J)
+    except np.linalg.LinAlgError:
+        return np.eye(J.shape[1]) - np.linalg.pinv(J, rcond=rcond) @ J
 
 
 def joint_centering_velocity(q, q_lower, q_upper, gain):

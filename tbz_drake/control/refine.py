@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
+from tbz_drake.control import _tick
 from tbz_drake.control.baselines import point_interaction_matrix
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.homography import estimate_homography
@@ -39,8 +40,21 @@ def layout_depths(p, layout):
     """
     p = finite_array(p, "p", shape=(None, 2))
     layout = finite_array(layout, "layout", shape=(len(p), 2))
-    G = estimate_homography(layout, p)
-    w = np.column_stack([layout, np.ones(len(p))]) @ G[2]
+    return _layout_depths(p, np.column_stack([layout, np.ones(len(p))]))
+
+
+def _layout_depths(p, layout_h):
+    """:func:`layout_depths` for checked input; ``layout_h`` (N, 3) homogeneous."""
+    if len(p) == 4:  # the closed form, a tenth of the general path's cost
+        G = _tick.four_point_homography(layout_h.tolist(),
+                                        np.column_stack([p, np.ones(4)]).tolist())
+        if G is None:
+            raise ValueError("layout_depths: three of the four points are collinear "
+                             "(degenerate configuration)")
+        G = np.asarray(G)
+    else:
+        G = estimate_homography(layout_h[:, :2], p)
+    w = layout_h @ G[2]
     if w[0] == 0.0 or np.any(w / w[0] <= 0.0):
         raise ValueError("layout_depths: the features do not lie in front of the camera")
     return w / w[0]
@@ -52,9 +66,19 @@ def pixel_interaction_matrix(p, Z, A_hat):
     normalised-point interaction matrix at ``m_hat = A_hat^-1 p``."""
     A_hat = check_intrinsics(A_hat, "A_hat")
     p = finite_array(p, "p", shape=(None, 2))
-    m = np.column_stack([p, np.ones(len(p))]) @ np.linalg.inv(A_hat).T
-    L = point_interaction_matrix(m, Z).reshape(len(p), 2, 6)
-    return np.einsum("ij,njk->nik", A_hat[:2, :2], L).reshape(-1, 6)
+    return _pixel_jacobian(p, finite_array(Z, "Z", shape=(len(p),)), A_hat, np.linalg.inv(A_hat))
+
+
+def _pixel_jacobian(p, Z, A_hat, A_hat_inv):
+    """:func:`pixel_interaction_matrix` for checked input."""
+    m = p @ A_hat_inv[:2, :2].T + A_hat_inv[:2, 2]
+    x, y, rho = m[:, 0], m[:, 1], 1.0 / Z
+    L = np.zeros((len(p), 2, 6))
+    L[:, 0, 0] = L[:, 1, 1] = -rho
+    L[:, 0, 2], L[:, 1, 2] = x * rho, y * rho
+    L[:, 0, 3], L[:, 0, 4], L[:, 0, 5] = x * y, -(1.0 + x * x), y
+    L[:, 1, 3], L[:, 1, 4], L[:, 1, 5] = 1.0 + y * y, -x * y, -x
+    return (A_hat[:2, :2] @ L).reshape(-1, 6)
 
 
 @dataclass
@@ -130,6 +154,8 @@ class PrecisionStage:
         self.layout = finite_array(layout, "layout", shape=(None, 2))
         self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
         self.params = (params or RefineParams()).check()
+        self._A_hat_inv = np.linalg.inv(self.A_hat)
+        self._layout_h = np.column_stack([self.layout, np.ones(len(self.layout))])
         self.stage = "tbz"
         self._desired = (None, None)  # (p_star bytes, J at the desired image)
 
@@ -140,8 +166,8 @@ class PrecisionStage:
     def _desired_jacobian(self, p_star):
         key = p_star.tobytes()
         if self._desired[0] != key:
-            Z = self.Z1_star_hat * layout_depths(p_star, self.layout)
-            self._desired = (key, pixel_interaction_matrix(p_star, Z, self.A_hat))
+            Z = self.Z1_star_hat * _layout_depths(p_star, self._layout_h)
+            self._desired = (key, _pixel_jacobian(p_star, Z, self.A_hat, self._A_hat_inv))
         return self._desired[1]
 
     def gain(self, image_error_px):
@@ -174,9 +200,11 @@ class PrecisionStage:
                                           "no depth ratio for this frame")
         try:
             how = q.interaction
+            if len(p) != len(self._layout_h):
+                raise ValueError(f"{len(p)} features for a layout of {len(self._layout_h)}")
             if how != "desired":
-                Z = (self.Z1_star_hat / alpha_1) * layout_depths(p, self.layout)
-                J = pixel_interaction_matrix(p, Z, self.A_hat)
+                Z = (self.Z1_star_hat / alpha_1) * _layout_depths(p, self._layout_h)
+                J = _pixel_jacobian(p, Z, self.A_hat, self._A_hat_inv)
             if how != "current":
                 J_d = self._desired_jacobian(p_star)
                 J = J_d if how == "desired" else 0.5 * (J + J_d)
@@ -184,7 +212,8 @@ class PrecisionStage:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_))
         twist = -self.gain(error) * np.linalg.lstsq(J, e.ravel(), rcond=None)[0]
         w_E = self.R_EC_hat @ twist[3:]
-        v_E = self.R_EC_hat @ twist[:3] - np.cross(w_E, self.p_EC_hat)
+        (a, b, c), (x, y, z) = w_E, self.p_EC_hat
+        v_E = self.R_EC_hat @ twist[:3] - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
         if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
             return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite")
         return w_E, v_E, RefineTick("image", error, "ok")
