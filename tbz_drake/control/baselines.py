@@ -48,13 +48,18 @@ def point_interaction_matrix(m, Z):
     Z = finite_array(Z, "Z", shape=(len(m),))
     if np.any(Z <= 0.0):
         raise ValueError("depths Z must be positive")
-    x, y, rho = m[:, 0], m[:, 1], 1.0 / Z
-    L = np.zeros((len(m), 2, 6))
+    return interaction_blocks(m[:, 0], m[:, 1], 1.0 / Z).reshape(-1, 6)
+
+
+def interaction_blocks(x, y, rho):
+    """``(N, 2, 6)`` interaction matrices of normalised points ``(x, y)`` at inverse depths
+    ``rho``, unchecked (the hot path of :func:`point_interaction_matrix`)."""
+    L = np.zeros((len(x), 2, 6))
     L[:, 0, 0] = L[:, 1, 1] = -rho
     L[:, 0, 2], L[:, 1, 2] = x * rho, y * rho
     L[:, 0, 3], L[:, 0, 4], L[:, 0, 5] = x * y, -(1.0 + x * x), y
     L[:, 1, 3], L[:, 1, 4], L[:, 1, 5] = 1.0 + y * y, -x * y, -x
-    return L.reshape(-1, 6)
+    return L
 
 
 def ibvs_twist(m, m_d, Z, Z_d, lam, interaction="mean"):

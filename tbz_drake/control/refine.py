@@ -19,7 +19,7 @@ import numpy as np
 
 from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
 from tbz_drake.control import _tick
-from tbz_drake.control.baselines import point_interaction_matrix
+from tbz_drake.control.baselines import interaction_blocks
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.homography import estimate_homography
 
@@ -72,13 +72,7 @@ def pixel_interaction_matrix(p, Z, A_hat):
 def _pixel_jacobian(p, Z, A_hat, A_hat_inv):
     """:func:`pixel_interaction_matrix` for checked input."""
     m = p @ A_hat_inv[:2, :2].T + A_hat_inv[:2, 2]
-    x, y, rho = m[:, 0], m[:, 1], 1.0 / Z
-    L = np.zeros((len(p), 2, 6))
-    L[:, 0, 0] = L[:, 1, 1] = -rho
-    L[:, 0, 2], L[:, 1, 2] = x * rho, y * rho
-    L[:, 0, 3], L[:, 0, 4], L[:, 0, 5] = x * y, -(1.0 + x * x), y
-    L[:, 1, 3], L[:, 1, 4], L[:, 1, 5] = 1.0 + y * y, -x * y, -x
-    return (A_hat[:2, :2] @ L).reshape(-1, 6)
+    return (A_hat[:2, :2] @ interaction_blocks(m[:, 0], m[:, 1], 1.0 / Z)).reshape(-1, 6)
 
 
 @dataclass
