@@ -29,7 +29,8 @@ COMPONENTS = ("x", "y", "z")
 MARKER_COLORS = ("tab:red", "tab:green", "tab:blue", "goldenrod")
 
 
-def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=None):
+def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=None,
+               image_stage=None):
     series = np.asarray(series, dtype=float)
     panels = 2 if log_norm else 1
     fig, axes = plt.subplots(panels, 1, figsize=(7, 2.6 * panels + 0.6), sharex=True,
@@ -39,6 +40,11 @@ def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=
             ax.axvspan(0.0, teach_end, color="0.9", zorder=0)
         axes[0, 0].text(0.5 * teach_end, 1.0, "teach", transform=axes[0, 0].get_xaxis_transform(),
                         ha="center", va="bottom", fontsize=8, color="0.4")
+    if image_stage is not None:  # the precision stage's hand-over (refine: image)
+        for ax in axes[:, 0]:
+            ax.axvline(image_stage, color="tab:purple", lw=0.9, ls="--", zorder=0)
+        axes[0, 0].text(image_stage, 1.0, " image law", transform=axes[0, 0].get_xaxis_transform(),
+                        ha="left", va="bottom", fontsize=8, color="tab:purple")
     ax = axes[0, 0]
     for k, label in enumerate(labels):
         ax.plot(t, series[:, k], label=label, lw=1.2)
@@ -90,21 +96,24 @@ def write_figures(results, scenario, out_dir):
     # Shade the teach phase: until the desired image is held the controllers output zero.
     waiting = results.get("intervals", {}).get("waiting_for_desired_image", [])
     teach = waiting[0][1] if waiting and waiting[0][0] == 0.0 and waiting[0][1] > 0.1 else None
+    stage = np.asarray(results.get("stage", []), dtype=float)
+    image_stage = float(np.asarray(t)[np.argmax(stage > 0.5)]) if (stage > 0.5).any() else None
+    marks = dict(teach_end=teach, image_stage=image_stage)
     _time_plot(add("fig3_rotation_error.png"), t, results["e_w"],
                f"Fig. 3: rotation error e_w ({mode})", "e_w [rad]",
-               [f"e_w{c}" for c in COMPONENTS], teach_end=teach)
+               [f"e_w{c}" for c in COMPONENTS], **marks)
     _time_plot(add("fig4_translation_error.png"), t, results["e_v"],
                f"Fig. 4: translation error e_v ({mode})", "e_v [-]",
-               [f"e_v{c}" for c in COMPONENTS], teach_end=teach)
+               [f"e_v{c}" for c in COMPONENTS], **marks)
     _time_plot(add("fig5_angular_velocity.png"), t, results["w_E"],
                "Fig. 5: angular velocity of the end effector, w_E", "w_E [rad/s]",
-               [f"w{c}" for c in COMPONENTS], log_norm=False, teach_end=teach)
+               [f"w{c}" for c in COMPONENTS], log_norm=False, **marks)
     _time_plot(add("fig6_linear_velocity.png"), t, results["v_E"],
                "Fig. 6: linear velocity of the end effector, v_E", "v_E [m/s]",
-               [f"v{c}" for c in COMPONENTS], log_norm=False, teach_end=teach)
+               [f"v{c}" for c in COMPONENTS], log_norm=False, **marks)
     _time_plot(add("fig7_image_error.png"), t, results["e_p"],
                "Fig. 7: image error of point 1, p1 - p1* (recorded desired image)", "e_p [px]",
-               ["u", "v"], teach_end=teach)
+               ["u", "v"], **marks)
 
     q = np.asarray(results["q"], dtype=float)
     desired = np.asarray(results["desired_pixels"], dtype=float)
