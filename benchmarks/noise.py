@@ -1,8 +1,8 @@
 """Steady-state image error of every controller under Gaussian pixel noise (ideal cameras).
 
 For teach by showing and teach by zooming, runs each controller -- the default (TBZ with the
-precision stage, ``refine: image``), the paper's controller alone (``refine: none``), IBVS and
-PBVS -- with ``noise_px: sigma`` on both cameras (the desired image is recorded from a noisy
+precision stage, ``refine: image``), the paper's controller alone (``refine: none``), IBVS,
+PBVS and HBVS -- with ``noise_px: sigma`` on both cameras (the desired image is recorded from a noisy
 frame too), on the same seed, and prints the RMS over the last 5 s of the noise-free image error
 (:func:`tbz_drake.scene.true_image_errors`), as px and as a multiple of sigma, and each
 controller's ratio to IBVS's in the same run. The issue's bar: the default's ratio <= 1.0 at
@@ -21,7 +21,7 @@ from tbz_drake.scene import true_image_errors
 from tbz_drake.scenario import load_scenario
 
 CONTROLLERS = {"default": "{}", "tbz_paper": "{refine: none}", "ibvs": "{controller: ibvs}",
-               "pbvs": "{controller: pbvs}"}
+               "pbvs": "{controller: pbvs}", "hbvs": "{controller: hbvs}"}
 
 
 def steady_state(mode, sigma, duration, seed, overrides="{}"):
