@@ -1,6 +1,7 @@
 """Real-time factor of the teach-by-zooming diagram, with ideal or rendered cameras.
 
-Ideal cameras (default): times a TBZ run (20 s of simulated time) and, as a peer measured in the
+Ideal cameras (default): times a TBZ run (20 s of simulated time), with and without the precision
+stage, and, as a peer measured in the
 same run, the same diagram with the controllers' output held at zero (no desired image is ever
 recorded), so the ratio shows what servoing adds. Target: RTF >= 20.
 
@@ -95,9 +96,11 @@ def main():
         # The peer: the desired image is never recorded, so the controllers output zero twist.
         idle = Scenario(mode="tbz", duration=args.duration, zoom_start=2 * args.duration,
                         zoom_end=2 * args.duration)
-        rows = [("TBZ run, ideal cameras", best(lambda: wall_time(tbz), repeats)),
+        paper = Scenario(mode="tbz", duration=args.duration, refine="none")
+        rows = [("TBZ run (default: precision stage), ideal", best(lambda: wall_time(tbz), repeats)),
+                ("TBZ run, refine: none (the paper's laws)", best(lambda: wall_time(paper), repeats)),
                 ("same diagram, controllers idle", best(lambda: wall_time(idle), repeats))]
-        print_rows(rows, args.duration, rows[1][1])
+        print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")
         return
     repeats = args.repeats or 2
