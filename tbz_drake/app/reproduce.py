@@ -24,7 +24,7 @@ from tbz_drake.app.figures import write_figures
 from tbz_drake.app.run import run
 from tbz_drake.scenario import load_scenario
 
-PAPER = Path(__file__).resolve().parents[1] / "diagrams" / "paper_experiment.yaml"
+PAPER = Path(__file__).resolve().parents[2] / "diagrams" / "paper_experiment.yaml"
 
 
 def decay_rate(t, series, start, floor=1e-8):
