@@ -2,10 +2,11 @@
 
 For teach by zooming, the distance between the final camera pose of a rendered run and of the
 ideal-camera run of the same scenario; for teach by showing, the distance to the teach pose;
-each at render_supersample 1 and 2, with the wall time. tests/test_rendered.py asserts the
+each at render_supersample 1 and 2, with the wall time, for the default controller (the
+precision stage) or, with ``--refine none``, the paper's. tests/test_rendered.py asserts the
 2 mm / 0.2 deg bounds on shorter runs.
 
-    python benchmarks/rendered_equilibrium.py [--duration 20]
+    python benchmarks/rendered_equilibrium.py [--duration 20] [--refine image|none]
 """
 
 import argparse
@@ -25,8 +26,9 @@ def final(text):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--refine", choices=("image", "none"), default="image")
     args = parser.parse_args()
-    d = args.duration
+    d = f"{args.duration}, refine: {args.refine}"
     ideal_tbz, _ = final(f"{{mode: tbz, duration: {d}}}")
     print(f"{'run':44s} {'against':18s} {'mm':>7s} {'deg':>7s} {'wall s':>7s}")
     for mode in ("tbz", "tbs"):
@@ -38,7 +40,8 @@ def main():
             else:
                 reference, against = np.array(results["truth"]["X_WC_teach"]), "teach pose"
             distance, angle = pose_error(X, reference)
-            print(f"{mode.upper()} rendered, supersample {supersample}, {d:g} s".ljust(44)
+            print(f"{mode.upper()} rendered, supersample {supersample}, {args.duration:g} s"
+                  .ljust(44)
                   + f" {against:18s} {1e3 * distance:7.2f} {np.degrees(angle):7.3f} "
                   f"{results['wall_time_s']:7.1f}")
 
