@@ -113,7 +113,6 @@ def euclidean_homography(R_CD, p_CD, n_D, d):
 
 
 def test_hbvs_errors_vanish_at_the_identity_at_any_scale_and_under_similarity():
-    rng = np.random.default_rng(7)
     m1d = np.array([0.1, -0.05, 1.0])
     for scale in (1.0, 2.5, -0.3):
         e_v, e_w = hbvs_errors(scale * np.eye(3), m1d)

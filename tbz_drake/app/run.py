@@ -9,7 +9,7 @@ from pydrake.systems.analysis import Simulator
 
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import beta0
-from tbz_drake.scene import (  # noqa: F401 (true_image_errors: re-exported)
+from tbz_drake.scene import (  # noqa: F401 (onboard_camera_pose, true_image_errors: re-exported)
     FLANGE,
     camera_pose,
     marker_positions,

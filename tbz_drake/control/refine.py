@@ -23,7 +23,6 @@ from tbz_drake.control.baselines import interaction_blocks
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.homography import estimate_homography
 
-STAGES = ("tbz", "image")
 INTERACTIONS = ("current", "desired", "mean")
 
 
