@@ -71,3 +71,43 @@ def test_the_sweep_cli_writes_its_table_csv_and_plots(tmp_path, capsys):
         assert (out / name).stat().st_size > 0
     assert main(["sweep", str(scenario), "--controllers", "tbz,lqr"]) == 2
     assert "unknown controller 'lqr'" in capsys.readouterr().err
+
+
+def test_tilted_trials_stay_inside_their_bound_and_have_a_reachability_check():
+    from tbz_drake.app.sweep import trial_goal_reachable, _with
+    from tbz_drake.scenario import Pose
+
+    s = load_scenario(text="mode: tbz\nduration: 2.0\n")
+    config = SweepConfig(tilt=35.0, seed=1)
+    normal_0 = s.X_WT.matrix()[:3, 2]
+    for trial in range(4):
+        o = sample_trial(s, config, trial)
+        assert o == sample_trial(s, config, trial)
+        normal = Pose(**o["X_WT"]).matrix()[:3, 2]
+        assert np.degrees(np.arccos(np.clip(normal @ normal_0, -1, 1))) <= 35.0 + 1e-6
+        assert trial_goal_reachable(_with(s, o)) is True  # tilts this small stay in reach
+    # A goal far beyond the arm is reported unreachable, not as a controller failure.
+    import copy
+
+    far = copy.deepcopy(s)
+    far.X_WT = Pose([1.6, 0.0, 0.0], [0.0, 0.0, 0.0])
+    far.X_WF = Pose([1.6, 0.0, 1.2], [180.0, 0.0, 90.0])
+    assert trial_goal_reachable(far) is False
+
+
+def test_unreachable_trials_are_counted_apart():
+    ok = {"outcome": "ok", "converged": True, "beta0": 1.0, "image_error_px": 0.5,
+          "best_px": 0.5, "image_ratio": 1.0, "pose_error_mm": 0.0, "time_to_converge_s": 1.0,
+          "peak_v_m_s": 0.1, "peak_w_rad_s": 0.1}
+    rows = [{**ok, "controller": "tbz", "trial": 0, "reachable": True},
+            {**ok, "controller": "tbz", "trial": 1, "reachable": False, "converged": False}]
+    (summary,) = summarize(rows, ("tbz",))
+    assert summary["unreachable"] == 1 and summary["runs"] == 1
+    assert summary["converged"] == 1.0
+
+
+def test_the_sweep_cli_refuses_a_bad_tilt(tmp_path, capsys):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(TBS)
+    assert main(["sweep", str(scenario), "--tilt", "95"]) == 2
+    assert "--tilt: must be from 0 to 90 deg" in capsys.readouterr().err
