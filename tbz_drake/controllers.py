@@ -221,12 +221,13 @@ class TbzControllerPorts(ArmPorts):
 
 def add_tbz_controller(builder, *, control_plant, frame_E, num_markers, A_hat, R_EC_hat,
                        Z1_star_hat, gains, q0, camera_rate_hz=30.0, control_rate_hz=30.0,
-                       time_step=2e-3, num_directions=0, kp=KP, kd=KD):
+                       time_step=2e-3, num_directions=0, kp=KP, kd=KD, refine=None):
     """Add the teach-by-zooming controller to ``builder``, for any arm: :func:`add_tbz_servo`
     then :func:`add_twist_to_arm` (Jacobian of ``frame_E`` in ``control_plant``, an arm-only
     plant; the joint-velocity integrator starts at ``q0``; inverse-dynamics gains ``kp``,
     ``kd``). ``A_hat`` and ``R_EC_hat`` are the estimates of the camera's intrinsics and its
-    rotation in ``frame_E``; ``gains`` has ``lambda_w, k_n0, k_n1, k_n2``.
+    rotation in ``frame_E``; ``gains`` has ``lambda_w, k_n0, k_n1, k_n2``. ``refine`` adds the
+    precision stage, as in :func:`add_tbz_servo` (default: the paper's controller alone).
 
     Returns :class:`TbzControllerPorts`: connect the camera to ``pixels`` and ``valid``, a
     desired image to ``p_star`` and ``recorded``, and the arm with
@@ -234,7 +235,7 @@ def add_tbz_controller(builder, *, control_plant, frame_E, num_markers, A_hat, R
     """
     servo = add_tbz_servo(builder, num_markers=num_markers, A_hat=A_hat, R_EC_hat=R_EC_hat,
                           Z1_star_hat=Z1_star_hat, gains=gains, camera_rate_hz=camera_rate_hz,
-                          num_directions=num_directions)
+                          num_directions=num_directions, refine=refine)
     arm = add_twist_to_arm(builder, control_plant=control_plant, frame_E=frame_E,
                            w_E=servo.outputs["w_E"], v_E=servo.outputs["v_E"], q0=q0,
                            control_rate_hz=control_rate_hz, time_step=time_step, kp=kp, kd=kd)

@@ -228,3 +228,22 @@ def test_no_tick_raises_on_tilted_planes(seed, tilt, policy):
         run = simulate_kinematic(controller, **args)
         assert set(run.status) <= {"ok", "degenerate"}
         assert np.all(np.isfinite(run.X_WC))
+
+
+def test_the_precision_stage_can_be_added_for_any_arm():
+    from pydrake.systems.framework import DiagramBuilder
+
+    from tbz_drake.controllers import add_tbz_controller
+
+    s = Scenario()
+    plant = make_control_plant()
+    builder = DiagramBuilder()
+    ports = add_tbz_controller(
+        builder, control_plant=plant, frame_E=plant.GetFrameByName("iiwa_link_ee"),
+        num_markers=4, A_hat=s.A_hat.matrix(), R_EC_hat=np.eye(3), Z1_star_hat=0.6,
+        gains=s.gains.as_dict(), q0=s.q0,
+        refine={"layout": LAYOUT, "p_EC_hat": [0.06, 0.0, 0.02], "params": RefineParams()})
+    assert "precision_stage" in ports.servo.systems
+    assert ports.servo.outputs["w_E"].get_system().get_name() == "precision_stage"
+    # pixels and p_star feed both the estimator and the precision stage
+    assert len(ports.servo.inputs["pixels"]) == len(ports.servo.inputs["p_star"]) == 2
