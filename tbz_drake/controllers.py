@@ -24,6 +24,7 @@ from tbz_drake.systems import (
     RotationController,
     TranslationController,
 )
+from tbz_drake.scenario import VP_DIRECTIONS
 from tbz_drake.vision.markers import plane_layout
 
 #: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
@@ -131,11 +132,7 @@ def _calibration(scenario):
 def tbz_from_scenario(builder, scenario):
     """``controller: tbz``: :func:`add_tbz_servo` with the scenario's estimates and gains, and
     with ``refine: image`` the precision stage on the target's layout."""
-    n_vp = 0
-    if scenario.rotation_estimate == "vanishing_points":
-        from tbz_drake.scenario import VP_DIRECTIONS
-
-        n_vp = len(VP_DIRECTIONS)
+    n_vp = len(VP_DIRECTIONS) if scenario.rotation_estimate == "vanishing_points" else 0
     refine = None
     if scenario.refine == "image":
         refine = {"layout": plane_layout(scenario.markers_T),

@@ -149,16 +149,23 @@ def onboard_camera_pose(scenario, q):
                        scenario.X_EC.matrix())
 
 
-def true_image_errors(scenario, q_series):
-    """``(T, N)`` distances [px] between the noise-free projection of the markers with the arm
-    at each ``q`` and the noise-free desired image (TBS: the teach pose's; TBZ: the zoomed
-    fixed camera's). Unlike ``e_p`` these carry no measurement noise."""
+def desired_pixels(scenario):
+    """``(N, 2)`` noise-free desired image: the on-board camera's at the teach pose (TBS), or
+    the zoomed fixed camera's (TBZ)."""
     s = scenario
     p_WM = marker_positions(s)
     if s.mode == "tbs":
-        desired = project_points(p_WM, onboard_camera_pose(s, s.q_teach), s.A.matrix())[0]
-    else:
-        desired = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
+        return project_points(p_WM, onboard_camera_pose(s, s.q_teach), s.A.matrix())[0]
+    return project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
+
+
+def true_image_errors(scenario, q_series):
+    """``(T, N)`` distances [px] between the noise-free projection of the markers with the arm
+    at each ``q`` and the noise-free desired image (:func:`desired_pixels`). Unlike ``e_p``
+    these carry no measurement noise."""
+    s = scenario
+    p_WM = marker_positions(s)
+    desired = desired_pixels(s)
     out = []
     for q in np.asarray(q_series, dtype=float):
         X_WC = onboard_camera_pose(s, q)

@@ -12,6 +12,7 @@ from tbz_drake.control import beta0
 from tbz_drake.scene import (  # noqa: F401 (onboard_camera_pose, true_image_errors: re-exported)
     FLANGE,
     camera_pose,
+    desired_pixels,
     marker_positions,
     onboard_camera_pose,
     true_image_errors,
@@ -106,15 +107,11 @@ def truth(scenario, plant, arm):
         "X_WC_initial": X_WC0, "Z1_star_hat": s.Z1_star_hat, "gains": s.gains.as_dict(),
         "beta0": beta0(A, A_hat, X_EC[:3, :3], X_EC_hat[:3, :3]),
     }
+    guess = X_WC0
     if s.mode == "tbs":
-        X_teach = camera_pose(plant, arm, s.q_teach, X_EC)
-        out["X_WC_teach"] = X_teach
-        p_star = project_points(p_WM, X_teach, A)[0]
-        guess = X_teach
-    else:
-        p_star = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
-        guess = X_WC0
-    X_best, out["realizability_residual_px"] = best_camera_pose(p_WM, A, p_star, guess)
+        guess = out["X_WC_teach"] = camera_pose(plant, arm, s.q_teach, X_EC)
+    X_best, out["realizability_residual_px"] = best_camera_pose(p_WM, A, desired_pixels(s),
+                                                                 guess)
     # The pose to compare against: the teach pose, or the one that best reproduces the zoom.
     out["X_WC_desired"] = out["X_WC_teach"] if s.mode == "tbs" else X_best
     return out

@@ -208,16 +208,19 @@ def run_trial(task):
 def trial_goal_reachable(scenario):
     """Whether the arm can reach ``scenario``'s goal from its start (module docstring): the
     teach pose in TBS, the least-squares pose for the zoomed image in TBZ."""
-    from tbz_drake.scene import goal_reachable, marker_positions, onboard_camera_pose
-    from tbz_drake.vision.camera import project_points
+    from tbz_drake.scene import (
+        desired_pixels,
+        goal_reachable,
+        marker_positions,
+        onboard_camera_pose,
+    )
     from tbz_drake.vision.realizability import best_camera_pose
 
     s = scenario
     if s.mode == "tbs":
         return True  # the arm was at the teach pose
-    p_WM = marker_positions(s)
-    p_star = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
-    X_best, _ = best_camera_pose(p_WM, s.A.matrix(), p_star, onboard_camera_pose(s, s.q0))
+    X_best, _ = best_camera_pose(marker_positions(s), s.A.matrix(), desired_pixels(s),
+                                 onboard_camera_pose(s, s.q0))
     return goal_reachable(s, X_best)[0]
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
 from tbz_drake.control import _tick
 from tbz_drake.control.baselines import interaction_blocks
+from tbz_drake.control.controller import TbzController
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.homography import estimate_homography
 
@@ -225,8 +226,6 @@ class RefinedTbzController:
 
     def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None,
                  **tbz_kwargs):
-        from tbz_drake.control.controller import TbzController
-
         self.tbz = TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat,
                                  **tbz_kwargs)
         self.precision = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,

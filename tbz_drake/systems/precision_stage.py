@@ -39,6 +39,8 @@ class PrecisionStageSystem(LeafSystem):
                  params=None, rate_hz=30.0, offset=0.0):
         super().__init__()
         n = int(num_markers)
+        if len(layout) != n:
+            raise ValueError(f"layout: {len(layout)} points for {n} markers")
         self._stage = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                      layout=layout, Z1_star_hat=Z1_star_hat, params=params)
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
