@@ -322,14 +322,17 @@ def build_diagram(scenario, meshcat=None):
         control_rate_hz=s.control_rate_hz, time_step=s.time_step)
     arm_ports.connect_arm(builder, plant.get_state_output_port(arm),
                           plant.get_actuation_input_port(arm))
+    if "X_WE" in servo.inputs:
+        servo.connect(builder, "X_WE", arm_ports.mapper.GetOutputPort("X_WE"))
 
     out = servo.outputs
     logged = [("e_w", out["e_w"]), ("w_E", out["w_E"]), ("e_v", out["e_v"]),
               ("v_E", out["v_E"]), ("pixels", onboard.GetOutputPort("pixels")),
               ("p_star", recorder.GetOutputPort("p_star")), ("status", out["status"]),
               ("state", plant.get_state_output_port(arm))]
-    if "stage" in out:
-        logged.append(("stage", out["stage"]))
+    for name in ("stage", "z1_star_hat", "caution"):
+        if name in out:
+            logged.append((name, out[name]))
     logger, log_slices = _add_logger(builder, logged, 1.0 / s.camera_rate_hz)
     visualizer = None if meshcat is None else _add_meshcat(builder, scene, meshcat)
     diagram = builder.Build()

@@ -17,6 +17,7 @@ from pydrake.systems.controllers import InverseDynamicsController
 
 from tbz_drake.systems import (
     BaselineServoController,
+    DepthEstimator,
     EndEffectorTwistToJointVelocity,
     HomographyEstimator,
     JointVelocityIntegrator,
@@ -57,7 +58,8 @@ class ServoPorts:
 
 
 def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
-                  camera_rate_hz=30.0, num_directions=0, refine=None):
+                  camera_rate_hz=30.0, num_directions=0, refine=None, depth=None,
+                  p_EC_hat=None):
     """The paper's controller: :class:`~tbz_drake.systems.HomographyEstimator` (eqs. 18-28) ->
     :class:`~tbz_drake.systems.RotationController` (eq. 42) and
     :class:`~tbz_drake.systems.TranslationController` (eq. 60). ``gains`` has ``lambda_w,
@@ -67,7 +69,14 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
     camera's estimated position in E, ``params`` a :class:`~tbz_drake.control.refine.RefineParams`)
     a :class:`~tbz_drake.systems.PrecisionStageSystem` follows the laws (docs/design.md section
     10); its twist and status are the socket's, and it adds the output ``stage``.
-    Returns :class:`ServoPorts`."""
+
+    With ``depth`` (a :class:`~tbz_drake.control.depth.DepthParams`) a
+    :class:`~tbz_drake.systems.DepthEstimator` estimates ``Z1*`` online from the measured
+    motion (the socket adds the input ``X_WE``, E's pose from the arm's joint angles, as
+    :func:`add_twist_to_arm`'s mapper gives it), with ``Z1_star_hat`` its initial value and
+    ``p_EC_hat`` the camera's estimated position in E; the translation controller and the precision stage use the estimate (the
+    translation controller scaled by its ``caution``), and the socket adds the outputs
+    ``z1_star_hat`` and ``caution`` (docs/design.md section 12). Returns :class:`ServoPorts`."""
     frame = 1.0 / camera_rate_hz
     R_EC_hat = np.asarray(R_EC_hat, dtype=float)
     estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
@@ -80,7 +89,7 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
     builder.Connect(estimator.GetOutputPort("status"), rotation.GetInputPort("status"))
     translation = builder.AddNamedSystem("translation_controller", TranslationController(
         R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat, gains=dict(gains), rate_hz=camera_rate_hz,
-        offset=3 * STAGE * frame))
+        offset=3 * STAGE * frame, depth_input=depth is not None))
     for name in ("m1_hat", "m1d_hat", "alpha_1", "status"):
         builder.Connect(estimator.GetOutputPort(name), translation.GetInputPort(name))
     inputs = {name: [estimator.GetInputPort(name)] for name in SOCKET_INPUTS}
@@ -95,7 +104,8 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
         stage = builder.AddNamedSystem("precision_stage", PrecisionStageSystem(
             num_markers=num_markers, A_hat=A_hat, R_EC_hat=R_EC_hat,
             p_EC_hat=refine["p_EC_hat"], layout=refine["layout"], Z1_star_hat=Z1_star_hat,
-            params=refine.get("params"), rate_hz=camera_rate_hz, offset=4 * STAGE * frame))
+            params=refine.get("params"), rate_hz=camera_rate_hz, offset=4 * STAGE * frame,
+            depth_input=depth is not None))
         for source, sink in ((outputs["w_E"], "w_tbz"), (outputs["v_E"], "v_tbz"),
                              (estimator.GetOutputPort("alpha_1"), "alpha_1"),
                              (outputs["status"], "tbz_status")):
@@ -105,6 +115,23 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
         systems["precision_stage"] = stage
         outputs.update({name: stage.GetOutputPort(name)
                         for name in ("w_E", "v_E", "status", "stage")})
+    if depth is not None:
+        if p_EC_hat is None:
+            raise ValueError("p_EC_hat: the adaptive depth needs the camera's estimated "
+                             "position in E")
+        adapt = builder.AddNamedSystem("depth_estimator", DepthEstimator(
+            R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat, Z1_star_hat=Z1_star_hat, params=depth,
+            rate_hz=camera_rate_hz, offset=2.5 * STAGE * frame))
+        for name in ("m1_hat", "alpha_1", "status"):
+            builder.Connect(estimator.GetOutputPort(name), adapt.GetInputPort(name))
+        inputs["X_WE"] = [adapt.GetInputPort("X_WE")]
+        z_hat = adapt.GetOutputPort("z1_star_hat")
+        builder.Connect(z_hat, translation.GetInputPort("z1_star_hat"))
+        builder.Connect(adapt.GetOutputPort("caution"), translation.GetInputPort("caution"))
+        if "precision_stage" in systems:
+            builder.Connect(z_hat, systems["precision_stage"].GetInputPort("z1_star_hat"))
+        systems["depth_estimator"] = adapt
+        outputs.update({name: adapt.GetOutputPort(name) for name in ("z1_star_hat", "caution")})
     return ServoPorts(systems=systems, inputs=inputs, outputs=outputs)
 
 
@@ -138,8 +165,10 @@ def tbz_from_scenario(builder, scenario):
         refine = {"layout": plane_layout(scenario.markers_T),
                   "p_EC_hat": scenario.X_EC_hat.matrix()[:3, 3],
                   "params": scenario.refinement}
+    adaptive = scenario.depth_estimate == "adaptive"
     return add_tbz_servo(builder, gains=scenario.gains.as_dict(), num_directions=n_vp,
-                         refine=refine, **_calibration(scenario))
+                         refine=refine, depth=scenario.depth_adaptation if adaptive else None,
+                         p_EC_hat=scenario.X_EC_hat.matrix()[:3, 3], **_calibration(scenario))
 
 
 def baseline_from_scenario(builder, scenario):
@@ -190,7 +219,7 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_r
         q0=q0, q_lower=control_plant.GetPositionLowerLimits(),
         q_upper=control_plant.GetPositionUpperLimits(), rate_hz=control_rate_hz,
         time_step=time_step))
-    builder.Connect(mapper.get_output_port(), integrator.get_input_port())
+    builder.Connect(mapper.GetOutputPort("qdot"), integrator.get_input_port())
     nq = control_plant.num_positions()
     arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
         control_plant, np.full(nq, kp), np.full(nq, KI), np.full(nq, kd), False))

@@ -16,6 +16,7 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw
 
+from tbz_drake.control.depth import DepthParams
 from tbz_drake.control.refine import RefineParams
 from tbz_drake.vision.camera import intrinsic_matrix
 
@@ -154,6 +155,16 @@ class Scenario:
     baseline_gain: float = 1.0
     """IBVS's ``lambda``, and PBVS's and HBVS's ``lambda_v`` and ``lambda_w`` [1/s]."""
     Z1_star_hat: float = 0.6
+    """The guess of point 1's depth at the desired pose, ``Z1*`` [m] (eq. 59): the constant the
+    translation controller and the precision stage use, or with ``depth_estimate: adaptive``
+    the initial value of the online estimate."""
+    depth_estimate: str = "fixed"
+    """``controller: tbz`` only: ``fixed`` (the paper's constant ``Z1_star_hat``) or
+    ``adaptive`` (the paper's Remark 2: an estimate that each frame's measured motion updates;
+    docs/design.md section 12)."""
+    depth_adaptation: DepthParams = field(default_factory=DepthParams)
+    """The adaptive estimate's band, noise and caution
+    (:class:`tbz_drake.control.depth.DepthParams`)."""
     noise_px: float = 0.0
     quantize: bool = False
     seed: int = 0
@@ -192,6 +203,12 @@ class Scenario:
         if self.refine not in ("none", "image"):
             raise ValueError(f"refine: must be 'none' or 'image', got {self.refine!r}")
         self.refinement.check("refinement")
+        if self.depth_estimate not in ("fixed", "adaptive"):
+            raise ValueError(f"depth_estimate: must be 'fixed' or 'adaptive', got "
+                             f"{self.depth_estimate!r}")
+        if self.depth_estimate == "adaptive" and self.controller != "tbz":
+            raise ValueError("depth_estimate: 'adaptive' applies to controller: tbz only")
+        self.depth_adaptation.check("depth_adaptation")
         if self.ibvs_interaction not in ("current", "desired", "mean"):
             raise ValueError(f"ibvs_interaction: must be 'current', 'desired' or 'mean', got "
                              f"{self.ibvs_interaction!r}")

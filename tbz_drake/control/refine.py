@@ -157,10 +157,10 @@ class PrecisionStage:
         self.stage = "tbz"
         self._desired = (None, None)
 
-    def _desired_jacobian(self, p_star):
-        key = p_star.tobytes()
+    def _desired_jacobian(self, p_star, Z1_star):
+        key = p_star.tobytes() + np.float64(Z1_star).tobytes()
         if self._desired[0] != key:
-            Z = self.Z1_star_hat * _layout_depths(p_star, self._layout_h)
+            Z = Z1_star * _layout_depths(p_star, self._layout_h)
             self._desired = (key, _pixel_jacobian(p_star, Z, self.A_hat, self._A_hat_inv))
         return self._desired[1]
 
@@ -169,9 +169,11 @@ class PrecisionStage:
         q = self.params
         return q.gain_near + (q.gain - q.gain_near) * min(1.0, image_error_px / q.near_px)
 
-    def step(self, p, p_star, w_tbz, v_tbz, alpha_1):
+    def step(self, p, p_star, w_tbz, v_tbz, alpha_1, Z1_star_hat=None):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57).
+        ``Z1_star_hat`` overrides the constant given at construction for this frame (the
+        adaptive estimate, docs/design.md section 12).
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -192,15 +194,18 @@ class PrecisionStage:
         if not (np.isfinite(alpha_1) and alpha_1 > 0.0):
             return zero, zero, RefineTick("image", error, "degenerate",
                                           "no depth ratio for this frame")
+        Z1_star = self.Z1_star_hat if Z1_star_hat is None else float(Z1_star_hat)
+        if not (np.isfinite(Z1_star) and Z1_star > 0.0):
+            return zero, zero, RefineTick("image", error, "degenerate", "no depth for this frame")
         try:
             how = q.interaction
             if len(p) != len(self._layout_h):
                 raise ValueError(f"{len(p)} features for a layout of {len(self._layout_h)}")
             if how != "desired":
-                Z = (self.Z1_star_hat / alpha_1) * _layout_depths(p, self._layout_h)
+                Z = (Z1_star / alpha_1) * _layout_depths(p, self._layout_h)
                 J = _pixel_jacobian(p, Z, self.A_hat, self._A_hat_inv)
             if how != "current":
-                J_d = self._desired_jacobian(p_star)
+                J_d = self._desired_jacobian(p_star, Z1_star)
                 J = J_d if how == "desired" else 0.5 * (J + J_d)
         except ValueError as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_))

@@ -5,6 +5,7 @@ flattened row-major.
 """
 
 from tbz_drake.systems.baseline_controller import BaselineServoController
+from tbz_drake.systems.depth_estimator import DepthEstimator
 from tbz_drake.systems.desired_image import DesiredImageRecorder
 from tbz_drake.systems.homography_estimator import STATUS, HomographyEstimator
 from tbz_drake.systems.ideal_camera import IdealPointCamera, ZoomSchedule
@@ -26,7 +27,7 @@ from tbz_drake.systems.translation_controller import TranslationController
 from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
 
 __all__ = [
-    "BaselineServoController", "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
+    "BaselineServoController", "DepthEstimator", "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
     "IdealPointCamera", "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor",
     "MeshcatOverlay", "PrecisionStageSystem",
     "RendererUnavailable", "RotationController", "STATUS", "SkewWarp", "TranslationController",

@@ -33,10 +33,13 @@ class PrecisionStageSystem(LeafSystem):
     paper's twist is passed through and 1 in the image stage. ``status`` is ``tbz_status``, or
     ``degenerate`` when the image law has no twist for the frame; the twist is zero unless it is
     ``ok``. Sample and hold at ``rate_hz``, ``offset`` after the laws.
+
+    With ``depth_input=True`` it has the input ``z1_star_hat`` (1), the depth to use in place
+    of the constant ``Z1_star_hat`` (docs/design.md section 12).
     """
 
     def __init__(self, *, num_markers, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat,
-                 params=None, rate_hz=30.0, offset=0.0):
+                 params=None, rate_hz=30.0, offset=0.0, depth_input=False):
         super().__init__()
         n = int(num_markers)
         if len(layout) != n:
@@ -49,6 +52,8 @@ class PrecisionStageSystem(LeafSystem):
         self._v_in = self.DeclareVectorInputPort("v_tbz", 3)
         self._alpha_in = self.DeclareVectorInputPort("alpha_1", 1)
         self._status_in = self.DeclareVectorInputPort("tbz_status", 1)
+        self._depth_in = (self.DeclareVectorInputPort("z1_star_hat", 1) if depth_input
+                          else None)
         self._w = self.DeclareDiscreteState(3)
         self._v = self.DeclareDiscreteState(3)
         self._stage_state = self.DeclareDiscreteState(1)
@@ -66,7 +71,8 @@ class PrecisionStageSystem(LeafSystem):
             w_E, v_E, tick = self._stage.step(
                 self._pixels_in.Eval(context).reshape(-1, 2),
                 self._p_star_in.Eval(context).reshape(-1, 2), self._w_in.Eval(context),
-                self._v_in.Eval(context), self._alpha_in.Eval(context)[0])
+                self._v_in.Eval(context), self._alpha_in.Eval(context)[0],
+                None if self._depth_in is None else self._depth_in.Eval(context)[0])
             status = STATUS[tick.status]
         stage = 1.0 if self._stage.stage == "image" else 0.0
         for index, value in ((self._w, w_E), (self._v, v_E), (self._stage_state, [stage]),

@@ -26,9 +26,15 @@ class TranslationController(LeafSystem):
     ``m1_hat = A_hat^-1 p_1`` and ``m1d_hat = A_hat^-1 p*_1`` (eqs. 11, 13) come from the
     estimator, for the same frame as ``alpha_1``; ``Z1_hat = Z1_star_hat / alpha_1`` (eq. 59).
     Sample and hold at ``rate_hz``, an ``offset`` after the estimator's update.
+
+    With ``depth_input=True`` it has two more inputs from
+    :class:`~tbz_drake.systems.DepthEstimator` (docs/design.md section 12): ``z1_star_hat``
+    (1), the depth to use in place of the constant ``Z1_star_hat``, and ``caution`` (1), a
+    scale in (0, 1] on ``v_E``.
     """
 
-    def __init__(self, *, R_EC_hat, Z1_star_hat, gains, rate_hz=30.0, offset=0.0):
+    def __init__(self, *, R_EC_hat, Z1_star_hat, gains, rate_hz=30.0, offset=0.0,
+                 depth_input=False):
         super().__init__()
         self._R_EC_hat = np.asarray(R_EC_hat, dtype=float)
         self._Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
@@ -37,6 +43,10 @@ class TranslationController(LeafSystem):
         self._m1d_in = self.DeclareVectorInputPort("m1d_hat", 3)
         self._alpha_in = self.DeclareVectorInputPort("alpha_1", 1)
         self._status_in = self.DeclareVectorInputPort("status", 1)
+        self._depth_in = self._caution_in = None
+        if depth_input:
+            self._depth_in = self.DeclareVectorInputPort("z1_star_hat", 1)
+            self._caution_in = self.DeclareVectorInputPort("caution", 1)
         self._e_v = self.DeclareDiscreteState(3)
         self._v_E = self.DeclareDiscreteState(3)
         self.DeclareStateOutputPort("e_v", self._e_v)
@@ -52,7 +62,11 @@ class TranslationController(LeafSystem):
             m1 = self._m1_in.Eval(context)
             e_v = translation_error(m1, self._m1d_in.Eval(context), alpha_1)
             g = self._gains
-            v_E = translation_law(e_v, m1, self._Z1_star_hat / alpha_1, self._R_EC_hat,
-                                  g["k_n0"], g["k_n1"], g["k_n2"])
+            Z1_star, scale = self._Z1_star_hat, 1.0
+            if self._depth_in is not None:
+                Z1_star = self._depth_in.Eval(context)[0]
+                scale = self._caution_in.Eval(context)[0]
+            v_E = scale * translation_law(e_v, m1, Z1_star / alpha_1, self._R_EC_hat,
+                                          g["k_n0"], g["k_n1"], g["k_n2"])
         discrete_state.get_mutable_vector(self._e_v).SetFromVector(e_v)
         discrete_state.get_mutable_vector(self._v_E).SetFromVector(v_E)

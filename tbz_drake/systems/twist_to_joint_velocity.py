@@ -19,6 +19,7 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         - state
         output_ports:
         - qdot
+        - X_WE
 
     The twist is saturated (``max_angular`` [rad/s], ``max_linear`` [m/s]), mapped through the
     Jacobian ``CalcJacobianSpatialVelocity(kV, E, 0, W, E)`` (rows ``[w; v]``) with damped least
@@ -26,7 +27,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
     the Jacobian's null space, gain ``null_gain`` [rad/s]; 0 turns it off), which leaves the
     twist unchanged; then joints near a position limit stop moving towards it and the vector is
     scaled to the speed limits. A non-finite twist gives zero joint velocity. ``state`` is the arm's
-    ``[q, v]``; ``plant`` holds only the arm.
+    ``[q, v]``; ``plant`` holds only the arm. ``X_WE`` is E's pose in W at the measured ``q``
+    (16, row-major), for the adaptive depth (:class:`~tbz_drake.systems.DepthEstimator`).
     """
 
     def __init__(self, *, plant, frame_E, damping=0.02, max_angular=0.6, max_linear=0.3,
@@ -50,6 +52,15 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
             "qdot", self._nq, self._calc,
             prerequisites_of_calc={self._w_in.ticket(), self._v_in.ticket(),
                                    self._state_in.ticket()})
+        self._pose_context = plant.CreateDefaultContext()
+        self.DeclareVectorOutputPort("X_WE", 16, self._calc_pose,
+                                     prerequisites_of_calc={self._state_in.ticket()})
+
+    def _calc_pose(self, context, output):
+        self._plant.SetPositions(self._pose_context, self._state_in.Eval(context)[: self._nq])
+        X_WE = self._plant.CalcRelativeTransform(self._pose_context, self._plant.world_frame(),
+                                                 self._E)
+        output.SetFromVector(X_WE.GetAsMatrix4().ravel())
 
     def joint_velocity(self, q, w_E, v_E):
         """``qdot`` for configuration ``q`` and twist ``(w_E, v_E)`` in E; zero if the twist is
