@@ -159,6 +159,26 @@ def desired_pixels(scenario):
     return project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
 
 
+def desired_camera_pose(scenario):
+    """``X_WC`` (4x4) of the goal: the teach pose (TBS), or in TBZ the on-board camera pose
+    that best reproduces the zoomed image (least squares over the features)."""
+    from tbz_drake.vision.realizability import best_camera_pose
+
+    s = scenario
+    if s.mode == "tbs":
+        return onboard_camera_pose(s, s.q_teach)
+    return best_camera_pose(marker_positions(s), s.A.matrix(), desired_pixels(s),
+                            onboard_camera_pose(s, s.q0))[0]
+
+
+def desired_depth(scenario):
+    """``Z1*`` [m]: the depth of point 1 at the goal (:func:`desired_camera_pose`), which
+    ``Z1_star_hat`` estimates (eq. 59)."""
+    X_WC = desired_camera_pose(scenario)
+    p_W1 = marker_positions(scenario)[0]
+    return float((np.linalg.solve(X_WC, np.r_[p_W1, 1.0]))[2])
+
+
 def true_image_errors(scenario, q_series):
     """``(T, N)`` distances [px] between the noise-free projection of the markers with the arm
     at each ``q`` and the noise-free desired image (:func:`desired_pixels`). Unlike ``e_p``

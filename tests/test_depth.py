@@ -146,8 +146,8 @@ def test_closed_loop_with_a_guess_twice_the_depth(adaptive_tbs):
     z = np.asarray(r["z1_star_hat"])
     caution = np.asarray(r["caution"])
     assert z[0] == pytest.approx(1.2)
-    X_WC_star, p_W1 = np.asarray(r["truth"]["X_WC_desired"]), r["truth"]["p_W_markers"][0]
-    truth = (inverse(X_WC_star) @ np.r_[p_W1, 1.0])[2]
+    truth = r["truth"]["Z1_star"]
+    assert truth == pytest.approx(0.6, abs=0.01)
     t = np.asarray(r["t"])
     assert abs(np.interp(0.5, t, z) - truth) < 0.03 * truth   # informed within half a second
     assert caution[0] < 0.2 and caution[-1] > 0.99

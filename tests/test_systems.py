@@ -188,7 +188,7 @@ def test_twist_to_joint_velocity_is_damped_least_squares_within_limits(control_p
     dut.GetInputPort("w_E").FixValue(context, w_E)
     dut.GetInputPort("v_E").FixValue(context, v_E)
     dut.GetInputPort("state").FixValue(context, np.concatenate([q, np.zeros(7)]))
-    qdot = dut.get_output_port().Eval(context)
+    qdot = dut.GetOutputPort("qdot").Eval(context)
     plant_context = plant.CreateDefaultContext()
     plant.SetPositions(plant_context, q)
     from pydrake.multibody.tree import JacobianWrtVariable
@@ -198,9 +198,13 @@ def test_twist_to_joint_velocity_is_damped_least_squares_within_limits(control_p
                                           plant.world_frame(), E)
     np.testing.assert_allclose(qdot, damped_least_squares(J, np.concatenate([w_E, v_E]), 0.02))
     np.testing.assert_allclose(J @ qdot, np.concatenate([w_E, v_E]), atol=2e-3)
+    # X_WE is E's pose at the measured q (the adaptive depth's motion measurement).
+    X_WE = dut.GetOutputPort("X_WE").Eval(context).reshape(4, 4)
+    np.testing.assert_allclose(X_WE, plant.CalcRelativeTransform(
+        plant_context, plant.world_frame(), E).GetAsMatrix4(), atol=1e-12)
     # A huge twist is saturated and the result obeys the speed limits.
     dut.GetInputPort("v_E").FixValue(context, [50.0, 0.0, 0.0])
-    qdot = dut.get_output_port().Eval(context)
+    qdot = dut.GetOutputPort("qdot").Eval(context)
     assert np.all(np.abs(qdot) <= plant.GetVelocityUpperLimits() + 1e-12)
     # At the upper limit of joint 4, it does not move further up.
     q_limit = q.copy()
@@ -209,7 +213,7 @@ def test_twist_to_joint_velocity_is_damped_least_squares_within_limits(control_p
         dut.GetInputPort("state").FixValue(context, np.concatenate([q_limit, np.zeros(7)]))
         dut.GetInputPort("v_E").FixValue(context, [0.0, 0.0, 0.0])
         dut.GetInputPort("w_E").FixValue(context, sign * np.array([0.0, 0.3, 0.0]))
-        assert dut.get_output_port().Eval(context)[3] <= 0.0
+        assert dut.GetOutputPort("qdot").Eval(context)[3] <= 0.0
 
 
 def test_joint_velocity_integrator_integrates_and_clamps():

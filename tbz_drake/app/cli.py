@@ -1,10 +1,14 @@
 """``tbz-drake``: run a scenario's diagram from the command line, or draw its picture.
 
+::
+
     tbz-drake run [SCENARIO.yaml] [--scenario_text YAML] [--out DIR] [--meshcat]
                   [--camera ideal|rendered] [--no-replay] [--no-figures]
     tbz-drake diagram SCENARIO.yaml [--out FILE.svg]
     tbz-drake sweep SCENARIO.yaml --runs N --controllers tbz,ibvs,pbvs --workers K --out DIR
-                    [--tilt DEG] [--executor dask://HOST:PORT]   (see tbz_drake.app.sweep)
+                    [--tilt DEG] [--depth REL] [--executor dask://HOST:PORT]
+
+(``sweep``'s options: :mod:`tbz_drake.app.sweep`.)
 
 ``run`` simulates the scenario (with no file, the default teach-by-zooming scenario, the
 defaults of :class:`tbz_drake.scenario.Scenario`) and writes into DIR (default ``out``):
@@ -68,6 +72,10 @@ def summary(results, scenario, wall):
         since = (f"since {results['t'][int(np.argmax(stage > 0.5))]:.2f} s" if stage.any()
                  else "never entered")
         rows.append(("precision stage", f"image law {since}"))
+    if "z1_star_hat" in results:
+        z, true = results["z1_star_hat"], truth["Z1_star"]
+        rows.append(("Z1* estimate (adaptive)", f"{z[0]:.3f} -> {z[-1]:.3f} m (true {true:.3f} m,"
+                                                f" {z[-1] / true - 1.0:+.1%})"))
     rows.append(("verdict (last second)", final.get("verdict", "")))
     if "X_WC_teach" in truth:
         distance, angle = pose_error(np.array(final["X_WC"]), np.array(truth["X_WC_teach"]))
@@ -201,6 +209,8 @@ def _sweep(args):
     if bad or not controllers:
         raise SystemExit(f"tbz-drake: --controllers: unknown controller {bad[0] if bad else ''!r}"
                          f"; choose from {', '.join(VARIANTS)}")
+    if not 0 <= args.depth < 1:
+        raise SystemExit(f"tbz-drake: --depth: must be from 0 to below 1, got {args.depth:g}")
     if args.tilt < 0 or args.tilt >= 90:
         raise SystemExit(f"tbz-drake: --tilt: must be from 0 to 90 deg, got {args.tilt:g}")
     if args.runs < 1 or args.workers < 1:
@@ -216,7 +226,7 @@ def _sweep(args):
         text = yaml.safe_dump(data)
     config = SweepConfig(runs=args.runs, controllers=controllers, focal=args.focal,
                          principal=args.principal, skew=args.skew, rotation=args.rotation,
-                         start=args.start, seed=args.seed, tilt=args.tilt,
+                         start=args.start, seed=args.seed, tilt=args.tilt, depth=args.depth,
                          duration=args.duration,
                          timeout_s=args.timeout)
     try:
@@ -281,6 +291,9 @@ def main(argv=None):
     sweep_parser.add_argument("--seed", type=int, default=0)
     sweep_parser.add_argument("--tilt", type=float, default=0.0,
                               help="tilt the target by up to this [deg] (default 0)")
+    sweep_parser.add_argument("--depth", type=float, default=0.0,
+                              help="draw Z1_star_hat off the true depth by a factor from "
+                                   "1-REL to 1+REL (default 0: the scenario's)")
     sweep_parser.add_argument("--duration", type=float, help="override the duration [s]")
     sweep_parser.add_argument("--timeout", type=float, default=300.0,
                               help="wall-clock limit of one run [s] (default 300)")

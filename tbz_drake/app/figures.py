@@ -3,7 +3,8 @@
 :func:`write_figures` writes, into a directory:
 
 * ``fig3_rotation_error.png`` -- ``e_w`` (eq. 31): components, and ``|e_w|`` on a log scale;
-* ``fig4_translation_error.png`` -- ``e_v`` (eq. 50), likewise;
+* ``fig4_translation_error.png`` -- ``e_v`` (eq. 50), likewise; with ``depth_estimate:
+  adaptive`` a third panel has the estimate ``Z1_star_hat`` against the true ``Z1*``;
 * ``fig5_angular_velocity.png`` -- ``w_E`` (eq. 42) [rad/s];
 * ``fig6_linear_velocity.png`` -- ``v_E`` (eq. 60) [m/s];
 * ``fig7_image_error.png`` -- the pixel error of point 1, ``p_1 - p*_1`` [px];
@@ -30,9 +31,9 @@ MARKER_COLORS = ("tab:red", "tab:green", "tab:blue", "goldenrod")
 
 
 def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=None,
-               image_stage=None):
+               image_stage=None, depth=None):
     series = np.asarray(series, dtype=float)
-    panels = 2 if log_norm else 1
+    panels = (2 if log_norm else 1) + (depth is not None)
     fig, axes = plt.subplots(panels, 1, figsize=(7, 2.6 * panels + 0.6), sharex=True,
                              squeeze=False)
     if teach_end:
@@ -59,6 +60,14 @@ def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=
         ax.semilogy(np.asarray(t)[positive], norm[positive], color="k", lw=1.2)
         ax.set_ylabel(f"|{ylabel.split(' ')[0]}| (log)")
         ax.grid(alpha=0.3, which="both")
+    if depth is not None:  # the adaptive estimate of Z1* (depth_estimate: adaptive)
+        estimate, truth = depth
+        ax = axes[-1, 0]
+        ax.plot(t, estimate, color="tab:orange", lw=1.2, label="Z1* estimate")
+        ax.axhline(truth, color="k", lw=0.9, ls="--", label=f"true Z1* = {truth:.3f} m")
+        ax.set_ylabel("Z1* [m]")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)
     fig.tight_layout()
@@ -102,9 +111,12 @@ def write_figures(results, scenario, out_dir):
     _time_plot(add("fig3_rotation_error.png"), t, results["e_w"],
                f"Fig. 3: rotation error e_w ({mode})", "e_w [rad]",
                [f"e_w{c}" for c in COMPONENTS], **marks)
+    depth = None
+    if "z1_star_hat" in results:
+        depth = (np.asarray(results["z1_star_hat"], dtype=float), results["truth"]["Z1_star"])
     _time_plot(add("fig4_translation_error.png"), t, results["e_v"],
                f"Fig. 4: translation error e_v ({mode})", "e_v [-]",
-               [f"e_v{c}" for c in COMPONENTS], **marks)
+               [f"e_v{c}" for c in COMPONENTS], depth=depth, **marks)
     _time_plot(add("fig5_angular_velocity.png"), t, results["w_E"],
                "Fig. 5: angular velocity of the end effector, w_E", "w_E [rad/s]",
                [f"w{c}" for c in COMPONENTS], log_norm=False, **marks)

@@ -21,8 +21,8 @@ from tbz_drake.systems import STATUS
 from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.realizability import best_camera_pose
 
-#: A run with ideal cameras has converged when |e_w| and |e_v| end below these (they reach
-#: ~1e-10 without noise).
+#: A run with ideal cameras has converged when ``|e_w|`` and ``|e_v|`` end below these (they
+#: reach ~1e-10 without noise).
 CONVERGED_E_W = 1e-4
 CONVERGED_E_V = 1e-4
 #: With rendered cameras the estimated errors are noise-limited (pixelisation, ~0.04 px): they
@@ -114,6 +114,8 @@ def truth(scenario, plant, arm):
                                                                  guess)
     # The pose to compare against: the teach pose, or the one that best reproduces the zoom.
     out["X_WC_desired"] = out["X_WC_teach"] if s.mode == "tbs" else X_best
+    # The depth Z1_star_hat estimates (eq. 59): point 1's at that pose.
+    out["Z1_star"] = float(np.linalg.solve(out["X_WC_desired"], np.r_[p_WM[0], 1.0])[2])
     return out
 
 

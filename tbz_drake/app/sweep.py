@@ -13,13 +13,16 @@ Each trial draws, from a generator seeded by ``(seed, trial)``:
 * the start ``q0``: each joint of the scenario's ``q0`` moved by up to ``start`` rad, redrawn
   until the target is in view;
 * with ``tilt`` > 0, the target plate tilted by up to ``tilt`` deg about a random horizontal
-  axis and turned about the vertical (redrawn until both cameras see it).
+  axis and turned about the vertical (redrawn until both cameras see it);
+* with ``depth`` > 0, the guess ``Z1_star_hat``: the true depth of point 1 at the goal times a
+  factor from ``1 - depth`` to ``1 + depth``.
 
 Each trial's goal -- the teach pose, or in teach by zooming the pose that best reproduces the
 zoomed image -- is checked with Drake's ``InverseKinematics`` from the start; a trial whose goal
 the arm cannot reach is marked ``reachable = False`` and counted apart, not as a controller
 failure. The controller ``tbz_paper`` is ``tbz`` with ``refine: none`` (the paper's controller
-alone).
+alone); ``tbz_adaptive`` and ``tbz_paper_adaptive`` are the two with ``depth_estimate:
+adaptive`` (the same initial guess, then the online estimate).
 
 Every controller runs on the same trials. Workers build their own diagrams from the scenario
 text (Diagrams do not pickle), in ``spawn``-started processes (a forked worker hangs once its
@@ -39,14 +42,18 @@ import numpy as np
 #: Columns of ``runs.csv``.
 COLUMNS = ("controller", "trial", "outcome", "reachable", "converged", "status", "reason",
            "beta0", "image_error_px", "best_px", "image_ratio", "pose_error_mm",
-           "pose_error_deg", "time_to_converge_s", "peak_w_rad_s", "peak_v_m_s", "wall_s")
+           "pose_error_deg", "time_to_converge_s", "time_e_v_s", "peak_w_rad_s", "peak_v_m_s",
+           "z1_star_hat", "z1_star", "wall_s")
 
 #: Sweep controller names -> scenario overrides.
 VARIANTS = {"tbz": {"controller": "tbz"},
             "tbz_paper": {"controller": "tbz", "refine": "none"},
             "ibvs": {"controller": "ibvs"}, "pbvs": {"controller": "pbvs"},
             "hbvs": {"controller": "hbvs"},
-            "ibvs_layout": {"controller": "ibvs", "ibvs_depths": "layout"}}
+            "ibvs_layout": {"controller": "ibvs", "ibvs_depths": "layout"},
+            "tbz_adaptive": {"controller": "tbz", "depth_estimate": "adaptive"},
+            "tbz_paper_adaptive": {"controller": "tbz", "refine": "none",
+                                   "depth_estimate": "adaptive"}}
 
 
 @dataclass
@@ -65,6 +72,9 @@ class SweepConfig:
     tilt: float = 0.0
     """Tilt the target plate by up to this [deg] about a random horizontal axis (module
     docstring)."""
+    depth: float = 0.0
+    """Draw ``Z1_star_hat`` off the true depth by a factor from ``1 - depth`` to
+    ``1 + depth`` (module docstring); 0 keeps the scenario's."""
     duration: float = None
     """Overrides the scenario's duration when set [s]."""
     timeout_s: float = 300.0
@@ -114,6 +124,11 @@ def sample_trial(scenario, config, trial):
         except ValueError:
             continue
         overrides["q0"] = q0
+        if config.depth > 0:
+            from tbz_drake.scene import desired_depth
+
+            truth = desired_depth(_with(scenario, overrides))
+            overrides["Z1_star_hat"] = truth * (1.0 + rng.uniform(-config.depth, config.depth))
         return overrides
     raise ValueError(f"trial {trial}: no start within +-{config.start} rad sees the target")
 
@@ -187,6 +202,8 @@ def run_trial(task):
     distance, angle = pose_error(np.asarray(results["final"]["X_WC"]),
                                  np.asarray(results["truth"]["X_WC_desired"]))
     settled = np.flatnonzero(rms > 1.0)
+    e_v = np.linalg.norm(np.asarray(results["e_v"]), axis=1)
+    above = np.flatnonzero(e_v >= 1e-3)
     recorded = results["intervals"].get("waiting_for_desired_image", [[0.0, 0.0]])[0][1]
     t_conv = (float(t[settled[-1] + 1]) - recorded if len(settled) and settled[-1] + 1 < len(t)
               else (0.0 if not len(settled) else float("nan")))
@@ -199,6 +216,11 @@ def run_trial(task):
                      if results["truth"]["realizability_residual_px"] > 1e-6 else float("nan")),
         pose_error_mm=1e3 * distance, pose_error_deg=float(np.degrees(angle)),
         time_to_converge_s=t_conv,
+        time_e_v_s=(float(t[above[-1] + 1]) - recorded if len(above) and above[-1] + 1 < len(t)
+                    else (0.0 if not len(above) else float("nan"))),
+        z1_star_hat=float(results["z1_star_hat"][-1]) if "z1_star_hat" in results
+        else float(scenario.Z1_star_hat),
+        z1_star=float(results["truth"]["Z1_star"]),
         peak_w_rad_s=float(np.linalg.norm(results["w_E"], axis=1).max()),
         peak_v_m_s=float(np.linalg.norm(results["v_E"], axis=1).max()),
         wall_s=time.perf_counter() - start)
@@ -208,19 +230,12 @@ def run_trial(task):
 def trial_goal_reachable(scenario):
     """Whether the arm can reach ``scenario``'s goal from its start (module docstring): the
     teach pose in TBS, the least-squares pose for the zoomed image in TBZ."""
-    from tbz_drake.scene import (
-        desired_pixels,
-        goal_reachable,
-        marker_positions,
-        onboard_camera_pose,
-    )
-    from tbz_drake.vision.realizability import best_camera_pose
+    from tbz_drake.scene import desired_camera_pose, goal_reachable
 
     s = scenario
     if s.mode == "tbs":
         return True  # the arm was at the teach pose
-    X_best, _ = best_camera_pose(marker_positions(s), s.A.matrix(), desired_pixels(s),
-                                 onboard_camera_pose(s, s.q0))
+    X_best = desired_camera_pose(s)
     return goal_reachable(s, X_best)[0]
 
 
@@ -383,25 +398,31 @@ def summarize(rows, controllers):
             "pose_error_mm_median": stat("pose_error_mm"),
             "pose_error_mm_p95": stat("pose_error_mm", q=95),
             "time_to_converge_median": stat("time_to_converge_s", conv),
+            "time_e_v_median": stat("time_e_v_s", conv),
+            "depth_error_median": stat("depth_error", [
+                {"depth_error": abs(r["z1_star_hat"] / r["z1_star"] - 1.0)} for r in ok
+                if r.get("z1_star_hat") and r.get("z1_star")]),
             "peak_v_median": stat("peak_v_m_s"), "peak_w_median": stat("peak_w_rad_s"),
         })
     return out
 
 
 def format_table(summary):
-    header = (f"{'controller':<11}{'runs':>5}{'unreach':>8}{'failed':>7}{'converged':>10}"
+    header = (f"{'controller':<19}{'runs':>5}{'unreach':>8}{'failed':>7}{'converged':>10}"
               f"{'(beta0>0)':>10}{'image px med':>13}{'p95':>8}{'x best med':>11}{'p95':>7}"
-              f"{'pose mm med':>12}{'p95':>7}{'t_conv s':>9}{'peak v':>7}{'peak w':>7}")
+              f"{'pose mm med':>12}{'p95':>7}{'t_conv s':>9}{'t_ev s':>7}{'peak v':>7}{'peak w':>7}"
+              f"{'Z1* err':>8}")
     lines = [header]
     for s in summary:
         lines.append(
-            f"{s['controller']:<11}{s['runs']:>5}{s['unreachable']:>8}{s['failed']:>7}"
+            f"{s['controller']:<19}{s['runs']:>5}{s['unreachable']:>8}{s['failed']:>7}"
             f"{s['converged']:>10.1%}"
             f"{s['converged_beta0_positive']:>10.1%}{s['image_error_median']:>13.3f}"
             f"{s['image_error_p95']:>8.2f}{s['image_ratio_median']:>11.3f}"
             f"{s['image_ratio_p95']:>7.2f}{s['pose_error_mm_median']:>12.2f}"
             f"{s['pose_error_mm_p95']:>7.1f}{s['time_to_converge_median']:>9.2f}"
-            f"{s['peak_v_median']:>7.3f}{s['peak_w_median']:>7.3f}")
+            f"{s['time_e_v_median']:>7.2f}{s['peak_v_median']:>7.3f}{s['peak_w_median']:>7.3f}"
+            f"{s['depth_error_median']:>8.1%}")
     return "\n".join(lines)
 
 

@@ -111,3 +111,37 @@ def test_the_sweep_cli_refuses_a_bad_tilt(tmp_path, capsys):
     scenario.write_text(TBS)
     assert main(["sweep", str(scenario), "--tilt", "95"]) == 2
     assert "--tilt: must be from 0 to 90 deg" in capsys.readouterr().err
+
+
+def test_depth_trials_draw_the_guess_around_the_true_depth():
+    from tbz_drake.app.sweep import _with
+    from tbz_drake.scene import desired_depth
+
+    s = load_scenario(text=TBS)
+    config = SweepConfig(depth=0.5, seed=2)
+    guesses = []
+    for trial in range(6):
+        o = sample_trial(s, config, trial)
+        truth = desired_depth(_with(s, o))
+        assert 0.5 * truth <= o["Z1_star_hat"] <= 1.5 * truth
+        guesses.append(o["Z1_star_hat"] / truth)
+    assert max(guesses) - min(guesses) > 0.2  # drawn, not one value
+    assert "Z1_star_hat" not in sample_trial(s, SweepConfig(seed=2), 0)
+
+
+def test_a_depth_sweep_compares_fixed_and_adaptive_on_the_same_trials(tmp_path, capsys):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("mode: tbs\nduration: 5.0\n")
+    out = tmp_path / "out"
+    assert main(["sweep", str(scenario), "--runs", "1", "--controllers",
+                 "tbz_paper,tbz_paper_adaptive", "--depth", "0.5", "--workers", "2",
+                 "--out", str(out)]) == 0
+    with open(out / "runs.csv") as f:
+        rows = {r["controller"]: r for r in csv.DictReader(f)}
+    fixed, adaptive = rows["tbz_paper"], rows["tbz_paper_adaptive"]
+    truth = float(fixed["z1_star"])
+    assert float(adaptive["z1_star"]) == pytest.approx(truth)
+    assert abs(float(adaptive["z1_star_hat"]) / truth - 1.0) < 0.05
+    assert "Z1* err" in capsys.readouterr().out
+    assert main(["sweep", str(scenario), "--depth", "1.5"]) == 2
+    assert "--depth: must be from 0 to below 1" in capsys.readouterr().err
