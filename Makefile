@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench docs clean
+.PHONY: demo test bench docs figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -18,9 +18,14 @@ $(STAMP): $(BIN)/python pyproject.toml
 demo: $(STAMP)
 	$(BIN)/tbz-drake run --out out/demo
 
-# The README's pictures: the default run's figures, a rendered run's camera views, a replay
-# frame (needs chromium) and the diagram pictures beside diagrams/*.yaml.
+# The documentation site, into docs/_build/html; any Sphinx warning is an error.
 docs: $(STAMP)
+	$(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs: open docs/_build/html/index.html"
+
+# The pictures of the README and the docs (docs/figures): the default run's figures, a rendered run's camera
+# views, a replay frame (needs chromium) and the diagram pictures beside diagrams/*.yaml.
+figures: $(STAMP)
 	-$(BIN)/tbz-drake run --out out/docs_default
 	-$(BIN)/tbz-drake run diagrams/teach_by_zooming_rendered.yaml --no-replay --out out/docs_rendered
 	mkdir -p docs/figures
@@ -41,4 +46,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sweep.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info docs/_build

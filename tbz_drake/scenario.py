@@ -35,10 +35,15 @@ class Intrinsics:
     """Parameters of eq. (9): ``l1, l2`` [px], principal point ``u0, v0`` [px], ``phi`` [rad]."""
 
     l1: float = 868.0
+    """Focal length times the horizontal pixel density [px] (eq. 9)."""
     l2: float = 878.0
+    """Focal length times the vertical pixel density [px]."""
     u0: float = 345.0
+    """Principal point, column [px]."""
     v0: float = 245.0
+    """Principal point, row [px]."""
     phi: float = 1.53
+    """Angle between the image axes [rad] (pi/2 for no skew)."""
 
     def matrix(self):
         return intrinsic_matrix(self.l1, self.l2, self.u0, self.v0, self.phi)
@@ -49,7 +54,9 @@ class Pose:
     """A pose from a translation [m] and roll-pitch-yaw angles [deg]."""
 
     xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Translation [m]."""
     rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Roll, pitch and yaw [deg] (Drake's ``RollPitchYaw``: about fixed x, then y, then z)."""
 
     def transform(self):
         return RigidTransform(RollPitchYaw(np.radians(self.rpy_deg)), np.asarray(self.xyz))
@@ -64,9 +71,13 @@ class Gains:
     ``k_n2`` [1/s] (eqs. 60-61)."""
 
     lambda_w: float = 1.0
+    """The rotation gain of eq. (42) [1/s]."""
     k_n0: float = 1.0
+    """The constant part of ``lambda_v`` in eq. (61) [m^2/s]."""
     k_n1: float = 0.5
+    """The nonlinear damping gain on ``Z1_hat^2`` in eq. (60) [1/s]."""
     k_n2: float = 0.5
+    """The nonlinear damping gain on ``Z1_hat^2 |e_v|^2`` in eq. (60) [1/s]."""
 
     def as_dict(self):
         return dataclasses.asdict(self)
@@ -82,9 +93,13 @@ class FeatureFault:
     """
 
     marker: int = 1
+    """The marker (1-based)."""
     start: float = 0.0
+    """When the fault begins [s]."""
     end: float = 0.0
+    """When it ends [s] (exclusive)."""
     kind: str = "hidden"
+    """``hidden`` or ``collinear``."""
 
 
 @dataclass
@@ -98,7 +113,11 @@ class Scenario:
     """
 
     mode: str = "tbz"
+    """``tbz`` (teach by zooming: the desired image is the zoomed fixed camera's) or ``tbs``
+    (teach by showing: the on-board camera's own, taken at ``q_teach``)."""
     rotation_estimate: str = "planar"
+    """``planar`` (the rotation from the homography, eqs. 24-25) or ``vanishing_points``
+    (from the vanishing points of a rig of bars; teach by showing only)."""
     camera: str = "ideal"
     """``ideal`` (exact projection of the marker centres, fast) or ``rendered`` (Drake's VTK
     renderer and a feature extractor on the pixels; the target model's 4 markers only)."""
@@ -108,32 +127,49 @@ class Scenario:
     render_supersample: int = 1
     """Rendered cameras: render this many times finer and average blocks (anti-aliasing).
     1 is fastest; 2 cuts the centroid noise from ~0.04 to ~0.013 px, and the final pose
-    wander about 4x, for 4x the render cost (README, "Rendered cameras")."""
+    wander about 4x, for 4x the render cost (docs/cameras.md)."""
     render_backend: str = ""
     """``RenderEngineVtkParams.backend``: ``""`` (Drake chooses), ``EGL`` or ``GLX``."""
     A: Intrinsics = field(default_factory=Intrinsics)
+    """The on-board camera's true intrinsics (eq. 9)."""
     A_hat: Intrinsics = field(default_factory=lambda: Intrinsics(900.0, 850.0, 335.0, 255.0, 1.55))
+    """The controller's estimate of ``A`` (it never sees the truth)."""
     A_f: Intrinsics = field(default_factory=lambda: Intrinsics(571.0, 571.0, 302.0, 272.0, 1.53))
+    """The fixed camera's intrinsics before the zoom."""
     A_star: Intrinsics = field(
         default_factory=lambda: Intrinsics(1596.0, 1597.0, 302.0, 272.0, 1.53))
+    """The fixed camera's intrinsics after the zoom, when the desired image is recorded."""
     image_width: int = 640
+    """Image width of both cameras [px]."""
     image_height: int = 480
+    """Image height of both cameras [px]."""
     X_EC: Pose = field(default_factory=lambda: Pose([0.06, 0.0, 0.02], [0.0, 0.0, 0.0]))
+    """The on-board camera's true pose in the end-effector frame E."""
     X_EC_hat: Pose = field(default_factory=lambda: Pose([0.06, 0.0, 0.02], [4.15, 0.0, 0.0]))
+    """The controller's estimate of ``X_EC`` (its rotation is ``R_EC_hat``, eq. 63)."""
     X_WT: Pose = field(default_factory=lambda: Pose([0.6, 0.0, 0.0], [0.0, 0.0, 0.0]))
+    """The target plate's pose in the world W."""
     markers_T: list[list[float]] = field(default_factory=lambda: [list(m) for m in DEFAULT_MARKERS_T])
+    """The features' centres in the plate frame T [m]: at least 4 coplanar points, no 3 on a
+    line."""
     X_WV: Pose = field(default_factory=lambda: Pose([0.6, 0.14, 0.0], [0.0, 0.0, 30.0]))
     """Pose of the vanishing-point rig, in the scene only with ``rotation_estimate:
     vanishing_points``."""
     X_WF: Pose = field(default_factory=lambda: Pose([0.6, 0.0, 1.2], [180.0, 0.0, 90.0]))
+    """The fixed camera's pose in the world."""
     zoom_start: float = 0.0
+    """When the fixed camera starts zooming from ``A_f`` towards ``A_star`` [s]."""
     zoom_end: float = 1.0
+    """When the zoom ends and the desired image is recorded [s]."""
     # About 10 cm and 12 deg from the pose that best reproduces the default desired image.
     q0: list[float] = field(
         default_factory=lambda: [0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
+    """The arm's 7 joint angles at the start [rad]."""
     q_teach: list[float] = field(
         default_factory=lambda: [0.135, 0.419, -0.294, -1.157, 0.173, 1.593, 1.347])
+    """Teach by showing: the joint angles where the desired image is taken [rad]."""
     gains: Gains = field(default_factory=Gains)
+    """The paper's gains (eqs. 42, 60, 61)."""
     controller: str = "tbz"
     """``tbz`` (eqs. 42, 60), or a baseline on the same features and calibration: ``ibvs``
     (``-lambda L^+ e``), ``pbvs`` (pose from the homography) or ``hbvs`` (Benhimane and
@@ -166,12 +202,20 @@ class Scenario:
     """The adaptive estimate's band, noise and caution
     (:class:`tbz_drake.control.depth.DepthParams`)."""
     noise_px: float = 0.0
+    """Ideal cameras: the standard deviation of Gaussian noise added to every pixel coordinate
+    of both cameras [px]."""
     quantize: bool = False
+    """Ideal cameras: round the pixel coordinates to whole pixels."""
     seed: int = 0
+    """The seed of the pixel noise."""
     camera_rate_hz: float = 30.0
+    """Frame rate of both cameras, and the rate of the estimator and the controllers [Hz]."""
     control_rate_hz: float = 30.0
+    """Rate of the joint-velocity integrator that feeds the arm's controller [Hz]."""
     duration: float = 20.0
+    """Simulated time [s]."""
     time_step: float = 2e-3
+    """The multibody plant's discrete time step [s]."""
     feature_faults: list[FeatureFault] = field(default_factory=list)
     """Faults injected into the on-board ideal camera (tests of lost features and degenerate
     geometry; see :class:`FeatureFault`)."""

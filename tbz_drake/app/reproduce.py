@@ -11,6 +11,7 @@ true rotation 4 deg from it), writes its figures (Figs. 2-7), and prints:
   (eq. 45, with the smallest ``mu`` of eq. 40);
 * the peak control inputs (bounded: the paper's second claim);
 * the same scenario in teach by showing (the third claim: the same controller applies).
+
 docs/reproduction.md quotes this output.
 """
 

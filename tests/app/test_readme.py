@@ -1,19 +1,25 @@
-"""The README's Python examples run as written, and do what the README says."""
+"""The Python examples of the README and the documentation pages run as written, and do what
+the text says."""
 
 import re
 from pathlib import Path
 
 import numpy as np
 
-README = Path(__file__).resolve().parents[2] / "README.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+ROOT = Path(__file__).resolve().parents[2]
+SOURCES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+BLOCKS = [(source, block) for source in SOURCES
+          for block in re.findall(r"```python\n(.*?)```", source.read_text(), flags=re.S)]
 
 
 def run_block(marker, monkeypatch):
-    (block,) = [b for b in BLOCKS if marker in b]
-    monkeypatch.chdir(README.parent)
+    """Run the example with ``marker``; where it is on two pages, they must be the same."""
+    found = [(s, b) for s, b in BLOCKS if marker in b]
+    assert found and len({b for _, b in found}) == 1, [str(s) for s, _ in found]
+    source, block = found[0]
+    monkeypatch.chdir(ROOT)  # the examples' paths are relative to the repository
     namespace = {}
-    exec(compile(block, "README.md", "exec"), namespace)
+    exec(compile(block, str(source.relative_to(ROOT)), "exec"), namespace)
     return namespace
 
 
@@ -45,5 +51,7 @@ def test_the_one_tick_example(monkeypatch, capsys):
 
 def test_every_python_block_is_covered():
     markers = ("scenario.gains.lambda_w = 2.0", "add_tbz_controller(", "ctrl.step(p, p_star)")
-    assert len(BLOCKS) == len(markers)
-    assert all(sum(m in b for b in BLOCKS) == 1 for m in markers)
+    # Every example is one of the three that the tests above run, and the README has one.
+    assert all(sum(m in b for m in markers) == 1 for _, b in BLOCKS)
+    assert {m for m in markers for _, b in BLOCKS if m in b} == set(markers)
+    assert any(s.name == "README.md" for s, _ in BLOCKS)

@@ -1,0 +1,155 @@
+"""The documentation site: it builds with no warnings, its scenario reference lists every field,
+it draws every LeafSystem's port diagram, and every link in it (and from the README) resolves."""
+
+import dataclasses
+import html.parser
+import inspect
+import re
+import subprocess
+import sys
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+import pytest
+from pydrake.systems.framework import LeafSystem
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+sys.path.insert(0, str(DOCS / "_ext"))
+
+from pydrake_system import parse_block, port_diagram_html  # noqa: E402
+from scenario_reference import dataclass_tree, reference_rows  # noqa: E402
+
+import tbz_drake.systems  # noqa: E402
+from tbz_drake.scenario import Scenario  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    out = tmp_path_factory.mktemp("html")
+    done = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b",
+                           "html", str(DOCS), str(out)], capture_output=True, text=True,
+                          cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "WARNING" not in done.stderr, done.stderr[-3000:]
+    return out
+
+
+def test_the_site_builds_with_no_warnings(site):
+    for page in ("index", "getting-started", "scenarios", "cli", "cameras", "controllers",
+                 "sweeps", "reliability", "benchmarks", "reproduction", "design", "project",
+                 "api/library", "api/systems", "api/application"):
+        assert (site / f"{page}.html").stat().st_size > 1000, page
+
+
+def test_every_scenario_field_has_a_docstring_and_a_row(site):
+    text = (site / "scenarios.html").read_text()
+    classes = dataclass_tree(Scenario)
+    assert {c.__name__ for c in classes} >= {"Scenario", "Intrinsics", "Pose", "Gains",
+                                              "FeatureFault", "RefineParams", "DepthParams"}
+    for cls in classes:
+        rows = reference_rows(cls)
+        assert [r[0] for r in rows] == [f.name for f in dataclasses.fields(cls)]
+        for name, kind, default, doc in rows:
+            assert doc, f"{cls.__name__}.{name} has no docstring"
+            assert f'<span class="pre">{name}</span>' in text, f"{cls.__name__}.{name}"
+    assert "depth_estimate" in text and "fixed" in text
+
+
+def leaf_systems():
+    return [obj for _, obj in inspect.getmembers(tbz_drake.systems, inspect.isclass)
+            if issubclass(obj, LeafSystem) and obj.__module__.startswith("tbz_drake.systems")]
+
+
+def test_every_leaf_system_has_its_port_diagram_on_the_site(site):
+    text = (site / "api" / "systems.html").read_text()
+    systems = leaf_systems()
+    assert len(systems) >= 14
+    for cls in systems:
+        doc = inspect.getdoc(cls) or ""
+        assert ".. pydrake_system::" in doc, f"{cls.__name__} has no pydrake_system block"
+        block = doc.split(".. pydrake_system::", 1)[1].split("\n\n")[1]
+        name, inputs, outputs = parse_block(block)
+        assert name == cls.__name__
+        assert f'<td class="pydrake-name">{name}</td>' in text, name
+        # The diagram lists the system's real ports.
+        assert inputs or outputs
+
+
+def test_the_port_diagram_directive():
+    name, inputs, outputs = parse_block("name: S\ninput_ports:\n- a\n- b\noutput_ports:\n- y\n")
+    assert (name, inputs, outputs) == ("S", ["a", "b"], ["y"])
+    page = port_diagram_html(name, inputs, outputs)
+    assert page.index("pydrake-inputs") < page.index("pydrake-name") < page.index(
+        "pydrake-outputs")
+    assert page.count('class="pydrake-port"') == 3
+    for bad, message in (("- a", "needs a mapping"), ("name: S\nports: [a]", "unknown key"),
+                         ("name: S\ninput_ports: a", "must be lists"), ("name: [", "not YAML")):
+        with pytest.raises(ValueError, match=message):
+            parse_block(bad)
+
+
+class _Links(html.parser.HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.links, self.ids = [], set()
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if "id" in attrs:
+            self.ids.add(attrs["id"])
+        for key in ("href", "src"):
+            if attrs.get(key) and tag in ("a", "img", "link", "script"):
+                self.links.append(attrs[key])
+
+
+def _parse(path):
+    parser = _Links()
+    parser.feed(path.read_text())
+    return parser
+
+
+def test_every_link_inside_the_site_resolves(site):
+    pages = {p: _parse(p) for p in site.rglob("*.html")}
+    checked = 0
+    for page, parsed in pages.items():
+        for link in parsed.links:
+            url = urlparse(link)
+            if url.scheme or link.startswith("//") or link.startswith("mailto:"):
+                continue
+            target = page if not url.path else (page.parent / unquote(url.path)).resolve()
+            assert target.exists(), f"{page.relative_to(site)}: {link}"
+            if url.fragment and target.suffix == ".html":
+                ids = pages[target].ids if target in pages else _parse(target).ids
+                assert url.fragment in ids, f"{page.relative_to(site)}: {link}"
+            checked += 1
+    assert checked > 200
+
+
+def github_slug(heading):
+    """The anchor GitHub (and MyST's heading anchors) give a Markdown heading."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+def test_every_link_from_the_readme_and_the_pages_resolves():
+    checked = 0
+    for source in [ROOT / "README.md", *DOCS.glob("*.md")]:
+        text = re.sub(r"```.*?```", "", source.read_text(), flags=re.S)
+        for link in re.findall(r"\]\(([^)\s]+)\)", text):
+            url = urlparse(link)
+            if url.scheme:
+                continue
+            target = source if not url.path else (source.parent / url.path).resolve()
+            assert target.exists(), f"{source.name}: {link}"
+            if url.fragment:
+                headings = re.findall(r"^#+ (.*)$", target.read_text(), flags=re.M)
+                assert url.fragment in {github_slug(h) for h in headings}, (
+                    f"{source.name}: {link}")
+            checked += 1
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 200
+    for page in ("getting-started", "scenarios", "cli", "cameras", "controllers", "sweeps",
+                 "reliability", "benchmarks", "reproduction", "design", "project"):
+        assert f"(docs/{page}.md)" in readme, page
+    assert checked > 20
