@@ -6,7 +6,8 @@ renders the target from poses square-on, tilted up to 40 deg, near the image bor
 several distances, with the paper's on-board intrinsics both skewed (phi = 1.53) and
 skew-free, extracts the markers (:func:`~tbz_drake.vision.markers.extract_markers`) and prints
 the RMS error, the bias (mean error) and the size of the perspective correction. The figures
-of docs/cameras.md come from this command; tests/test_rendered.py asserts the same bounds on fewer poses.
+of docs/cameras.md come from this command; tests/test_rendered.py asserts the same bounds on
+fewer poses.
 """
 
 import argparse

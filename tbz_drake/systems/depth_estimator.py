@@ -19,7 +19,8 @@ from tbz_drake.systems.homography_estimator import STATUS
 
 class DepthEstimator(LeafSystem):
     """:func:`~tbz_drake.control.depth.depth_update` once a frame, from the estimator's point 1
-    and depth ratio of this frame and the last, and the end-effector twist held between them.
+    and depth ratio of this frame and the last, and the end effector's measured motion between
+    them.
 
     .. pydrake_system::
 
