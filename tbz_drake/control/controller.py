@@ -19,6 +19,7 @@ from tbz_drake.vision.homography import (
     decompose_homography,
     depth_ratios,
     estimate_homography,
+    fast_homography,
     normal_constrained_rotation,
     normalize_by_rotation,
     normalize_homography,
@@ -202,7 +203,7 @@ class TbzController:
         return p, p_star
 
     def _kernel_applies(self, p):
-        return self.fast and self.mode == "planar" and len(p) == 4
+        return self.fast and self.mode == "planar"
 
     def estimate(self, p, p_star, q=None, q_star=None):
         """The estimation half of a tick: homography (eq. 18), ``H_hat`` (eq. 23), ``R_hat_d``
@@ -213,7 +214,7 @@ class TbzController:
         """
         p, p_star = self._checked(p, p_star, q, q_star)
         if self._kernel_applies(p):
-            raw = self._estimate_kernel(p.tolist(), p_star.tolist())
+            raw = self._estimate_kernel(p, p_star)
             if raw is not None:
                 R, H_n, n, alpha_1, m1, m1d = raw
                 return Estimate(np.array(R), alpha_1, np.array(n), np.array(H_n), STATUS_OK, "",
@@ -235,7 +236,7 @@ class TbzController:
         """
         p, p_star = self._checked(p, p_star, q, q_star)
         if self._kernel_applies(p):
-            raw = self._estimate_kernel(p.tolist(), p_star.tolist())
+            raw = self._estimate_kernel(p, p_star)
             if raw is not None:
                 return self._laws_kernel(*raw)
         est = self._estimate_numpy(p, p_star, q, q_star)
@@ -253,10 +254,13 @@ class TbzController:
                                          STATUS_OK, "", self.A_hat)
 
     def _estimate_kernel(self, p, p_star):
-        """The planar 4-point estimate on :mod:`_tick` as lists
-        ``(R, H_n, n, alpha_1, m1, m1d)``; None sends the tick to the numpy path."""
-        (u0, v0), (u1, v1), (u2, v2), (u3, v3) = p
-        (s0, t0), (s1, t1), (s2, t2), (s3, t3) = p_star
+        """The planar estimate on :mod:`_tick` as lists ``(R, H_n, n, alpha_1, m1, m1d)``; None
+        sends the tick to the numpy path. 4 points: the closed-form homography; more:
+        :func:`~tbz_drake.vision.homography.fast_homography`, then the same closed forms."""
+        if len(p) != 4:
+            return self._estimate_kernel_n(p, p_star)
+        (u0, v0), (u1, v1), (u2, v2), (u3, v3) = p.tolist()
+        (s0, t0), (s1, t1), (s2, t2), (s3, t3) = p_star.tolist()
         if not math.isfinite(u0 + v0 + u1 + v1 + u2 + v2 + u3 + v3
                              + s0 + t0 + s1 + t1 + s2 + t2 + s3 + t3):
             return None
@@ -266,6 +270,26 @@ class TbzController:
         m_d = [[a * s0 + b * t0 + c, d * t0 + e, 1.0], [a * s1 + b * t1 + c, d * t1 + e, 1.0],
                [a * s2 + b * t2 + c, d * t2 + e, 1.0], [a * s3 + b * t3 + c, d * t3 + e, 1.0]]
         H = _tick.four_point_homography(m_d, m)
+        return self._finish_kernel(H, m[0], m_d[0], m_d)
+
+    def _estimate_kernel_n(self, p, p_star):
+        """:meth:`_estimate_kernel` for N > 4 points."""
+        G = fast_homography(p_star, p)
+        if G is None:
+            return None
+        H = (self._A_hat_inv @ G @ self.A_hat).tolist()
+        (a, b, c), (_, d, e) = self._A_inv_rows
+        (u, v), (s_, t) = p[0].tolist(), p_star[0].tolist()
+        m1 = [a * u + b * v + c, d * v + e, 1.0]
+        m1d = [a * s_ + b * t + c, d * t + e, 1.0]
+        m_d = None
+        if self.normal_policy != "prior":
+            m_d = np.column_stack([p_star, np.ones(len(p_star))]) @ self._A_hat_inv.T
+        return self._finish_kernel(H, m1, m1d, m_d)
+
+    def _finish_kernel(self, H, m1, m1d, m_d):
+        """The rest of the kernel's estimate from ``H`` (normalised coordinates, desired to
+        current): normalisation, the held normal, the rotation and ``alpha_1``."""
         H_n = None if H is None else _tick.normalize(H)
         if H_n is None:
             return None
@@ -280,10 +304,10 @@ class TbzController:
         R, scale = _tick.normal_constrained_rotation(H_n, n, basis)
         H_n = [[h / scale for h in row] for row in H_n]
         h = H_n[2]
-        depth = h[0] * m_d[0][0] + h[1] * m_d[0][1] + h[2]
+        depth = h[0] * m1d[0] + h[1] * m1d[1] + h[2]
         if depth <= 0.0:
             return None
-        return R, H_n, n, 1.0 / depth, m[0], m_d[0]
+        return R, H_n, n, 1.0 / depth, m1, m1d
 
     def _laws_kernel(self, R, H_n, n, alpha_1, m1, m1d):
         """Eqs. (38)-(42) and (53)-(61) on floats, from :meth:`_estimate_kernel`'s output."""

@@ -189,6 +189,139 @@ def estimate_homography(p_from, p_to, refine=True, conditioning="hartley"):
     return -G if G[2, 2] < 0 else G
 
 
+#: Relative Cholesky-pivot gap under which :func:`fast_homography` leaves the decision to
+#: :func:`estimate_homography` (its normal matrix cannot resolve ``RANK_TOL``).
+FAST_RANK_TOL = 1e-6
+
+
+#: :func:`fast_homography` leaves a homography with ``|det G_n| < SINGULAR_TOL |G_n|^3`` (in the
+#: normalised frames; it maps the plane nearly onto a line) to the general path.
+SINGULAR_TOL = 1e-6
+
+
+def _well_posed(N):
+    """Whether a symmetric normal matrix is clearly positive definite: its Cholesky factor
+    exists and its pivots spread by less than ``1 / FAST_RANK_TOL``."""
+    try:
+        pivots = np.diagonal(np.linalg.cholesky(N))
+    except np.linalg.LinAlgError:
+        return False
+    return bool(pivots.min() > FAST_RANK_TOL * pivots.max())
+
+
+def fast_homography(p_from, p_to, iterations=10):
+    """:func:`estimate_homography` for N >= 5 finite pixels in general position, at a fraction
+    of its cost; None where it would take a decision this function leaves to it.
+
+    The same estimate: a normalised DLT, then Gauss-Newton on the reprojection error in the to
+    image, which is what OpenCV's method 0 minimises too. The cost is in the number of numpy
+    calls, not in the arithmetic, so it differs from :func:`estimate_homography` where that
+    spends calls: the DLT's 9x9 normal matrix from one product, solved with ``G[2, 2] = 1`` in
+    the normalised frames, instead of the SVD of the ``2N x 9`` system; 8 parameters and one
+    ``solve`` a step instead of 9 and ``lstsq`` with damping; a stop once the step's predicted
+    decrease is below a relative 1e-9 of the cost (a step that raises the cost is refused, and
+    ends it too).
+
+    Unlike :func:`estimate_homography` it does not refuse duplicate points: with
+    N > 4 the others still fix the homography, and a configuration they do not fix is caught by
+    the pivots.
+
+    ``p_from``, ``p_to`` are ``(N, 2)`` float arrays, already checked finite. Returns ``G`` with
+    ``p_to ~ G p_from``, scaled to unit Frobenius norm with ``G[2, 2] >= 0``, or None for: fewer
+    than 5 points; a DLT whose Cholesky pivots spread by more than ``1 / FAST_RANK_TOL`` (near
+    rank deficient); ``|G[2, 2]|`` small in the normalised frames; a point that ends behind
+    the plane (``w <= 0``); or a nearly singular ``G`` (``SINGULAR_TOL``).
+    """
+    n = len(p_from)
+    if n < 5:
+        return None
+    # Similarity frames of both images at once, (2, N, 2): centroid at 0, RMS radius sqrt(2).
+    # (The RMS radius, not the mean radius of Hartley's frames: any similarity conditions the
+    # DLT, and the reprojection error in a similarity frame has the same minimiser.)
+    P = np.concatenate([p_from, p_to]).reshape(2, n, 2)
+    centroid = P.sum(axis=1) * (1.0 / n)
+    D = P - centroid[:, None, :]
+    spread = (D * D).reshape(2, -1).sum(axis=1)
+    if not spread.min() > 0.0:
+        return None
+    scale = np.sqrt((2.0 * n) / spread)
+    X = D * scale[:, None, None]
+    a, b = X
+    ones = np.ones((n, 1))
+    a3 = np.concatenate([a, ones], axis=1)
+    target = b.T.ravel()  # [x..., y...]
+    (sa, sb), ((ux, uy), (vx, vy)) = scale.tolist(), centroid.tolist()
+    # The DLT's normal matrix M^T M, for rows [0, -a, by a] and [a, 0, -bx a], from its
+    # 3x3 blocks S = sum a a^T, Sx = sum bx a a^T, Sy, Sq = sum (bx^2 + by^2) a a^T: one
+    # product.
+    weights = np.concatenate([ones, b, (b * b).sum(axis=1, keepdims=True)], axis=1)
+    K = a3.T @ (weights[:, :, None] * a3[:, None, :]).reshape(n, 12)
+    # With G_n[2, 2] = 1 the DLT is the 8x8 system N8 h = rhs, N8 = (M^T M)[:8, :8].
+    N8 = np.zeros((8, 8))
+    N8[0:3, 0:3] = N8[3:6, 3:6] = K[:, 0:3]
+    N8[0:3, 6:8] = -K[:, 3:5]
+    N8[3:6, 6:8] = -K[:, 6:8]
+    N8[6:8, 6:8] = K[:2, 9:11]
+    N8[6:8, 0:6] = N8[0:6, 6:8].T
+    rhs = np.concatenate([K[:, 5], K[:, 8], -K[:2, 11]])
+    if not _well_posed(N8):
+        return None
+    h = np.ones(9)
+    h[:8] = np.linalg.solve(N8, rhs)
+    if np.abs(h).max() > 10.0:  # G_n[2, 2] small against the rest
+        return None
+    q = a3 @ h.reshape(3, 3).T
+    qw = q[:, 2:3]
+    if qw.min() <= 0.0:
+        return None
+    proj = (q[:, :2] / qw).T.ravel()
+    r = proj - target
+    cost = r @ r
+    J = np.zeros((2 * n, 8))
+    for _ in range(iterations):
+        ai = a3 / qw
+        J[:n, 0:3] = ai
+        J[n:, 3:6] = ai
+        J[:n, 6:8] = ai[:, :2]
+        J[n:, 6:8] = ai[:, :2]
+        J[:, 6:8] *= -proj[:, None]
+        g = J.T @ r
+        step = np.linalg.solve(J.T @ J, g)  # the Gauss-Newton step is -step
+        h_new = h.copy()
+        h_new[:8] -= step
+        if g @ step <= 1e-9 * cost:  # the Gauss-Newton model's decrease, halved
+            h = h_new
+            break
+        q = a3 @ h_new.reshape(3, 3).T
+        qw_new = q[:, 2:3]
+        proj_new = (q[:, :2] / qw_new).T.ravel()
+        r_new = proj_new - target
+        cost_new = r_new @ r_new
+        if not cost_new < cost:
+            break
+        h, r, qw, proj, cost = h_new, r_new, qw_new, proj_new, cost_new
+    if (a3 @ h[6:9]).min() <= 0.0:
+        return None
+    # Back to pixels: G = T_b^-1 G_n T_a with T = [[s, 0, -s c], [0, s, -s c], [0, 0, 1]].
+    h0, h1, h2, h3, h4, h5, h6, h7, h8 = h.tolist()
+    # A (nearly) singular G maps the plane onto a line: no camera sees a plane that way, and
+    # the general path gives its reason.
+    det = h0 * (h4 * h8 - h5 * h7) - h1 * (h3 * h8 - h5 * h6) + h2 * (h3 * h7 - h4 * h6)
+    size = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3 + h4 * h4 + h5 * h5 + h6 * h6 + h7 * h7 + h8 * h8
+    if abs(det) < SINGULAR_TOL * size ** 1.5:
+        return None
+    # G_n T_a: columns scaled by sa, the third column shifted by -sa (c . first two columns).
+    r0 = (h0 * sa, h1 * sa, h2 - sa * (h0 * ux + h1 * uy))
+    r1 = (h3 * sa, h4 * sa, h5 - sa * (h3 * ux + h4 * uy))
+    r2 = (h6 * sa, h7 * sa, h8 - sa * (h6 * ux + h7 * uy))
+    # T_b^-1 (G_n T_a): rows 0, 1 divided by sb plus the centroid times row 2.
+    k = 1.0 / sb
+    G = np.array([[k * r0[j] + vx * r2[j] for j in range(3)],
+                  [k * r1[j] + vy * r2[j] for j in range(3)], r2])
+    G *= (1.0 if r2[2] >= 0.0 else -1.0) / np.sqrt((G * G).sum())
+    return G
+
+
 def euclidean_homography(G, A_hat):
     """Estimated Euclidean homography ``H_hat = A_hat^-1 G A_hat`` of eqs. (22)-(23).
 
