@@ -6,9 +6,14 @@ same run, the same diagram with the controllers' output held at zero (no desired
 recorded), so the ratio shows what servoing adds. Target: RTF >= 20.
 
 Rendered cameras (``--camera rendered``): times the same TBZ run with Drake's VTK renderer at
-640x480 and 30 Hz (``--supersample`` to anti-alias), against the ideal-camera run as the peer,
-and splits one frame's cost into rendering, the skew warp and marker extraction. Target: RTF
->= 2, where rendering is the bottleneck.
+640x480 and 30 Hz (``--supersample`` to anti-alias), against the ideal-camera run as the peer.
+Then the per-frame budget, measured inside a run: timers around every Python callback of the
+diagram (the on-board render, the fixed camera's renders, the skew warp, extraction, the
+estimator and controllers, the twist-to-joints mapping), and, for what is C++ only (the plant
+steps, the arm's controller, the logger and the framework's events), the wall time of the same
+diagram with ideal cameras and the controllers idle, less its own Python callbacks. The parts
+are printed per on-board frame with what they leave unexplained, which should stay within 10%
+of the wall time. Target: RTF >= 2, where rendering is the bottleneck.
 
 Each figure is the best of ``--repeats`` runs: the machine is shared, and single runs vary by
 +-30%.
@@ -51,6 +56,84 @@ def print_rows(rows, duration, peer):
     print(f"{'':46s} {'wall s':>8s} {'RTF':>7s} {'ratio':>7s}")
     for name, wall in rows:
         print(f"{name:46s} {wall:8.2f} {duration / wall:7.1f} {wall / peer:7.2f}")
+
+
+#: Budget rows -> ``(module, class, method)`` of the Python callbacks timed for each.
+BUDGET = {
+    "on-board render": [("tbz_drake.systems.rendered_camera", "OnboardRenderedCamera",
+                         "render")],
+    "fixed camera's renders (amortised)": [("tbz_drake.systems.rendered_camera",
+                                            "ZoomingRenderedCamera", "_update")],
+    "supersample + skew warp": [("tbz_drake.systems.rendered_camera", "OnboardRenderedCamera",
+                                 "finish")],
+    "marker extraction": [("tbz_drake.systems.marker_extractor", "MarkerFeatureExtractor",
+                           "_detect")],
+    "estimator and controllers": [
+        ("tbz_drake.systems.homography_estimator", "HomographyEstimator", "_update"),
+        ("tbz_drake.systems.rotation_controller", "RotationController", "_update"),
+        ("tbz_drake.systems.translation_controller", "TranslationController", "_update"),
+        ("tbz_drake.systems.precision_stage", "PrecisionStageSystem", "_update"),
+        ("tbz_drake.systems.desired_image", "DesiredImageRecorder", "_update")],
+    "twist to joints, cameras' poses (Python)": [
+        ("tbz_drake.systems.twist_to_joint_velocity", "EndEffectorTwistToJointVelocity",
+         "_calc"),
+        ("tbz_drake.systems.ideal_camera", "IdealPointCamera", "_update")],
+}
+
+
+class Timers:
+    """Wall-clock timers around the callbacks of :data:`BUDGET`, installed on the classes (so
+    systems built while installed are timed). Each row gets its own time only: a callback that
+    another one triggers (the extractor, evaluated when the estimator reads its pixels) is
+    taken out of the outer row."""
+
+    def __init__(self):
+        import importlib
+
+        self.totals = dict.fromkeys(BUDGET, 0.0)
+        self._saved = []
+        self._stack = []  # [row, time spent in nested timed calls]
+        for row, targets in BUDGET.items():
+            for module, cls_name, method in targets:
+                cls = getattr(importlib.import_module(module), cls_name)
+                original = getattr(cls, method)
+                self._saved.append((cls, method, original))
+                setattr(cls, method, self._wrap(row, original))
+
+    def _wrap(self, row, original):
+        def timed(*args, **kwargs):
+            frame = [row, 0.0]
+            self._stack.append(frame)
+            start = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                elapsed = time.perf_counter() - start
+                self._stack.pop()
+                self.totals[row] += elapsed - frame[1]
+                if self._stack:
+                    self._stack[-1][1] += elapsed
+        return timed
+
+    def reset(self):
+        self.totals = dict.fromkeys(BUDGET, 0.0)
+
+    def remove(self):
+        for cls, method, original in self._saved:
+            setattr(cls, method, original)
+
+
+def budget(rendered, idle, timers):
+    """``(wall s of the rendered run, {row: s}, frames)``: the timed parts of a rendered run,
+    and the C++-only rest from the idle ideal-camera run (module docstring)."""
+    timers.reset()
+    wall_idle = wall_time(idle)
+    cpp_rest = wall_idle - sum(timers.totals.values())
+    timers.reset()
+    wall = wall_time(rendered)
+    parts = dict(timers.totals)
+    parts["plant steps, arm control, logger, events (C++; idle run)"] = cpp_rest
+    return wall, parts, rendered.duration * rendered.camera_rate_hz
 
 
 def frame_costs(scenario, frames=60):
@@ -113,10 +196,27 @@ def main():
             ("TBZ run, ideal cameras (peer)", best(lambda: wall_time(tbz), max(repeats, 3)))]
     print_rows(rows, args.duration, rows[1][1])
     frames = args.duration * rendered.camera_rate_hz
-    print(f"\none on-board frame (best of 60), ms; the run renders {frames:.0f} on-board "
-          "frames and 31 fixed-camera frames")
+    print(f"\none on-board frame (best of 60, alone), ms; the run renders {frames:.0f} "
+          "on-board frames and 31 fixed-camera frames")
     for name, ms in frame_costs(rendered).items():
         print(f"  {name:22s} {ms:6.2f}")
+    timers = Timers()
+    try:
+        idle = Scenario(mode="tbz", duration=args.duration, zoom_start=2 * args.duration,
+                        zoom_end=2 * args.duration)
+        wall, parts, frames = budget(rendered, idle, timers)
+    finally:
+        timers.remove()
+    print(f"\nthe budget of one frame, inside a run ({wall:.2f} s, RTF {args.duration / wall:.2f}),"
+          " ms per on-board frame:")
+    for name, seconds in parts.items():
+        print(f"  {name:58s} {1e3 * seconds / frames:6.2f}")
+    explained = sum(parts.values())
+    print(f"  {'sum of the parts':58s} {1e3 * explained / frames:6.2f}")
+    print(f"  {'wall time':58s} {1e3 * wall / frames:6.2f}")
+    print(f"  {'unexplained':58s} {1e3 * (wall - explained) / frames:6.2f} "
+          f"({(wall - explained) / wall:+.1%} of the wall time)")
+    print(f"  RTF 2 needs {1e3 / (2 * rendered.camera_rate_hz):.2f} ms a frame")
     print("target: RTF >= 2 for the rendered TBZ run")
 
 

@@ -44,7 +44,7 @@ def test_supersampling_cuts_the_pixelisation_noise(renderer):
 
 
 def test_the_onboard_sensor_pipeline_sees_what_the_ideal_camera_sees():
-    # RgbdSensor on the flange -> sample-and-hold -> skew warp -> extractor, in the diagram.
+    # The render on the flange, finished with the skew warp, -> extractor, in the diagram.
     s = load_scenario(text="{mode: tbz, camera: rendered}")
     built = build_diagram(s)
     context = built.diagram.CreateDefaultContext()

@@ -15,6 +15,7 @@ from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
 from tbz_drake.systems.meshcat_overlay import MeshcatOverlay
 from tbz_drake.systems.precision_stage import PrecisionStageSystem
 from tbz_drake.systems.rendered_camera import (
+    OnboardRenderedCamera,
     RendererUnavailable,
     SkewWarp,
     ZoomingRenderedCamera,
@@ -29,7 +30,7 @@ from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVel
 __all__ = [
     "BaselineServoController", "DepthEstimator", "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
     "IdealPointCamera", "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor",
-    "MeshcatOverlay", "PrecisionStageSystem",
+    "MeshcatOverlay", "OnboardRenderedCamera", "PrecisionStageSystem",
     "RendererUnavailable", "RotationController", "STATUS", "SkewWarp", "TranslationController",
     "ZoomSchedule", "ZoomingRenderedCamera", "add_renderer", "make_fixed_camera",
     "make_onboard_camera",

@@ -1,8 +1,8 @@
 """Rendered cameras: Drake's VTK renderer, skew applied as a pixel map (docs/design.md section 9.3).
 
-* :func:`make_onboard_camera` -- the camera-in-hand: an ``RgbdSensor`` on the arm's flange at
-  the true extrinsics, a sample-and-hold of its colour image at the frame rate, the skew warp,
-  and a :class:`~tbz_drake.systems.MarkerFeatureExtractor`.
+* :func:`make_onboard_camera` -- the camera-in-hand: an :class:`OnboardRenderedCamera` on the
+  arm's flange at the true extrinsics (one render a frame, finished with the skew warp in the
+  same update) and a :class:`~tbz_drake.systems.MarkerFeatureExtractor`.
 * :func:`make_fixed_camera` -- the fixed zooming camera: a :class:`ZoomingRenderedCamera`
   (intrinsics that follow a :class:`~tbz_drake.systems.ZoomSchedule`) and an extractor.
 
@@ -16,8 +16,6 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
     ClippingRange,
     ColorRenderCamera,
-    DepthRange,
-    DepthRenderCamera,
     MakeRenderEngineVtk,
     QueryObject,
     RenderCameraCore,
@@ -26,8 +24,8 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, ZeroOrderHold
-from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
+from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
@@ -197,6 +195,59 @@ class ZoomingRenderedCamera(LeafSystem):
         state.get_mutable_discrete_state(int(self._A)).SetFromVector(A.ravel())
 
 
+class OnboardRenderedCamera(LeafSystem):
+    """The camera-in-hand's image: one render a frame through
+    ``QueryObject.RenderColorImage``, finished by :func:`finish_image` in the same update.
+
+    .. pydrake_system::
+
+        name: OnboardRenderedCamera
+        input_ports:
+        - query_object
+        output_ports:
+        - color_image
+
+    Each frame (a periodic update at ``rate_hz``, held between frames) it renders the scene from
+    ``X_PC`` on the geometry frame ``parent_frame_id`` (the flange) with the skew-free
+    intrinsics of :func:`~tbz_drake.vision.skew.render_geometry` for ``A``, ``supersample``
+    times finer, and stores the skewed ``width x height`` image. It does what an ``RgbdSensor``,
+    a ``ZeroOrderHold`` of its image and a :class:`SkewWarp` do, with one image copy a frame in
+    place of three and two fewer systems (docs/benchmarks.md, the rendered budget).
+    """
+
+    def __init__(self, *, parent_frame_id, X_PC, A, width=640, height=480, rate_hz=30.0,
+                 supersample=1):
+        super().__init__()
+        self._A = check_intrinsics(A, "A")
+        self._width, self._height = int(width), int(height)
+        self._supersample = int(supersample)
+        self._geometry, info = camera_info(self._A, self._width, self._height, supersample)
+        self._camera = color_camera(info)
+        self._parent = parent_frame_id
+        self._X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+        period = 1.0 / positive_scalar(rate_hz, "rate_hz")
+        self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
+        self._image = self.DeclareAbstractState(
+            AbstractValue.Make(ImageRgba8U(self._width, self._height)))
+        self.DeclareStateOutputPort("color_image", self._image)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.frames_rendered = 0
+        """Frames rendered so far (all contexts), for tests and benchmarks."""
+
+    def render(self, query):
+        """The raw ``(H', W', 4)`` uint8 render of this frame, before :meth:`finish`."""
+        self.frames_rendered += 1
+        return query.RenderColorImage(self._camera, self._parent, self._X_PC).data
+
+    def finish(self, raw):
+        """The camera's image from a raw render (:func:`finish_image`)."""
+        return finish_image(raw, self._A, self._width, self._geometry, self._supersample)
+
+    def _update(self, context, state):
+        image = self.finish(self.render(self._query.Eval(context)))
+        state.get_mutable_abstract_state(int(self._image)).get_mutable_value().mutable_data[:] = image
+
+
 def _extractor(builder, extractor, features_from):
     features = builder.AddNamedSystem("features", extractor)
     builder.Connect(features_from, features.get_input_port())
@@ -207,45 +258,26 @@ def _extractor(builder, extractor, features_from):
 
 def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate_hz=30.0,
                         supersample=1, extractor=None):
-    """The rendered camera-in-hand, as a Diagram.
-
-    An ``RgbdSensor`` at ``X_PC`` on the geometry frame ``parent_frame_id`` (the flange), with
-    the skew-free intrinsics of :func:`~tbz_drake.vision.skew.render_geometry`, ``supersample``
-    times finer; a ``ZeroOrderHold`` of its colour image at ``rate_hz`` (so it renders once a
-    frame); a :class:`SkewWarp` when ``A`` is skewed or the render supersampled; and
-    ``extractor`` (default: a :class:`~tbz_drake.systems.MarkerFeatureExtractor` for the
-    target's colours).
+    """The rendered camera-in-hand, as a Diagram: an :class:`OnboardRenderedCamera` at ``X_PC``
+    on the geometry frame ``parent_frame_id`` (the flange), rendering once a frame at
+    ``rate_hz``, and ``extractor`` (default: a :class:`~tbz_drake.systems.MarkerFeatureExtractor`
+    for the target's colours).
 
     Input ``query_object``; outputs ``pixels``, ``valid``, ``reason``, ``intrinsics`` (``A``)
     and ``color_image``. The scene graph needs :func:`add_renderer` first.
     """
     A = check_intrinsics(A, "A")
-    width, height = int(width), int(height)
-    period = 1.0 / positive_scalar(rate_hz, "rate_hz")
-    g, info = camera_info(A, width, height, supersample)
-    finish = g.pad > 0 or int(supersample) > 1
-    core = RenderCameraCore(RENDERER, info, ClippingRange(*CLIPPING), RigidTransform())
-    X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
-    sensor = RgbdSensor(parent_frame_id, X_PC, ColorRenderCamera(core, False),
-                        DepthRenderCamera(core, DepthRange(*CLIPPING)))
     builder = DiagramBuilder()
-    builder.AddNamedSystem("sensor", sensor)
-    hold = builder.AddNamedSystem("hold", ZeroOrderHold(
-        period, AbstractValue.Make(ImageRgba8U(info.width(), info.height()))))
-    builder.Connect(sensor.color_image_output_port(), hold.get_input_port())
-    builder.ExportInput(sensor.query_object_input_port(), "query_object")
-    image = hold.get_output_port()
-    if finish:
-        warp = builder.AddNamedSystem("skew", SkewWarp(A=A, width=width, height=height,
-                                                       supersample=supersample))
-        builder.Connect(image, warp.get_input_port())
-        image = warp.get_output_port()
+    camera = builder.AddNamedSystem("camera", OnboardRenderedCamera(
+        parent_frame_id=parent_frame_id, X_PC=X_PC, A=A, width=width, height=height,
+        rate_hz=rate_hz, supersample=supersample))
+    builder.ExportInput(camera.get_input_port(), "query_object")
+    image = camera.get_output_port()
     _extractor(builder, extractor or MarkerFeatureExtractor(), image)
     intrinsics = builder.AddNamedSystem("intrinsics", ConstantVectorSource(A.ravel()))
     builder.ExportOutput(intrinsics.get_output_port(), "intrinsics")
     builder.ExportOutput(image, "color_image")
-    diagram = builder.Build()
-    return diagram
+    return builder.Build()
 
 
 def make_fixed_camera(*, schedule, X_PC, parent_frame_id=None, width=640, height=480,
