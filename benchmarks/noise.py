@@ -8,7 +8,11 @@ frame too), on the same seed, and prints the RMS over the last 5 s of the noise-
 controller's ratio to IBVS's in the same run. The issue's bar: the default's ratio <= 1.0 at
 0.5 px in both modes. tests/test_reliability.py checks the comparison on a shorter run.
 
-    python benchmarks/noise.py [--duration 25] [--seed 3] [--sigma 0.5]
+With ``--features 4 16 64`` it repeats the table for targets of that many features: the
+default 4 markers, and square grids of 16 and 64 over the same 12 cm of the plate (ideal
+cameras), to show how the noise band falls with the feature count.
+
+    python benchmarks/noise.py [--duration 25] [--seed 3] [--sigma 0.5] [--features 4 16 64]
 """
 
 import argparse
@@ -24,10 +28,23 @@ CONTROLLERS = {"default": "{}", "tbz_paper": "{refine: none}", "ibvs": "{control
                "pbvs": "{controller: pbvs}", "hbvs": "{controller: hbvs}"}
 
 
-def steady_state(mode, sigma, duration, seed, overrides="{}"):
+def grid(count):
+    """``markers_T`` for ``count`` features: the default 4, or a square grid over +-6 cm."""
+    if count == 4:
+        return None
+    side = int(round(np.sqrt(count)))
+    if side * side != count:
+        raise SystemExit(f"noise.py: --features: {count} is not 4 or a square")
+    g = np.linspace(-0.06, 0.06, side)
+    return [[float(x), float(y), 0.0] for y in g for x in g]
+
+
+def steady_state(mode, sigma, duration, seed, overrides="{}", features=4):
     """RMS [px] over the last 5 s of the noise-free image error, and the final status."""
     data = {"mode": mode, "noise_px": sigma, "duration": duration, "seed": seed,
             **(yaml.safe_load(overrides) or {})}
+    if grid(features) is not None:
+        data["markers_T"] = grid(features)
     s = load_scenario(text=yaml.safe_dump(data))
     results = run(scenario=s)
     t = np.asarray(results["t"])
@@ -40,17 +57,19 @@ def main():
     parser.add_argument("--duration", type=float, default=25.0)
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--sigma", type=float, nargs="+", default=[0.5])
+    parser.add_argument("--features", type=int, nargs="+", default=[4])
     args = parser.parse_args()
-    print(f"{'mode':5s} {'sigma px':>8s} {'controller':>10s} {'steady RMS px':>14s} "
-          f"{'/ sigma':>8s} {'/ IBVS':>7s} {'status':>8s}")
+    print(f"{'mode':5s} {'N':>3s} {'sigma px':>8s} {'controller':>10s} {'steady RMS px':>14s} "
+          f"{'/ sigma':>8s} {'/ IBVS':>7s} {'status':>8s}", flush=True)
     for mode in ("tbs", "tbz"):
-        for sigma in args.sigma:
-            rows = {name: steady_state(mode, sigma, args.duration, args.seed, text)
-                    for name, text in CONTROLLERS.items()}
-            ibvs = rows["ibvs"][0]
-            for name, (rms, status) in rows.items():
-                print(f"{mode:5s} {sigma:8.2f} {name:>10s} {rms:14.3f} {rms / sigma:8.2f} "
-                      f"{rms / ibvs:7.2f} {status:>8s}")
+        for count in args.features:
+            for sigma in args.sigma:
+                rows = {name: steady_state(mode, sigma, args.duration, args.seed, text, count)
+                        for name, text in CONTROLLERS.items()}
+                ibvs = rows["ibvs"][0]
+                for name, (rms, status) in rows.items():
+                    print(f"{mode:5s} {count:3d} {sigma:8.2f} {name:>10s} {rms:14.3f} "
+                          f"{rms / sigma:8.2f} {rms / ibvs:7.2f} {status:>8s}", flush=True)
 
 
 if __name__ == "__main__":

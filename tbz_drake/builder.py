@@ -330,7 +330,7 @@ def build_diagram(scenario, meshcat=None):
               ("v_E", out["v_E"]), ("pixels", onboard.GetOutputPort("pixels")),
               ("p_star", recorder.GetOutputPort("p_star")), ("status", out["status"]),
               ("state", plant.get_state_output_port(arm))]
-    for name in ("stage", "z1_star_hat", "caution"):
+    for name in ("stage", "z1_star_hat", "caution", "features_in_use"):
         if name in out:
             logged.append((name, out[name]))
     logger, log_slices = _add_logger(builder, logged, 1.0 / s.camera_rate_hz)

@@ -99,7 +99,8 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
     systems = {"estimator": estimator, "rotation": rotation, "translation": translation}
     outputs = {"w_E": rotation.GetOutputPort("w_E"), "v_E": translation.GetOutputPort("v_E"),
                "e_w": rotation.GetOutputPort("e_w"), "e_v": translation.GetOutputPort("e_v"),
-               "status": estimator.GetOutputPort("status")}
+               "status": estimator.GetOutputPort("status"),
+               "features_in_use": estimator.GetOutputPort("features_in_use")}
     if refine is not None:
         stage = builder.AddNamedSystem("precision_stage", PrecisionStageSystem(
             num_markers=num_markers, A_hat=A_hat, R_EC_hat=R_EC_hat,
@@ -111,6 +112,7 @@ def add_tbz_servo(builder, *, num_markers, A_hat, R_EC_hat, Z1_star_hat, gains,
                              (outputs["status"], "tbz_status")):
             builder.Connect(source, stage.GetInputPort(sink))
         inputs["pixels"].append(stage.GetInputPort("pixels"))
+        inputs["valid"].append(stage.GetInputPort("valid"))
         inputs["p_star"].append(stage.GetInputPort("p_star"))
         systems["precision_stage"] = stage
         outputs.update({name: stage.GetOutputPort(name)
@@ -146,7 +148,8 @@ def add_baseline_servo(builder, *, kind, num_markers, A_hat, R_EC_hat, Z1_star_h
         offset=2 * STAGE * frame, layout=layout))
     return ServoPorts(systems={"controller": system},
                       inputs={name: [system.GetInputPort(name)] for name in SOCKET_INPUTS},
-                      outputs={name: system.GetOutputPort(name) for name in SOCKET_OUTPUTS})
+                      outputs={name: system.GetOutputPort(name)
+                               for name in (*SOCKET_OUTPUTS, "features_in_use")})
 
 
 def _calibration(scenario):

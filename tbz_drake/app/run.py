@@ -266,8 +266,8 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
         "qdot": series["state"][:, nq:],
         "desired_pixels": p_star[-1].reshape(-1, 2),
         "intervals": intervals,
-        **{name: series[name][:, 0] for name in ("stage", "z1_star_hat", "caution")
-           if name in series},
+        **{name: series[name][:, 0] for name in ("stage", "z1_star_hat", "caution",
+                                                  "features_in_use") if name in series},
         "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
                   "converged": converged, "verdict": detail, "status": status,
                   "reason": diagnose(scenario, built.plant, built.arm, q_final, converged,

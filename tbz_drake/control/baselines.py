@@ -161,14 +161,15 @@ class BaselineController:
         self.layout = None if layout is None else finite_array(layout, "layout",
                                                                shape=(None, 2))
 
-    def _depths(self, est, n, p, p_star, m_d):
+    def _depths(self, est, n, p, p_star, m_d, rows=None):
         """IBVS's current and desired depths: from the homography with the held normal, or with
         a ``layout``, from the layout homographies (the precision stage's depths)."""
         if self.layout is not None:
             from tbz_drake.control.refine import layout_depths
 
-            return ((self.Z1_star_hat / est.alpha_1) * layout_depths(p, self.layout),
-                    self.Z1_star_hat * layout_depths(p_star, self.layout))
+            layout = self.layout if rows is None else self.layout[rows]
+            return ((self.Z1_star_hat / est.alpha_1) * layout_depths(p, layout),
+                    self.Z1_star_hat * layout_depths(p_star, layout))
         along = m_d @ n
         alpha = depth_ratios(est.H_n, m_d)  # Z*_i / Z_i (eq. 22)
         if np.any(along <= 0.0):
@@ -176,8 +177,11 @@ class BaselineController:
         Z_d = self.Z1_star_hat * float(n @ m_d[0]) / along
         return Z_d / alpha, Z_d
 
-    def step(self, p, p_star):
-        """``(w_E, v_E, BaselineTick)`` for current and desired pixels (N, 2), N >= 4."""
+    def step(self, p, p_star, rows=None):
+        """``(w_E, v_E, BaselineTick)`` for current and desired pixels (N, 2), N >= 4.
+
+        ``rows`` are the features' indices when ``p`` is a subset of them (the visible ones,
+        :func:`tbz_drake.control.visibility.select_visible`), for the layout depths."""
         est = self._estimator.estimate(p, p_star)
         p = np.asarray(p, dtype=float)
         p_star = np.asarray(p_star, dtype=float)
@@ -192,7 +196,7 @@ class BaselineController:
         n = est.n / np.linalg.norm(est.n)
         if self.kind == "ibvs":
             try:
-                Z, Z_d = self._depths(est, n, p, p_star, m_d)
+                Z, Z_d = self._depths(est, n, p, p_star, m_d, rows)
             except ValueError as error:
                 return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate", str(error))
             v_C, w_C = ibvs_twist(m, m_d, Z, Z_d, self.lam, self.interaction)

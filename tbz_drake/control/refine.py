@@ -157,10 +157,10 @@ class PrecisionStage:
         self.stage = "tbz"
         self._desired = (None, None)
 
-    def _desired_jacobian(self, p_star, Z1_star):
-        key = p_star.tobytes() + np.float64(Z1_star).tobytes()
+    def _desired_jacobian(self, p_star, Z1_star, layout_h):
+        key = p_star.tobytes() + np.float64(Z1_star).tobytes() + layout_h.tobytes()
         if self._desired[0] != key:
-            Z = Z1_star * _layout_depths(p_star, self._layout_h)
+            Z = Z1_star * _layout_depths(p_star, layout_h)
             self._desired = (key, _pixel_jacobian(p_star, Z, self.A_hat, self._A_hat_inv))
         return self._desired[1]
 
@@ -169,11 +169,12 @@ class PrecisionStage:
         q = self.params
         return q.gain_near + (q.gain - q.gain_near) * min(1.0, image_error_px / q.near_px)
 
-    def step(self, p, p_star, w_tbz, v_tbz, alpha_1, Z1_star_hat=None):
+    def step(self, p, p_star, w_tbz, v_tbz, alpha_1, Z1_star_hat=None, rows=None):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57).
         ``Z1_star_hat`` overrides the constant given at construction for this frame (the
-        adaptive estimate, docs/design.md section 12).
+        adaptive estimate, docs/design.md section 12). ``rows`` are the features' indices when
+        ``p`` is a subset of them (the visible ones), to pick their layout.
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -199,13 +200,14 @@ class PrecisionStage:
             return zero, zero, RefineTick("image", error, "degenerate", "no depth for this frame")
         try:
             how = q.interaction
-            if len(p) != len(self._layout_h):
-                raise ValueError(f"{len(p)} features for a layout of {len(self._layout_h)}")
+            layout_h = self._layout_h if rows is None else self._layout_h[rows]
+            if len(p) != len(layout_h):
+                raise ValueError(f"{len(p)} features for a layout of {len(layout_h)}")
             if how != "desired":
-                Z = (Z1_star / alpha_1) * _layout_depths(p, self._layout_h)
+                Z = (Z1_star / alpha_1) * _layout_depths(p, layout_h)
                 J = _pixel_jacobian(p, Z, self.A_hat, self._A_hat_inv)
             if how != "current":
-                J_d = self._desired_jacobian(p_star, Z1_star)
+                J_d = self._desired_jacobian(p_star, Z1_star, layout_h)
                 J = J_d if how == "desired" else 0.5 * (J + J_d)
         except ValueError as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_))

@@ -5,6 +5,7 @@ from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control.controller import TbzController
+from tbz_drake.control.visibility import select_visible
 
 #: Codes of the ``status`` port.
 STATUS = {"ok": 0.0, "waiting_for_desired_image": 1.0, "features_lost": 2.0,
@@ -33,12 +34,18 @@ class HomographyEstimator(LeafSystem):
         - status
         - m1_hat
         - m1d_hat
+        - features_in_use
 
     Matrices are 9-vectors, row-major. ``m1_hat`` and ``m1d_hat`` are ``A_hat^-1 p_1`` and
     ``A_hat^-1 p*_1`` (eqs. 11, 13) of the frame estimated, for the translation controller. ``status`` is a :data:`STATUS` code; when it is not
     ``ok`` the other outputs hold their last good values (identity and 1 at the start). The
     math is :meth:`tbz_drake.control.TbzController.estimate`: planar mode with a held normal,
     or, with ``num_directions > 0``, vanishing-point mode (valid only in teach by showing).
+
+    With more than 4 markers, hidden ones (``valid`` 0) are dropped and the tick goes on with
+    the visible ones while at least 4 are (:func:`~tbz_drake.control.visibility.select_visible`:
+    a hidden point 1 is predicted from their homography); ``features_in_use`` is how many
+    visible ones it used (0 when the tick did not run).
     """
 
     def __init__(self, *, num_markers, A_hat, rate_hz=30.0, offset=0.0, normal_policy="prior",
@@ -64,32 +71,47 @@ class HomographyEstimator(LeafSystem):
         self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
         self._m1 = self.DeclareDiscreteState([0.0, 0.0, 1.0])
         self._m1d = self.DeclareDiscreteState([0.0, 0.0, 1.0])
+        self._in_use = self.DeclareDiscreteState([0.0])
         for name, index in (("R_hat_d", self._R), ("alpha_1", self._alpha),
                             ("normal", self._normal), ("G", self._G), ("status", self._status),
-                            ("m1_hat", self._m1), ("m1d_hat", self._m1d)):
+                            ("m1_hat", self._m1), ("m1d_hat", self._m1d),
+                            ("features_in_use", self._in_use)):
             self.DeclareStateOutputPort(name, index)
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
                                                 offset, self._update)
 
     def estimate(self, pixels, valid, p_star, recorded, q=None, q_star=None):
-        """``(status, Estimate or None)`` for flattened inputs."""
+        """``(status, Estimate or None, features in use)`` for flattened inputs."""
         if recorded < 0.5:
-            return STATUS["waiting_for_desired_image"], None
-        if not np.all(valid > 0.5):
-            return STATUS["features_lost"], None
+            return STATUS["waiting_for_desired_image"], None, 0
+        p, p_star = pixels.reshape(-1, 2), p_star.reshape(-1, 2)
+        use = None
+        if len(p) > 4:
+            try:
+                use = select_visible(p, p_star, valid)
+            except ValueError:
+                return STATUS["degenerate"], None, 0
+        elif np.all(valid > 0.5):
+            use = (np.arange(len(p)), p, p_star)
+        if use is None:
+            return STATUS["features_lost"], None, 0
+        rows, p, p_star = use
         if q is not None:
             q, q_star = q.reshape(-1, 3), q_star.reshape(-1, 3)
-        est = self._ctrl.estimate(pixels.reshape(-1, 2), p_star.reshape(-1, 2), q, q_star)
-        return STATUS["ok" if est.status == "ok" else "degenerate"], est
+        est = self._ctrl.estimate(p, p_star, q, q_star)
+        return (STATUS["ok" if est.status == "ok" else "degenerate"], est,
+                int(np.sum(np.asarray(valid) > 0.5)))
 
     def _update(self, context, discrete_state):
         q = q_star = None
         if self._q_in is not None:
             q, q_star = self._q_in.Eval(context), self._q_star_in.Eval(context)
-        status, diag = self.estimate(self._pixels_in.Eval(context), self._valid_in.Eval(context),
-                                     self._p_star_in.Eval(context),
-                                     self._recorded_in.Eval(context)[0], q, q_star)
+        status, diag, in_use = self.estimate(
+            self._pixels_in.Eval(context), self._valid_in.Eval(context),
+            self._p_star_in.Eval(context), self._recorded_in.Eval(context)[0], q, q_star)
         discrete_state.get_mutable_vector(self._status).SetFromVector([status])
+        discrete_state.get_mutable_vector(self._in_use).SetFromVector(
+            [in_use if status == STATUS["ok"] else 0.0])
         if status == STATUS["ok"]:
             discrete_state.get_mutable_vector(self._R).SetFromVector(diag.R_hat_d.ravel())
             discrete_state.get_mutable_vector(self._alpha).SetFromVector([diag.alpha_1])

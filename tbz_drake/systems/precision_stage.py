@@ -5,6 +5,7 @@ from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control.refine import PrecisionStage
+from tbz_drake.control.visibility import select_visible
 from tbz_drake.systems.homography_estimator import STATUS
 
 
@@ -17,6 +18,7 @@ class PrecisionStageSystem(LeafSystem):
         name: PrecisionStageSystem
         input_ports:
         - pixels
+        - valid
         - p_star
         - w_tbz
         - v_tbz
@@ -28,6 +30,8 @@ class PrecisionStageSystem(LeafSystem):
         - stage
         - status
 
+    With more than 4 features it uses the visible ones (``valid``;
+    :func:`~tbz_drake.control.visibility.select_visible`), as the estimator does.
     ``w_tbz``, ``v_tbz`` are the rotation and translation controllers' outputs (eqs. 42, 60) of
     the same frame, ``alpha_1`` and ``tbz_status`` the estimator's. ``stage`` is 0 while the
     paper's twist is passed through and 1 in the image stage. ``status`` is ``tbz_status``, or
@@ -47,6 +51,7 @@ class PrecisionStageSystem(LeafSystem):
         self._stage = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                      layout=layout, Z1_star_hat=Z1_star_hat, params=params)
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
+        self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
         self._w_in = self.DeclareVectorInputPort("w_tbz", 3)
         self._v_in = self.DeclareVectorInputPort("v_tbz", 3)
@@ -68,11 +73,18 @@ class PrecisionStageSystem(LeafSystem):
         status = self._status_in.Eval(context)[0]
         w_E = v_E = np.zeros(3)
         if status == STATUS["ok"]:
+            p = self._pixels_in.Eval(context).reshape(-1, 2)
+            p_star = self._p_star_in.Eval(context).reshape(-1, 2)
+            rows = None
+            valid = self._valid_in.Eval(context)
+            if not np.all(valid > 0.5):
+                # The estimator ran (status ok), so at least 4 are visible and they fix a
+                # homography: the same selection succeeds here.
+                rows, p, p_star = select_visible(p, p_star, valid)
             w_E, v_E, tick = self._stage.step(
-                self._pixels_in.Eval(context).reshape(-1, 2),
-                self._p_star_in.Eval(context).reshape(-1, 2), self._w_in.Eval(context),
-                self._v_in.Eval(context), self._alpha_in.Eval(context)[0],
-                None if self._depth_in is None else self._depth_in.Eval(context)[0])
+                p, p_star, self._w_in.Eval(context), self._v_in.Eval(context),
+                self._alpha_in.Eval(context)[0],
+                None if self._depth_in is None else self._depth_in.Eval(context)[0], rows)
             status = STATUS[tick.status]
         stage = 1.0 if self._stage.stage == "image" else 0.0
         for index, value in ((self._w, w_E), (self._v, v_E), (self._stage_state, [stage]),
