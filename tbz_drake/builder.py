@@ -55,7 +55,7 @@ from tbz_drake.systems import (
     make_fixed_camera,
     make_onboard_camera,
 )
-from tbz_drake.vision.markers import plane_layout
+from tbz_drake.vision.markers import GridMarkerDetector, plane_layout
 
 
 @dataclass
@@ -118,6 +118,16 @@ def marker_extractor(scenario):
     if scenario.features == "klt":
         return KltFeatureTracker(layout=layout, rate_hz=scenario.camera_rate_hz,
                                  offset=STAGE / (2.0 * scenario.camera_rate_hz))
+    return detection_extractor(scenario)
+
+
+def detection_extractor(scenario):
+    """A :class:`~tbz_drake.systems.MarkerFeatureExtractor` that detects ``scenario``'s markers
+    in every frame (no tracking): the target's colour discs with their layout, or for
+    ``target: grid`` a :class:`~tbz_drake.vision.markers.GridMarkerDetector`."""
+    layout = plane_layout(scenario.markers_T)
+    if scenario.target == "grid":
+        return MarkerFeatureExtractor(detector=GridMarkerDetector(layout))
     return MarkerFeatureExtractor(layout=layout)
 
 
@@ -145,7 +155,7 @@ def render_teach_image(scenario):
     add_renderer(scene_graph, scenario.render_backend)
     camera = add_rendered_onboard_camera(
         builder, scenario, plant, scene_graph, arm, "camera",
-        extractor=MarkerFeatureExtractor(layout=plane_layout(scenario.markers_T)))
+        extractor=detection_extractor(scenario))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

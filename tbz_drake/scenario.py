@@ -25,6 +25,13 @@ DEFAULT_MARKERS_T = [[-0.05, -0.05, 0.0], [0.05, -0.05, 0.0], [0.05, 0.05, 0.0],
                      [-0.05, 0.05, 0.0]]
 
 
+#: Marker centres of models/target_grid.sdf (``target: grid``): a 4x4 grid, 4 cm apart, x fastest.
+GRID_MARKERS_T = [[x, y, 0.0] for y in (-0.06, -0.02, 0.02, 0.06) for x in (-0.06, -0.02, 0.02, 0.06)]
+
+#: ``Scenario.target`` -> the model file in models/ and its marker centres.
+TARGETS = {"discs": ("target.sdf", DEFAULT_MARKERS_T), "grid": ("target_grid.sdf", GRID_MARKERS_T)}
+
+
 #: Bar directions of models/vp_rig.sdf in the rig frame: x, y, z and (1, 1, 1)/sqrt(3).
 VP_DIRECTIONS = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
                  [0.5773502691896258, 0.5773502691896258, 0.5773502691896258]]
@@ -121,6 +128,10 @@ class Scenario:
     camera: str = "ideal"
     """``ideal`` (exact projection of the marker centres, fast) or ``rendered`` (Drake's VTK
     renderer and a feature extractor on the pixels; the target model's 4 markers only)."""
+    target: str = "discs"
+    """The target plate: ``discs`` (models/target.sdf, 4 coloured discs) or ``grid``
+    (models/target_grid.sdf, 16 discs on a 4x4 grid: 4 coloured anchors and 12 magenta discs).
+    With ``grid`` and ``markers_T`` left at its default, ``markers_T`` becomes the grid's."""
     features: str = "markers"
     """Rendered cameras only: ``markers`` (colour detection every frame) or ``klt``
     (pyramidal Lucas-Kanade tracking initialised from the detections; needs OpenCV)."""
@@ -264,6 +275,12 @@ class Scenario:
                              f"{self.baseline_gain}")
         if self.controller != "tbz" and self.rotation_estimate != "planar":
             raise ValueError("rotation_estimate: the baselines use the planar estimate")
+        if self.target not in TARGETS:
+            raise ValueError(f"target: must be one of {', '.join(TARGETS)}, got {self.target!r}")
+        model_markers = TARGETS[self.target][1]
+        if self.target != "discs" and [[float(x) for x in m] for m in self.markers_T] == \
+                DEFAULT_MARKERS_T:
+            self.markers_T = [list(m) for m in model_markers]
         if self.camera not in ("ideal", "rendered"):
             raise ValueError(f"camera: must be 'ideal' or 'rendered', got {self.camera!r}")
         if self.features not in ("markers", "klt"):
@@ -278,9 +295,13 @@ class Scenario:
             if self.rotation_estimate != "planar":
                 raise ValueError("rotation_estimate: rendered cameras detect the target's "
                                  "markers only; use 'planar' (or camera: ideal)")
-            if [[float(x) for x in m] for m in self.markers_T] != DEFAULT_MARKERS_T:
-                raise ValueError("markers_T: rendered cameras see models/target.sdf, whose "
-                                 "markers are fixed; leave markers_T at its default")
+            if [[float(x) for x in m] for m in self.markers_T] != model_markers:
+                raise ValueError(f"markers_T: rendered cameras see models/"
+                                 f"{TARGETS[self.target][0]}, whose markers are fixed; leave "
+                                 "markers_T at its default")
+            if self.target == "grid" and self.features == "klt":
+                raise ValueError("features: 'klt' tracks the 4-disc target only; use "
+                                 "features: markers with target: grid")
             if self.noise_px or self.quantize:
                 raise ValueError("noise_px: pixel noise and quantize apply to ideal cameras "
                                  "only; rendered features carry the renderer's own errors")

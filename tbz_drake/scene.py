@@ -63,7 +63,9 @@ def add_scene(builder, scenario):
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, s.time_step)
     arm = add_arm(plant)
     parser = add_parser(plant)
-    target = parser.AddModels(url="package://tbz_drake_models/target.sdf")[0]
+    from tbz_drake.scenario import TARGETS
+
+    target = parser.AddModels(url=f"package://tbz_drake_models/{TARGETS[s.target][0]}")[0]
     stand = parser.AddModels(url="package://tbz_drake_models/stand.sdf")[0]
     X_WT = s.X_WT.transform()
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", target), X_WT)

@@ -1,10 +1,12 @@
 """How well rendered-and-extracted features match the ideal projection of the marker centres.
 
-    python -m tbz_drake.app.feature_accuracy [--supersample 1] [--poses 48]
+    python -m tbz_drake.app.feature_accuracy [--supersample 1] [--poses 48] [--target grid]
 
 renders the target from poses square-on, tilted up to 40 deg, near the image border and at
 several distances, with the paper's on-board intrinsics both skewed (phi = 1.53) and
-skew-free, extracts the markers (:func:`~tbz_drake.vision.markers.extract_markers`) and prints
+skew-free, extracts the markers (:func:`~tbz_drake.vision.markers.extract_markers`, or with
+``--target grid`` the 16-disc target's :class:`~tbz_drake.vision.markers.GridMarkerDetector`,
+a fresh one each pose, so every pose is a first frame) and prints
 the RMS error, the bias (mean error) and the size of the perspective correction. The figures
 of docs/cameras.md come from this command; tests/test_rendered.py asserts the same bounds on
 fewer poses.
@@ -21,17 +23,17 @@ from tbz_drake.scenario import Scenario
 from tbz_drake.systems import add_renderer
 from tbz_drake.systems.rendered_camera import render_image
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
-from tbz_drake.vision.markers import extract_markers, plane_layout
+from tbz_drake.vision.markers import GridMarkerDetector, extract_markers, plane_layout
 
 #: The arm folded back behind its base, out of every view of the target.
 ARM_AWAY = [np.pi, 0.0, 0.0, -0.3, 0.0, 0.0, 0.0]
 
 
-def accuracy_poses(count, seed=0, width=640, height=480, A=None):
-    """``count`` camera poses ``X_WC`` that see all four markers of the default scenario's
-    target: a quarter square-on, a quarter tilted 30-40 deg, a quarter with a marker within
-    40 px of the image border, the rest random; distances 0.3-1.0 m."""
-    s = Scenario()
+def accuracy_poses(count, seed=0, width=640, height=480, A=None, target="discs"):
+    """``count`` camera poses ``X_WC`` that see every marker of the ``target``'s plate: a
+    quarter square-on, a quarter tilted 30-40 deg, a quarter with a marker within 40 px of the
+    image border, the rest random; distances 0.3-1.0 m."""
+    s = Scenario(target=target).check()
     A = s.A.matrix() if A is None else A
     centre = np.asarray(s.X_WT.xyz, dtype=float)
     p_WM = np.asarray(s.markers_T) + centre
@@ -66,11 +68,13 @@ def accuracy_poses(count, seed=0, width=640, height=480, A=None):
 
 
 class TargetRenderer:
-    """Renders the default scenario's scene (arm folded away) from any camera pose."""
+    """Renders the default scenario's scene (arm folded away) from any camera pose, with the
+    ``target`` plate (``Scenario.target``)."""
 
-    def __init__(self, backend=""):
+    def __init__(self, backend="", target="discs"):
         builder = DiagramBuilder()
-        self.plant, self.scene_graph, arm = add_scene(builder, Scenario())
+        self.target = target
+        self.plant, self.scene_graph, arm = add_scene(builder, Scenario(target=target).check())
         add_renderer(self.scene_graph, backend)
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
@@ -90,12 +94,16 @@ def measure(poses, A, renderer, supersample=1):
     perspective correction, ``valid_fraction``, ``rms``, ``bias`` (2,), ``raw_rms``,
     ``max_correction`` [px].
     """
-    s = Scenario()
+    s = Scenario(target=renderer.target).check()
     p_WM = np.asarray(s.markers_T) + np.asarray(s.X_WT.xyz, dtype=float)
     layout = plane_layout(s.markers_T)
     errors, raw, valid, corrections = [], [], 0, []
     for X_WC in poses:
-        det = extract_markers(renderer.render(X_WC, A, supersample=supersample), layout=layout)
+        image = renderer.render(X_WC, A, supersample=supersample)
+        if renderer.target == "grid":
+            det = GridMarkerDetector(layout)(image)
+        else:
+            det = extract_markers(image, layout=layout)
         truth = project_points(p_WM, X_WC, A)[0]
         ok = det.valid
         valid += ok.sum()
@@ -104,7 +112,8 @@ def measure(poses, A, renderer, supersample=1):
         corrections.append(np.linalg.norm(det.pixels[ok] - det.ellipse_centres[ok], axis=1))
     errors, raw = np.concatenate(errors), np.concatenate(raw)
     return {
-        "errors": errors, "raw_errors": raw, "valid_fraction": valid / (4 * len(poses)),
+        "errors": errors, "raw_errors": raw,
+        "valid_fraction": valid / (len(s.markers_T) * len(poses)),
         "rms": float(np.sqrt((errors ** 2).sum(axis=1).mean())),
         "bias": errors.mean(axis=0),
         "raw_rms": float(np.sqrt((raw ** 2).sum(axis=1).mean())),
@@ -116,8 +125,9 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=48)
     parser.add_argument("--supersample", type=int, default=1)
+    parser.add_argument("--target", choices=("discs", "grid"), default="discs")
     args = parser.parse_args(argv)
-    renderer = TargetRenderer()
+    renderer = TargetRenderer(target=args.target)
     s = Scenario()
     print(f"{args.poses} poses, 640x480, supersample {args.supersample}; errors in px against "
           "the ideal projection of the marker centres")
@@ -125,7 +135,8 @@ def main(argv=None):
           f"{'RMS before correction':>23}{'largest correction':>20}")
     for label, phi in (("skewed 1.53", s.A.phi), ("skew-free", np.pi / 2)):
         A = intrinsic_matrix(s.A.l1, s.A.l2, s.A.u0, s.A.v0, phi)
-        m = measure(accuracy_poses(args.poses, A=A), A, renderer, args.supersample)
+        m = measure(accuracy_poses(args.poses, A=A, target=args.target), A, renderer,
+                    args.supersample)
         print(f"{label:<16}{m['valid_fraction']:>7.0%}{m['rms']:>8.3f}{m['bias'][0]:>+9.3f}"
               f"{m['bias'][1]:>+9.3f}{m['raw_rms']:>23.3f}{m['max_correction']:>20.3f}")
 

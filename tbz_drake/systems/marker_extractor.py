@@ -29,12 +29,16 @@ class MarkerFeatureExtractor(LeafSystem):
     plane) the centres are corrected for perspective.
 
     The outputs are computed from the input when asked for, once per new image (a cache
-    entry), so the upstream camera's sample-and-hold sets the rate.
+    entry), so the upstream camera's sample-and-hold sets the rate. ``detector``, any callable
+    from an image's pixels to :class:`~tbz_drake.vision.markers.MarkerDetections` with a
+    ``len``, replaces the colour detector (e.g. a
+    :class:`~tbz_drake.vision.markers.GridMarkerDetector` for the 16-disc target).
     """
 
-    def __init__(self, *, colors=TARGET_COLORS, layout=None, **options):
+    def __init__(self, *, colors=TARGET_COLORS, layout=None, detector=None, **options):
         super().__init__()
-        self._detector = MarkerDetector(colors, layout, **options)
+        self._detector = detector if detector is not None else MarkerDetector(colors, layout,
+                                                                              **options)
         n = len(self._detector)
         self._image = self.DeclareAbstractInputPort("color_image",
                                                     AbstractValue.Make(ImageRgba8U()))
