@@ -166,6 +166,9 @@ class Scenario:
     X_WV: Pose = field(default_factory=lambda: Pose([0.6, 0.14, 0.0], [0.0, 0.0, 30.0]))
     """Pose of the vanishing-point rig, in the scene only with ``rotation_estimate:
     vanishing_points``."""
+    occluder: Optional[Pose] = None
+    """Where to put an occluder (models/occluder.sdf, a dark 1 cm sphere) in the world, to test
+    features hidden behind another object; none by default."""
     X_WF: Pose = field(default_factory=lambda: Pose([0.6, 0.0, 1.2], [180.0, 0.0, 90.0]))
     """The fixed camera's pose in the world."""
     zoom_start: float = 0.0
@@ -309,8 +312,10 @@ class Scenario:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 8:
                 raise ValueError(f"{name}: must be an integer of at least 8 pixels, got {value!r}")
-        for name in ("X_EC", "X_EC_hat", "X_WT", "X_WV", "X_WF"):
+        for name in ("X_EC", "X_EC_hat", "X_WT", "X_WV", "X_WF", "occluder"):
             pose = getattr(self, name)
+            if pose is None:
+                continue
             for part in ("xyz", "rpy_deg"):
                 values = getattr(pose, part)
                 if len(values) != 3 or not np.all(np.isfinite(np.asarray(values, dtype=float))):

@@ -71,6 +71,10 @@ def add_scene(builder, scenario):
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", target), X_WT)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", stand),
                      X_WT @ RigidTransform([0.0, 0.0, -0.01]))
+    if s.occluder is not None:
+        ball = parser.AddModels(url="package://tbz_drake_models/occluder.sdf")[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("ball", ball),
+                         s.occluder.transform())
     if s.rotation_estimate == "vanishing_points":
         rig = parser.AddModels(url="package://tbz_drake_models/vp_rig.sdf")[0]
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("rig", rig),

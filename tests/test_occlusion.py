@@ -38,9 +38,10 @@ def test_the_visible_features_and_a_predicted_point_1():
         select_visible(line, line + 1.0, np.r_[0.0, np.ones(11)])
 
 
-@pytest.mark.parametrize("controller", ["tbz", "ibvs"])
-def test_the_loop_goes_on_through_an_occlusion_and_converges(controller):
-    s = load_scenario(MANY, text=f"duration: 15.0\ncontroller: {controller}\n{FAULTS}")
+@pytest.mark.parametrize("mode, controller", [("tbz", "tbz"), ("tbz", "ibvs"), ("tbs", "tbz")])
+def test_the_loop_goes_on_through_an_occlusion_and_converges(mode, controller):
+    s = load_scenario(MANY, text=f"mode: {mode}\nduration: 15.0\ncontroller: {controller}\n"
+                                 f"{FAULTS}")
     r = run(scenario=s)
     t, in_use = np.asarray(r["t"]), np.asarray(r["features_in_use"])
     assert list(r["intervals"]) == ["waiting_for_desired_image"]  # never lost, never degenerate

@@ -189,3 +189,37 @@ def test_the_rendered_default_converges_and_settles_no_worse_than_rendered_ibvs(
     assert default["final"]["converged"], default["final"]["verdict"]  # tbz-drake: exit 0
     assert default_steady <= ibvs_steady, (default_steady, ibvs_steady)
     assert default_steady < 1.2 * default["truth"]["realizability_residual_px"]
+
+
+GRID = "diagrams/many_features_rendered.yaml"
+#: A 1 cm ball between the camera and the plate at the start, off the view at the teach pose.
+OCCLUDER = "occluder: {xyz: [0.545, 0.032, 0.514]}"
+
+
+def test_the_16_disc_target_is_extracted_to_a_tenth_of_a_pixel():
+    A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
+    m = measure(accuracy_poses(12, seed=4, A=A, target="grid"), A,
+                TargetRenderer(target="grid"))
+    assert m["valid_fraction"] == 1.0
+    assert m["rms"] <= 0.1 and np.all(np.abs(m["bias"]) <= 0.05)
+
+
+def test_the_16_disc_target_converges_rendered_in_teach_by_zooming():
+    r = run(scenario=load_scenario(GRID))
+    assert r["final"]["converged"], r["final"]["verdict"]
+    assert set(np.asarray(r["features_in_use"])[-30:]) == {16}
+    assert r["final"]["pixel_error"].__len__() == 16
+
+
+def test_rendered_a_ball_passing_in_front_of_the_plate_is_survived():
+    # Teach by showing: at the start the ball hides some discs; as the camera moves it leaves
+    # the view, and later it clips the red anchor (point 1) for a while.
+    r = run(scenario=load_scenario(GRID, text=f"mode: tbs\n{OCCLUDER}"))
+    t, in_use = np.asarray(r["t"]), np.asarray(r["features_in_use"])
+    assert list(r["intervals"]) == ["waiting_for_desired_image"]  # never lost
+    assert in_use[(t > 0.02) & (t < 0.1)].max() < 16  # some hidden at the start
+    assert set(in_use[-30:]) == {16}
+    assert r["final"]["converged"], r["final"]["verdict"]
+    distance, angle = pose_error(np.asarray(r["final"]["X_WC"]),
+                                 np.asarray(r["truth"]["X_WC_teach"]))
+    assert distance < 2e-3 and np.degrees(angle) < 0.2

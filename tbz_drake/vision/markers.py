@@ -404,6 +404,8 @@ class GridMarkerDetector:
         for k, r in zip(a, anchors.reason):
             reason[k] = r
         H = self._predictor(anchors)
+        if H is not None and (H @ np.r_[self.layout.mean(axis=0), 1.0])[2] < 0.0:
+            H = -H  # a DLT's sign is arbitrary: the plate's points are in front, w > 0
         covs = np.zeros((n, 2, 2))
         height, width = image.shape[:2]
         if H is not None:
