@@ -14,11 +14,12 @@ from tbz_drake.app.cli import main
 FIGURES = ("fig2_features.png", "fig3_rotation_error.png", "fig4_translation_error.png",
            "fig5_angular_velocity.png", "fig6_linear_velocity.png", "fig7_image_error.png",
            "image_trajectories.png", "camera_path_3d.png")
-SERIES = ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "qdot", "stage")  # stage: refine: image
+SERIES = ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "qdot", "stage",  # stage: refine: image
+          "features_in_use")
 FINAL = ("X_WC", "pixel_error", "e_w", "e_v", "converged", "verdict", "status", "reason")
 TRUTH = ("A", "A_hat", "A_f", "A_star", "X_EC", "X_EC_hat", "X_WF", "p_W_markers",
          "X_WC_initial", "X_WC_desired", "Z1_star_hat", "gains", "beta0",
-         "realizability_residual_px")
+         "realizability_residual_px", "Z1_star")
 
 
 @pytest.fixture(scope="module")
