@@ -4,9 +4,10 @@ homography pair on the same points in the same run.
 Points lie on a plane. The camera moves along a 60-frame path towards the desired view (a 30 Hz
 servo), with 0.3 px noise on every frame; the desired image is fixed. Our tick is
 ``TbzController.step`` over the path, frame after frame, as the loop calls it: above 4 points
-the fast path of :func:`tbz_drake.vision.homography.fast_homography`. The ``general`` column is
-the same tick on the general numpy path (``fast=False``), as it was before the fast path. The
-peer is ``cv2.findHomography`` (method 0) plus ``cv2.decomposeHomographyMat`` on the same
+the fast path of :func:`tbz_drake.vision.homography.fast_homography`, on its compiled kernel
+when numba is installed (the ``fast`` extra; the first line says which). The ``numpy`` column
+is the fast path's numpy code, and ``general`` the general numpy path (``fast=False``), as the
+tick was before the fast path. The peer is ``cv2.findHomography`` (method 0) plus ``cv2.decomposeHomographyMat`` on the same
 frames. Each figure is the best of ``--repeats`` passes over the path, in microseconds per
 frame; the ratio is ours to OpenCV's.
 
@@ -41,13 +42,23 @@ def main():
     args = parser.parse_args()
     import cv2
 
+    from tbz_drake.vision import _homography_kernel
+
     A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
     A_hat = intrinsic_matrix(900.0, 850.0, 330.0, 255.0, 1.55)
     rng = np.random.default_rng(0)
     X_star = look_at([0.0, 0.0, 0.6], [0.0, 0.0, 0.0], up_W=(1.0, 0.0, 0.0))
-    print(f"OpenCV {cv2.__version__}, numpy {np.__version__}; {FRAMES} frames a pass")
-    print(f"{'features':>9s} {'tbz us/tick':>12s} {'general':>8s} {'OpenCV us':>10s} "
-          f"{'ratio':>7s}")
+    compiled = _homography_kernel.kernel()
+    if compiled is not None:
+        import numba
+
+        kind = f"compiled kernel (numba {numba.__version__})"
+    else:
+        kind = "numpy (numba not installed)"
+    print(f"OpenCV {cv2.__version__}, numpy {np.__version__}; {FRAMES} frames a pass; "
+          f"tbz: {kind}")
+    print(f"{'features':>9s} {'tbz us/tick':>12s} {'numpy':>8s} {'general':>8s} "
+          f"{'OpenCV us':>10s} {'ratio':>7s}")
     for n in (4, 16, 64, 256):
         P = np.c_[rng.uniform(-0.12, 0.12, (n, 2)), np.zeros(n)]
         p_star = project_points(P, X_star, A)[0] + rng.normal(scale=0.3, size=(n, 2))
@@ -60,6 +71,12 @@ def main():
         ctrl = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=0.6)
         ours = per_frame_us(lambda p: ctrl.step(p, p_star), frames, args.repeats)
 
+        saved = _homography_kernel._KERNEL[:]
+        _homography_kernel._KERNEL[:] = [None]  # the fast path's numpy code
+        try:
+            numpy_path = per_frame_us(lambda p: ctrl.step(p, p_star), frames, args.repeats)
+        finally:
+            _homography_kernel._KERNEL[:] = saved
         general = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=0.6, fast=False)
         cold = per_frame_us(lambda p: general.step(p, p_star), frames, max(1, args.repeats // 3))
 
@@ -68,7 +85,8 @@ def main():
             cv2.decomposeHomographyMat(G, A)
 
         peer = per_frame_us(opencv_pair, frames, args.repeats)
-        print(f"{n:9d} {ours:12.1f} {cold:8.1f} {peer:10.1f} {ours / peer:7.2f}")
+        print(f"{n:9d} {ours:12.1f} {numpy_path:8.1f} {cold:8.1f} {peer:10.1f} "
+              f"{ours / peer:7.2f}")
 
 
 if __name__ == "__main__":

@@ -25,11 +25,25 @@ def noisy_scene(seed, n_points, sigma=0.5):
             scene.p_C + rng.normal(scale=sigma, size=scene.p_C.shape))
 
 
+def compiled_available():
+    from tbz_drake.vision._homography_kernel import kernel
+
+    return kernel() is not None
+
+
+#: Both implementations: the compiled kernel (numba, the ``fast`` extra) and the numpy code.
+PATHS = [pytest.param(True, id="compiled", marks=pytest.mark.skipif(
+    not compiled_available(), reason="numba is not installed")),
+    pytest.param(False, id="numpy")]
+
+
+@pytest.mark.parametrize("compiled", PATHS)
 @pytest.mark.parametrize("n_points", [5, 8, 30, 256])
 @pytest.mark.parametrize("seed", range(8))
-def test_the_same_estimate_as_the_general_path_and_no_worse_than_opencv(seed, n_points):
+def test_the_same_estimate_as_the_general_path_and_no_worse_than_opencv(seed, n_points,
+                                                                          compiled):
     _, p_D, p_C = noisy_scene(seed, n_points)
-    G = fast_homography(p_D, p_C)
+    G = fast_homography(p_D, p_C, compiled_kernel=compiled)
     assert G is not None
     G_ref = estimate_homography(p_D, p_C)
     G_cv, _ = cv2.findHomography(p_D, p_C, 0)
@@ -47,16 +61,30 @@ def test_exact_correspondences_give_the_true_homography(seed, n_points):
     assert reprojection_rms(G, scene.p_D, scene.p_C) < 1e-7
 
 
-def test_degenerate_and_non_finite_input_is_left_to_the_general_path():
+@pytest.mark.skipif(not compiled_available(), reason="numba is not installed")
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n_points=st.integers(5, 80),
+       sigma=st.sampled_from([0.0, 0.3, 2.0]))
+def test_the_compiled_kernel_is_the_numpy_code_compiled(seed, n_points, sigma):
+    _, p_D, p_C = noisy_scene(seed, n_points, sigma=sigma)
+    compiled = fast_homography(p_D, p_C)
+    reference = fast_homography(p_D, p_C, compiled_kernel=False)
+    assert (compiled is None) == (reference is None)
+    if compiled is not None:
+        np.testing.assert_allclose(compiled, reference, atol=1e-10)
+
+
+@pytest.mark.parametrize("compiled", PATHS)
+def test_degenerate_and_non_finite_input_is_left_to_the_general_path(compiled):
     _, p_D, p_C = noisy_scene(5, 12)
     line = np.column_stack([np.linspace(100, 400, 12), np.linspace(50, 300, 12)])
     almost = line.copy()
     almost[0] += [30.0, -40.0]  # all but one on a line: still no homography
     for a, b in ((line, p_C), (p_D, line), (almost, p_C), (p_D[:4], p_C[:4])):
-        assert fast_homography(a, b) is None
+        assert fast_homography(a, b, compiled_kernel=compiled) is None
     bad = p_C.copy()
     bad[2, 1] = np.nan
-    assert fast_homography(p_D, bad) is None
+    assert fast_homography(p_D, bad, compiled_kernel=compiled) is None
     with pytest.raises(ValueError, match="rank deficient|collinear"):
         estimate_homography(line, p_C)
 
