@@ -58,3 +58,17 @@ def test_with_four_features_a_hidden_one_still_stops_the_arm():
     assert "features_lost" in r["intervals"]
     t, in_use = np.asarray(r["t"]), np.asarray(r["features_in_use"])
     assert set(in_use[(t > 1.6) & (t < 1.95)]) == {0}
+
+
+def test_what_a_tick_runs_on():
+    from tbz_drake.control.visibility import features_for_tick
+
+    scene = plane_scene(np.random.default_rng(5), n_points=8)
+    p, p_star = scene.p_C, scene.p_D
+    rows, _, _ = features_for_tick(p[:4], p_star[:4], np.ones(4))
+    assert list(rows) == [0, 1, 2, 3]
+    assert features_for_tick(p[:4], p_star[:4], [1, 1, 0, 1]) == "features_lost"
+    assert len(features_for_tick(p, p_star, [1, 1, 0, 1, 1, 1, 0, 1])[0]) == 6
+    assert features_for_tick(p, p_star, [1, 1, 1, 0, 0, 0, 0, 0]) == "features_lost"
+    line = np.column_stack([np.linspace(100, 400, 8), np.linspace(50, 300, 8)])
+    assert features_for_tick(line, line + 1.0, [0, 1, 1, 1, 1, 1, 1, 1]) == "degenerate"

@@ -37,3 +37,20 @@ def select_visible(p, p_star, valid):
         raise ValueError("point 1's predicted pixel is at infinity")
     rows = np.concatenate([[0], visible])
     return rows, np.vstack([q[:2] / q[2], p[visible]]), p_star[rows]
+
+
+def features_for_tick(p, p_star, valid):
+    """What a tick runs on: ``(rows, p_use, p_star_use)`` as :func:`select_visible` gives them,
+    or the status that stops it, ``"features_lost"`` or ``"degenerate"``.
+
+    With exactly 4 features there is nothing to drop: a hidden one stops the tick. With more,
+    the visible ones are used (:func:`select_visible`)."""
+    if len(p) <= MIN_VISIBLE:
+        if np.all(np.asarray(valid) > 0.5):
+            return np.arange(len(p)), p, p_star
+        return "features_lost"
+    try:
+        use = select_visible(p, p_star, valid)
+    except ValueError:
+        return "degenerate"
+    return "features_lost" if use is None else use

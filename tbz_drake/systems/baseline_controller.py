@@ -5,7 +5,7 @@ from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control.baselines import BaselineController
-from tbz_drake.control.visibility import select_visible
+from tbz_drake.control.visibility import features_for_tick
 from tbz_drake.systems.homography_estimator import STATUS
 
 
@@ -33,7 +33,7 @@ class BaselineServoController(LeafSystem):
     end-effector twist, and, for comparison, the TBZ errors ``e_w`` and ``e_v`` of the same
     estimate. ``status`` uses the estimator's codes (:data:`~tbz_drake.systems.STATUS`); the
     twist is zero unless it is ``ok``. With more than 4 markers it uses the visible ones
-    (:func:`~tbz_drake.control.visibility.select_visible`); ``features_in_use`` is how many.
+    (:func:`~tbz_drake.control.visibility.features_for_tick`); ``features_in_use`` is how many.
     """
 
     def __init__(self, *, kind, num_markers, A_hat, R_EC_hat, Z1_star_hat, gain=1.0,
@@ -71,16 +71,10 @@ class BaselineServoController(LeafSystem):
             p = self._pixels_in.Eval(context).reshape(-1, 2)
             p_star = self._p_star_in.Eval(context).reshape(-1, 2)
             valid = self._valid_in.Eval(context)
-            use = None
-            status = STATUS["features_lost"]
-            if len(p) > 4:
-                try:
-                    use = select_visible(p, p_star, valid)
-                except ValueError:
-                    status = STATUS["degenerate"]
-            elif np.all(valid > 0.5):
-                use = (np.arange(len(p)), p, p_star)
-            if use is not None:
+            use = features_for_tick(p, p_star, valid)
+            if isinstance(use, str):
+                status = STATUS[use]
+            else:
                 rows, p, p_star = use
                 w_E, v_E, tick = self._ctrl.step(p, p_star, rows=rows)
                 status = STATUS["ok" if tick.status == "ok" else "degenerate"]

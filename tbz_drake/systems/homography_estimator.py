@@ -5,7 +5,7 @@ from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control.controller import TbzController
-from tbz_drake.control.visibility import select_visible
+from tbz_drake.control.visibility import features_for_tick
 
 #: Codes of the ``status`` port.
 STATUS = {"ok": 0.0, "waiting_for_desired_image": 1.0, "features_lost": 2.0,
@@ -44,7 +44,8 @@ class HomographyEstimator(LeafSystem):
 
     With more than 4 markers, hidden ones (``valid`` 0) are dropped and the tick goes on with
     the visible ones while at least 4 are (:func:`~tbz_drake.control.visibility.select_visible`:
-    a hidden point 1 is predicted from their homography); ``features_in_use`` is how many
+    a hidden point 1 is predicted from their homography;
+    :func:`~tbz_drake.control.visibility.features_for_tick`); ``features_in_use`` is how many
     visible ones it used (0 when the tick did not run).
     """
 
@@ -85,17 +86,10 @@ class HomographyEstimator(LeafSystem):
         if recorded < 0.5:
             return STATUS["waiting_for_desired_image"], None, 0
         p, p_star = pixels.reshape(-1, 2), p_star.reshape(-1, 2)
-        use = None
-        if len(p) > 4:
-            try:
-                use = select_visible(p, p_star, valid)
-            except ValueError:
-                return STATUS["degenerate"], None, 0
-        elif np.all(valid > 0.5):
-            use = (np.arange(len(p)), p, p_star)
-        if use is None:
-            return STATUS["features_lost"], None, 0
-        rows, p, p_star = use
+        use = features_for_tick(p, p_star, valid)
+        if isinstance(use, str):
+            return STATUS[use], None, 0
+        _, p, p_star = use
         if q is not None:
             q, q_star = q.reshape(-1, 3), q_star.reshape(-1, 3)
         est = self._ctrl.estimate(p, p_star, q, q_star)
