@@ -87,6 +87,8 @@ def test_degenerate_and_non_finite_input_is_left_to_the_general_path(compiled):
     assert fast_homography(p_D, bad, compiled_kernel=compiled) is None
     with pytest.raises(ValueError, match="rank deficient|collinear"):
         estimate_homography(line, p_C)
+    with pytest.raises(ValueError, match="singular"):
+        estimate_homography(p_D, line)  # all onto a line: the DLT's solution is singular
 
 
 def test_the_tick_above_four_features_equals_the_general_path_along_a_run():
@@ -109,4 +111,4 @@ def test_the_tick_above_four_features_equals_the_general_path_along_a_run():
     for current, desired in ((line, p_D), (p, line)):
         d_f, d_s = fast.step(current, desired)[2], slow.step(current, desired)[2]
         assert (d_f.status, d_f.message) == (d_s.status, d_s.message)
-    assert slow.step(p, line)[2].status == "degenerate"
+        assert d_s.status == "degenerate", d_s.message

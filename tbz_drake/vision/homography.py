@@ -25,6 +25,9 @@ RANK_TOL = 1e-10
 #: Triangle area (in Hartley-normalised units, mean radius sqrt 2) under which 3 points are
 #: collinear.
 COLLINEAR_TOL = 1e-9
+#: ``|det G|`` under this times ``|G|^3`` (in the normalised frames): a singular homography,
+#: which maps a plane onto a line; no two views of a plane are related that way.
+SINGULAR_DET_TOL = 1e-9
 #: Distance (in Hartley-normalised units) under which two points are duplicates.
 DUPLICATE_TOL = 1e-9
 
@@ -155,7 +158,8 @@ def estimate_homography(p_from, p_to, refine=True, conditioning="hartley"):
     ------
     ValueError
         Fewer than 4 points, mismatched shapes, non-finite values, duplicate points, 3 of 4
-        points collinear, or a rank-deficient system (no unique solution).
+        points collinear, a rank-deficient system (no unique solution), or a singular best
+        fit (one image's points on a line).
     """
     a = homogeneous_points(p_from, "p_from", min_count=4)
     b = homogeneous_points(p_to, "p_to", min_count=4)
@@ -185,6 +189,9 @@ def estimate_homography(p_from, p_to, refine=True, conditioning="hartley"):
     G_n = Vt[8].reshape(3, 3)
     if refine and hartley and len(a) > 4:
         G_n = _refine_reprojection(G_n, a_n, b_n)
+    if abs(np.linalg.det(G_n)) < SINGULAR_DET_TOL * np.linalg.norm(G_n) ** 3:
+        raise ValueError("the points do not fix a homography: the best fit maps one image "
+                         "onto a line (singular)")
     G = np.linalg.solve(T_b, G_n @ T_a)
     G /= np.linalg.norm(G)
     return -G if G[2, 2] < 0 else G
