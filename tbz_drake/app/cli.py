@@ -36,6 +36,7 @@ import numpy as np
 from tbz_drake.app.progress import SimulationProgress, SweepProgress
 from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario
+from tbz_drake.scene import true_image_errors
 
 
 def _first_line(error):
@@ -64,8 +65,16 @@ def summary(results, scenario, wall):
         rows.append((f"pixel error, marker {k + 1}", f"{error:.3f} px"))
     rms = float(np.sqrt(np.mean(np.square(final["pixel_error"]))))
     best = truth["realizability_residual_px"]
-    rows.append(("image error", f"{rms:.3f} px RMS" + (f" ({rms / best:.3f} x the best)"
-                                                       if best > 1e-6 else "")))
+    # The best is for the exact desired image; the run servoed to the recorded one, which
+    # noise or a render's extraction can move. Compare like with like.
+    exact = float(np.sqrt(np.mean(np.square(
+        true_image_errors(scenario, np.asarray(results["q"])[-1:])))))
+    ratio = f" ({exact / best:.3f} x the best)" if best > 1e-6 else ""
+    if abs(exact - rms) < 5e-4:
+        rows.append(("image error", f"{rms:.3f} px RMS{ratio}"))
+    else:
+        rows.append(("image error", f"{rms:.3f} px RMS against the recorded desired image; "
+                                    f"{exact:.3f} against the exact one{ratio}"))
     rows.append(("realizability residual", f"{best:.3f} px RMS (the best any pose can do)"))
     if "stage" in results:
         stage = np.asarray(results["stage"])
