@@ -8,7 +8,7 @@ which is exact for the plane the features lie on (docs/design.md section 13).
 
 import numpy as np
 
-from tbz_drake.vision.homography import estimate_homography
+from tbz_drake.vision.homography import estimate_homography, fast_homography
 
 #: Fewest visible features a tick uses (a homography needs 4).
 MIN_VISIBLE = 4
@@ -31,7 +31,10 @@ def select_visible(p, p_star, valid):
         return None
     if visible[0] == 0:
         return visible, p[visible], p_star[visible]
-    G = estimate_homography(p_star[visible], p[visible])
+    # The tick's own fast path where it applies (5 or more visible), else the general one.
+    G = fast_homography(p_star[visible], p[visible])
+    if G is None:
+        G = estimate_homography(p_star[visible], p[visible])
     q = G @ np.array([p_star[0, 0], p_star[0, 1], 1.0])
     if not q[2] > 0.0 and not q[2] < 0.0:
         raise ValueError("point 1's predicted pixel is at infinity")
