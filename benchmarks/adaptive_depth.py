@@ -1,11 +1,11 @@
-"""The adaptive depth (``depth_estimate: adaptive``) against fixed guesses of ``Z1*``.
+"""The adaptive depth (``depth: !AdaptiveDepth {}``) against fixed guesses of ``Z1*``.
 
-For teach by showing and teach by zooming, runs the paper's controller (``refine: none``) and
-the default (``refine: image``) with ``Z1_star_hat`` at the true depth (the best fixed guess),
+For teach by showing and teach by zooming, runs the paper's controller (``--refine none``,
+``refine: !NoRefine {}``) and the default (``--refine image``) with ``Z1_star_hat`` at the true depth (the best fixed guess),
 and at 0.5x and 2x of it, fixed and adaptive. Prints, for each run:
 
 * ``t(|e_v|<1e-3)``: the time after which ``|e_v|`` stays below 1e-3 [s] (``inf`` if it never
-  does: with ``refine: image`` in teach by zooming, ``e_v`` ends at the realisability floor);
+  does: with the precision stage in teach by zooming, ``e_v`` ends at the realisability floor);
 * ``t(1 px)``: the time after which the noise-free image error stays below 1 px RMS [s];
 * the peak commanded ``|v_E|`` [m/s];
 * each as a ratio to the fixed run with the true depth, in the same run of this script;
@@ -20,7 +20,6 @@ The issue's bar: adaptive at 0.5x and 2x, ``t(|e_v|<1e-3)`` no more than 1.1x an
 import argparse
 
 import numpy as np
-import yaml
 
 from tbz_drake.app.run import run
 from tbz_drake.scene import desired_depth, true_image_errors
@@ -35,10 +34,15 @@ def settle_time(t, values, bound):
     return float(t[above[-1] + 1]) if above[-1] + 1 < len(t) else float("inf")
 
 
+TEACHERS = {"tbs": "!Showing {}", "tbz": "!Zooming {}"}
+REFINE = {"none": "!NoRefine {}", "image": "!ImageRefine {}"}
+DEPTH = {"fixed": "!FixedDepth {}", "adaptive": "!AdaptiveDepth {}"}
+
+
 def measure(mode, refine, Z1_star_hat, depth_estimate):
-    data = {"mode": mode, "refine": refine, "Z1_star_hat": float(Z1_star_hat),
-            "depth_estimate": depth_estimate}
-    s = load_scenario(text=yaml.safe_dump(data))
+    s = load_scenario(text=f"{{teacher: {TEACHERS[mode]}, Z1_star_hat: {float(Z1_star_hat)!r}, "
+                           f"controller: !Tbz {{refine: {REFINE[refine]}, "
+                           f"depth: {DEPTH[depth_estimate]}}}}}")
     r = run(scenario=s)
     t = np.asarray(r["t"])
     e_v = np.linalg.norm(np.asarray(r["e_v"]), axis=1)
@@ -58,7 +62,7 @@ def main():
           f"{'t(1 px)':>9}{'ratio':>7}{'peak |v_E|':>11}{'ratio':>7}{'Z1* end':>9}"
           f"{'conv':>6}")
     for mode in args.modes.split(","):
-        truth = desired_depth(load_scenario(text=f"mode: {mode}"))
+        truth = desired_depth(load_scenario(text=f"teacher: {TEACHERS[mode]}"))
         for refine in args.refine.split(","):
             ref = None
             for factor, how in ((1.0, "fixed"), (0.5, "fixed"), (2.0, "fixed"),

@@ -25,14 +25,13 @@ import argparse
 import time
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
-from pydrake.math import RigidTransform
-
-from tbz_drake.builder import build_diagram, make_control_plant
 from tbz_drake.app.feature_accuracy import TargetRenderer
-from tbz_drake.scene import camera_pose
-from tbz_drake.scenario import Scenario
+from tbz_drake.builder import build_diagram
+from tbz_drake.scenario import load_scenario, merge_scenario
+from tbz_drake.scene import camera_pose, make_control_plant
 from tbz_drake.systems.rendered_camera import camera_info, color_camera, finish_image
 from tbz_drake.vision.markers import extract_markers, plane_layout
 
@@ -41,7 +40,6 @@ def wall_time(scenario):
     built = build_diagram(scenario)
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
-    built.plant.SetPositions(built.plant.GetMyContextFromRoot(context), built.arm, scenario.q0)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration)
@@ -142,11 +140,11 @@ def frame_costs(scenario, frames=60):
     renderer = TargetRenderer()
     A = scenario.A.matrix()
     plant = make_control_plant()
-    X_WC = camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), scenario.q0,
+    X_WC = camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), scenario.arm.q0,
                        scenario.X_EC.matrix())
-    layout = plane_layout(scenario.markers_T)
+    layout = plane_layout(scenario.target.markers_T)
     width, height = scenario.image_width, scenario.image_height
-    g, info = camera_info(A, width, height, scenario.render_supersample)
+    g, info = camera_info(A, width, height, scenario.camera.supersample)
     camera = color_camera(info)
     world = renderer.query.inspector().world_frame_id()
     costs = {"render (VTK)": [], "supersample + skew warp": [], "marker extraction": []}
@@ -156,7 +154,7 @@ def frame_costs(scenario, frames=60):
         t0 = time.perf_counter()
         raw = renderer.query.RenderColorImage(camera, world, RigidTransform(X)).data
         t1 = time.perf_counter()
-        image = finish_image(raw, A, width, g, scenario.render_supersample)
+        image = finish_image(raw, A, width, g, scenario.camera.supersample)
         t2 = time.perf_counter()
         extract_markers(image, layout=layout)
         t3 = time.perf_counter()
@@ -173,22 +171,21 @@ def main():
                         help="runs per figure (default 5 ideal, 2 rendered)")
     parser.add_argument("--supersample", type=int, default=1)
     args = parser.parse_args()
-    tbz = Scenario(mode="tbz", duration=args.duration)
+    tbz = load_scenario(text=f"{{duration: {args.duration}}}")
+    # The peer: the desired image is never recorded, so the controllers output zero twist.
+    idle = merge_scenario(tbz, f"{{teacher: !Zooming {{zoom_start: {2 * args.duration}, "
+                               f"zoom_end: {2 * args.duration}}}}}")
     if args.camera == "ideal":
         repeats = args.repeats or 5
-        # The peer: the desired image is never recorded, so the controllers output zero twist.
-        idle = Scenario(mode="tbz", duration=args.duration, zoom_start=2 * args.duration,
-                        zoom_end=2 * args.duration)
-        paper = Scenario(mode="tbz", duration=args.duration, refine="none")
+        paper = merge_scenario(tbz, "{controller: !Tbz {refine: !NoRefine {}}}")
         rows = [("TBZ run (default: precision stage), ideal", best(lambda: wall_time(tbz), repeats)),
-                ("TBZ run, refine: none (the paper's laws)", best(lambda: wall_time(paper), repeats)),
+                ("TBZ run, refine: !NoRefine (the paper's laws)", best(lambda: wall_time(paper), repeats)),
                 ("same diagram, controllers idle", best(lambda: wall_time(idle), repeats))]
         print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")
         return
     repeats = args.repeats or 2
-    rendered = Scenario(mode="tbz", duration=args.duration, camera="rendered",
-                        render_supersample=args.supersample)
+    rendered = merge_scenario(tbz, f"{{camera: !Rendered {{supersample: {args.supersample}}}}}")
     label = f"TBZ run, rendered {rendered.image_width}x{rendered.image_height} " \
             f"{rendered.camera_rate_hz:g} Hz" + (f" x{args.supersample}"
                                                  if args.supersample > 1 else "")
@@ -202,8 +199,6 @@ def main():
         print(f"  {name:22s} {ms:6.2f}")
     timers = Timers()
     try:
-        idle = Scenario(mode="tbz", duration=args.duration, zoom_start=2 * args.duration,
-                        zoom_end=2 * args.duration)
         wall, parts, frames = budget(rendered, idle, timers)
     finally:
         timers.remove()

@@ -10,7 +10,8 @@ this one process.
 import argparse
 import time
 
-from tbz_drake.app.sweep import SweepConfig, execute, make_tasks
+from tbz_drake.app.sweep.execution import execute
+from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
 
 
 def main():
@@ -19,7 +20,7 @@ def main():
     parser.add_argument("--duration", type=float, default=10.0)
     args = parser.parse_args()
     config = SweepConfig(runs=args.runs, controllers=("tbz",), duration=args.duration)
-    tasks = make_tasks("mode: tbs\n", config)
+    tasks = make_tasks("teacher: !Showing {}\n", config)
     print(f"{len(tasks)} runs of {args.duration:g} s simulated time")
     print(f"{'workers':>8s} {'wall s':>8s} {'runs/min':>9s} {'speed-up':>9s}")
     base = None

@@ -1,8 +1,8 @@
 """Steady-state image error of every controller under Gaussian pixel noise (ideal cameras).
 
 For teach by showing and teach by zooming, runs each controller -- the default (TBZ with the
-precision stage, ``refine: image``), the paper's controller alone (``refine: none``), IBVS,
-PBVS and HBVS -- with ``noise_px: sigma`` on both cameras (the desired image is recorded from a noisy
+precision stage), the paper's controller alone (``refine: !NoRefine {}``), IBVS, PBVS and
+HBVS -- with ``camera: !Ideal {noise_px: sigma}`` on both cameras (the desired image is recorded from a noisy
 frame too), on the same seed, and prints the RMS over the last 5 s of the noise-free image error
 (:func:`tbz_drake.scene.true_image_errors`), as px and as a multiple of sigma, and each
 controller's ratio to IBVS's in the same run. The issue's bar: the default's ratio <= 1.0 at
@@ -18,14 +18,16 @@ cameras), to show how the noise band falls with the feature count.
 import argparse
 
 import numpy as np
-import yaml
 
 from tbz_drake.app.run import run
+from tbz_drake.scenario import load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
-from tbz_drake.scenario import load_scenario
+from tbz_drake.schema import Tagged
 
-CONTROLLERS = {"default": "{}", "tbz_paper": "{refine: none}", "ibvs": "{controller: ibvs}",
-               "pbvs": "{controller: pbvs}", "hbvs": "{controller: hbvs}"}
+CONTROLLERS = {"default": "{}", "tbz_paper": "{controller: !Tbz {refine: !NoRefine {}}}",
+               "ibvs": "{controller: !Ibvs {}}", "pbvs": "{controller: !Pbvs {}}",
+               "hbvs": "{controller: !Hbvs {}}"}
+TEACHERS = {"tbs": "Showing", "tbz": "Zooming"}
 
 
 def grid(count):
@@ -41,11 +43,11 @@ def grid(count):
 
 def steady_state(mode, sigma, duration, seed, overrides="{}", features=4):
     """RMS [px] over the last 5 s of the noise-free image error, and the final status."""
-    data = {"mode": mode, "noise_px": sigma, "duration": duration, "seed": seed,
-            **(yaml.safe_load(overrides) or {})}
+    data = {"teacher": Tagged(TEACHERS[mode], {}), "duration": float(duration),
+            "camera": Tagged("Ideal", {"noise_px": float(sigma), "seed": int(seed)})}
     if grid(features) is not None:
-        data["markers_T"] = grid(features)
-    s = load_scenario(text=yaml.safe_dump(data))
+        data["target"] = Tagged("Points", {"markers_T": grid(features)})
+    s = merge_scenario(load_scenario(text=overrides), data, "noise.py")
     results = run(scenario=s)
     t = np.asarray(results["t"])
     errors = true_image_errors(s, np.asarray(results["q"])[t >= duration - 5.0])

@@ -2,9 +2,9 @@
 
 For teach by zooming, the distance between the final camera pose of a rendered run and of the
 ideal-camera run of the same scenario; for teach by showing, the distance to the teach pose;
-each at render_supersample 1 and 2, with the wall time, for the default controller (the
-precision stage) or, with ``--refine none``, the paper's. tests/test_rendered.py asserts the
-2 mm / 0.2 deg bounds on shorter runs.
+each at ``supersample`` 1 and 2, with the wall time, for the default controller (the precision
+stage) or, with ``--refine none``, the paper's (``refine: !NoRefine {}``).
+tests/test_rendered_runs.py asserts the 2 mm / 0.2 deg bounds on shorter runs.
 
     python benchmarks/rendered_equilibrium.py [--duration 20] [--refine image|none]
 """
@@ -13,8 +13,8 @@ import argparse
 
 import numpy as np
 
-from tbz_drake.geometry import pose_error
 from tbz_drake.app.run import run
+from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario
 
 
@@ -28,13 +28,14 @@ def main():
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--refine", choices=("image", "none"), default="image")
     args = parser.parse_args()
-    d = f"{args.duration}, refine: {args.refine}"
-    ideal_tbz, _ = final(f"{{mode: tbz, duration: {d}}}")
+    refine = "!ImageRefine {}" if args.refine == "image" else "!NoRefine {}"
+    d = f"{args.duration}, controller: !Tbz {{refine: {refine}}}"
+    ideal_tbz, _ = final(f"{{duration: {d}}}")
     print(f"{'run':44s} {'against':18s} {'mm':>7s} {'deg':>7s} {'wall s':>7s}")
-    for mode in ("tbz", "tbs"):
+    for mode, teacher in (("tbz", "!Zooming {}"), ("tbs", "!Showing {}")):
         for supersample in (1, 2):
-            X, results = final(f"{{mode: {mode}, duration: {d}, camera: rendered, "
-                               f"render_supersample: {supersample}}}")
+            X, results = final(f"{{teacher: {teacher}, duration: {d}, "
+                               f"camera: !Rendered {{supersample: {supersample}}}}}")
             if mode == "tbz":
                 reference, against = ideal_tbz, "ideal-camera run"
             else:

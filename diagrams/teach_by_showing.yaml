@@ -1,3 +1,3 @@
 # Teach by showing: the desired image is the on-board camera's own, taken at q_teach.
-mode: tbs
+teacher: !Showing {}
 duration: 20.0

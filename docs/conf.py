@@ -23,6 +23,7 @@ extensions = [
     "numpydoc",
     "pydrake_system",
     "scenario_reference",
+    "module_reference",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}

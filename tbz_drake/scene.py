@@ -1,16 +1,22 @@
 """The scene and its geometry: the arm, the target on its stand, and where the cameras and
 markers are. Shared by the diagram builder and everything that needs the ground truth of a run
-(figures, pictures, sweeps)."""
+(teachers, figures, pictures, sweeps)."""
 
 import functools
+from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
+from pydrake.solvers import Solve
 
+from tbz_drake.config import Pose
+from tbz_drake.geometry import rotation_from_axis_angle
 from tbz_drake.vision.camera import project_points
 
 
@@ -19,7 +25,7 @@ def _models_dir():
     checkout = Path(__file__).resolve().parents[1] / "models"
     if (checkout / "package.xml").is_file():
         return checkout
-    import tbz_drake_models
+    import tbz_drake_models  # installed without the checkout: only then is it needed
 
     return Path(tbz_drake_models.__file__).resolve().parent
 
@@ -27,7 +33,14 @@ def _models_dir():
 MODELS = _models_dir()
 ARM_URL = "package://tbz_drake_models/iiwa_like.urdf"
 FLANGE = "iiwa_link_ee"
+
+#: Bar directions of models/vp_rig.sdf in the rig frame: x, y, z and (1, 1, 1)/sqrt(3).
+VP_DIRECTIONS = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
+                 [0.5773502691896258, 0.5773502691896258, 0.5773502691896258]]
+
+
 def add_parser(plant):
+    """A parser of ``plant`` that knows the ``tbz_drake_models`` package."""
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(MODELS / "package.xml"))
     return parser
@@ -56,16 +69,46 @@ def body_poses_at(plant, q):
             for index in range(plant.num_bodies())]
 
 
+class Rig(NamedTuple):
+    """The vanishing-point rig in the scene (models/vp_rig.sdf)."""
+
+    body: BodyIndex
+    directions_B: list
+    """Its bars' directions in its frame (:data:`VP_DIRECTIONS`)."""
+
+
+@dataclass
+class Scene:
+    """What every factory may need: the scenario, the plant and its handles."""
+
+    scenario: object
+    plant: object
+    scene_graph: object
+    arm: object
+    """The arm's model instance."""
+    rig: Rig = None
+    """The vanishing-point rig, when the controller asked for one."""
+
+    @property
+    def flange(self):
+        """The flange body's index."""
+        return self.plant.GetBodyByName(FLANGE, self.arm).index()
+
+    @property
+    def plate(self):
+        """The target plate body's index."""
+        return self.plant.GetBodyByName("plate").index()
+
+
 def add_scene(builder, scenario):
-    """The plant and scene graph of ``scenario``: the arm, the target on its stand and, with
-    ``rotation_estimate: vanishing_points``, the rig. Returns ``(plant, scene_graph, arm)``."""
+    """The plant and scene graph of ``scenario`` (a :class:`Scene`): the arm at its start pose,
+    the target on its stand, an occluder if there is one, and the vanishing-point rig when the
+    controller asks for it."""
     s = scenario
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, s.time_step)
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, s.arm.time_step)
     arm = add_arm(plant)
     parser = add_parser(plant)
-    from tbz_drake.scenario import TARGETS
-
-    target = parser.AddModels(url=f"package://tbz_drake_models/{TARGETS[s.target][0]}")[0]
+    target = parser.AddModels(url=f"package://tbz_drake_models/{s.target.model}")[0]
     stand = parser.AddModels(url="package://tbz_drake_models/stand.sdf")[0]
     X_WT = s.X_WT.transform()
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", target), X_WT)
@@ -75,44 +118,40 @@ def add_scene(builder, scenario):
         ball = parser.AddModels(url="package://tbz_drake_models/occluder.sdf")[0]
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("ball", ball),
                          s.occluder.transform())
-    if s.rotation_estimate == "vanishing_points":
-        rig = parser.AddModels(url="package://tbz_drake_models/vp_rig.sdf")[0]
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("rig", rig),
-                         s.X_WV.transform())
+    rig = None
+    X_WV = s.controller.vanishing_point_rig()
+    if X_WV is not None:
+        model = parser.AddModels(url="package://tbz_drake_models/vp_rig.sdf")[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("rig", model),
+                         X_WV.transform())
     plant.Finalize()
+    if X_WV is not None:
+        rig = Rig(plant.GetBodyByName("rig").index(), VP_DIRECTIONS)
+    plant.SetDefaultPositions(arm, np.asarray(s.arm.q0, dtype=float))
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
-    return plant, scene_graph, arm
+    return Scene(s, plant, scene_graph, arm, rig)
 
 
 def check_geometry(scenario, plant, arm):
     """Raise ``ValueError`` naming the field when ``scenario`` cannot start: a joint angle
     outside the arm's limits, or the target behind or outside the image of a camera that must
-    see it (the on-board camera at ``q0``; the teach pose in TBS; the fixed camera after its
-    zoom in TBZ)."""
+    see it (the on-board camera at the start, and the teacher's camera when it takes the
+    desired image)."""
     s = scenario
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
-    for name in ("q0", "q_teach"):
-        q = np.asarray(getattr(s, name), dtype=float)
+    joints = {"arm.q0": s.arm.q0, **s.teacher.arm_poses()}
+    for name, values in joints.items():
+        q = np.asarray(values, dtype=float)
         bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
         if bad.size:
             k = bad[0]
             raise ValueError(f"{name}: joint {k + 1} is {q[k]:.3f} rad, outside its limits "
                              f"[{lower[k]:.3f}, {upper[k]:.3f}]")
-    flange = plant.GetBodyByName(FLANGE, arm).index()
-    X_WT = s.X_WT.matrix()
-    p_WM = np.asarray(s.markers_T, dtype=float) @ X_WT[:3, :3].T + X_WT[:3, 3]
-
-    def onboard(q):
-        return body_poses_at(plant, q)[flange].GetAsMatrix4() @ s.X_EC.matrix()
-
-    views = [("q0", onboard(s.q0), s.A.matrix(), "the on-board camera")]
-    if s.mode == "tbs":
-        views.append(("q_teach", onboard(s.q_teach), s.A.matrix(),
-                      "the on-board camera at the teach pose"))
-    else:
-        views.append(("X_WF", s.X_WF.matrix(), s.A_star.matrix(),
-                      "the fixed camera after its zoom"))
+    p_WM = marker_positions(s)
+    teach = s.teacher.teach_view(s)
+    views = [("arm.q0", onboard_camera_pose(s, s.arm.q0), s.A.matrix(), "the on-board camera"),
+             (teach.name, teach.X_WC, teach.A, teach.description)]
     for name, X_WC, A, what in views:
         X_CW = np.linalg.inv(X_WC)
         p_CM = p_WM @ X_CW[:3, :3].T + X_CW[:3, 3]
@@ -134,7 +173,7 @@ def check_geometry(scenario, plant, arm):
 def marker_positions(scenario):
     """``p_WM`` (N, 3) of the target's markers."""
     X_WT = scenario.X_WT.matrix()
-    return np.asarray(scenario.markers_T) @ X_WT[:3, :3].T + X_WT[:3, 3]
+    return np.asarray(scenario.target.markers_T) @ X_WT[:3, :3].T + X_WT[:3, 3]
 
 
 def camera_pose(plant, arm, q, X_EC):
@@ -155,43 +194,27 @@ def onboard_camera_pose(scenario, q):
                        scenario.X_EC.matrix())
 
 
-def desired_pixels(scenario):
-    """``(N, 2)`` noise-free desired image: the on-board camera's at the teach pose (TBS), or
-    the zoomed fixed camera's (TBZ)."""
-    s = scenario
-    p_WM = marker_positions(s)
-    if s.mode == "tbs":
-        return project_points(p_WM, onboard_camera_pose(s, s.q_teach), s.A.matrix())[0]
-    return project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
-
-
-def desired_camera_pose(scenario):
-    """``X_WC`` (4x4) of the goal: the teach pose (TBS), or in TBZ the on-board camera pose
-    that best reproduces the zoomed image (least squares over the features)."""
-    from tbz_drake.vision.realizability import best_camera_pose
-
-    s = scenario
-    if s.mode == "tbs":
-        return onboard_camera_pose(s, s.q_teach)
-    return best_camera_pose(marker_positions(s), s.A.matrix(), desired_pixels(s),
-                            onboard_camera_pose(s, s.q0))[0]
-
-
 def desired_depth(scenario):
-    """``Z1*`` [m]: the depth of point 1 at the goal (:func:`desired_camera_pose`), which
+    """``Z1*`` [m]: the depth of point 1 at the goal (the teacher's ground truth), which
     ``Z1_star_hat`` estimates (eq. 59)."""
-    X_WC = desired_camera_pose(scenario)
+    X_WC = scenario.teacher.ground_truth(scenario).X_WC_goal
     p_W1 = marker_positions(scenario)[0]
     return float((np.linalg.solve(X_WC, np.r_[p_W1, 1.0]))[2])
 
 
-def true_image_errors(scenario, q_series):
+def desired_pixels(scenario):
+    """``(N, 2)`` noise-free desired image: the teaching camera's projection of the markers."""
+    view = scenario.teacher.teach_view(scenario)
+    return project_points(marker_positions(scenario), view.X_WC, view.A)[0]
+
+
+def true_image_errors(scenario, q_series, desired=None):
     """``(T, N)`` distances [px] between the noise-free projection of the markers with the arm
-    at each ``q`` and the noise-free desired image (:func:`desired_pixels`). Unlike ``e_p``
-    these carry no measurement noise."""
+    at each ``q`` and the noise-free desired image (``desired``, default
+    :func:`desired_pixels`). Unlike ``e_p`` these carry no measurement noise."""
     s = scenario
     p_WM = marker_positions(s)
-    desired = desired_pixels(s)
+    desired = desired_pixels(s) if desired is None else np.asarray(desired, dtype=float)
     out = []
     for q in np.asarray(q_series, dtype=float):
         X_WC = onboard_camera_pose(s, q)
@@ -203,11 +226,6 @@ def tilted_target(scenario, tilt_deg, azimuth_deg, yaw_deg):
     """``scenario.X_WT`` turned by ``yaw_deg`` about the vertical, then tilted by ``tilt_deg``
     about the horizontal axis at ``azimuth_deg`` from world x (a ``Pose``; the sweep's
     ``--tilt``)."""
-    from pydrake.math import RollPitchYaw, RotationMatrix
-
-    from tbz_drake.geometry import rotation_from_axis_angle
-    from tbz_drake.scenario import Pose
-
     a = np.radians(azimuth_deg)
     R = (rotation_from_axis_angle(np.array([np.cos(a), np.sin(a), 0.0]), np.radians(tilt_deg))
          @ rotation_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.radians(yaw_deg))
@@ -219,11 +237,7 @@ def tilted_target(scenario, tilt_deg, azimuth_deg, yaw_deg):
 def goal_reachable(scenario, X_WC_goal, margin=0.0):
     """Whether the arm can put the on-board camera (true ``X_EC``) at ``X_WC_goal``: Drake's
     ``InverseKinematics`` on the arm's joint limits (shrunk by ``margin`` [rad]), started at
-    ``scenario.q0`` (within 0.1 mm and 1 mrad). Returns ``(reachable, q)``."""
-    from pydrake.math import RigidTransform, RotationMatrix
-    from pydrake.multibody.inverse_kinematics import InverseKinematics
-    from pydrake.solvers import Solve
-
+    ``scenario.arm.q0`` (within 0.1 mm and 1 mrad). Returns ``(reachable, q)``."""
     plant = _control_plant()
     X_WE = RigidTransform(np.asarray(X_WC_goal) @ np.linalg.inv(scenario.X_EC.matrix()))
     ik = InverseKinematics(plant, with_joint_limits=False)
@@ -236,5 +250,5 @@ def goal_reachable(scenario, X_WC_goal, margin=0.0):
     lower = plant.GetPositionLowerLimits() + margin
     upper = plant.GetPositionUpperLimits() - margin
     ik.prog().AddBoundingBoxConstraint(lower, upper, q)
-    result = Solve(ik.prog(), np.clip(np.asarray(scenario.q0, dtype=float), lower, upper))
+    result = Solve(ik.prog(), np.clip(np.asarray(scenario.arm.q0, dtype=float), lower, upper))
     return bool(result.is_success()), result.GetSolution(q)

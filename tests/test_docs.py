@@ -45,15 +45,18 @@ def test_the_site_builds_with_no_warnings(site):
 def test_every_scenario_field_has_a_docstring_and_a_row(site):
     text = (site / "scenarios.html").read_text()
     classes = dataclass_tree(Scenario)
-    assert {c.__name__ for c in classes} >= {"Scenario", "Intrinsics", "Pose", "Gains",
-                                              "FeatureFault", "RefineParams", "DepthParams"}
+    assert {c.__name__ for c in classes} >= {
+        "Scenario", "Intrinsics", "Pose", "Gains", "FeatureFault", "Zooming", "Showing", "Ideal",
+        "Rendered", "Detection", "Klt", "Tbz", "Ibvs", "Pbvs", "Hbvs", "Planar",
+        "VanishingPoints", "ImageRefine", "NoRefine", "FixedDepth", "AdaptiveDepth",
+        "Simulated", "Discs", "Grid", "Points"}
     for cls in classes:
         rows = reference_rows(cls)
         assert [r[0] for r in rows] == [f.name for f in dataclasses.fields(cls)]
         for name, kind, default, doc in rows:
             assert doc, f"{cls.__name__}.{name} has no docstring"
             assert f'<span class="pre">{name}</span>' in text, f"{cls.__name__}.{name}"
-    assert "depth_estimate" in text and "fixed" in text
+    assert "!AdaptiveDepth</span>" in text and "!FixedDepth</span>" in text
 
 
 def leaf_systems():

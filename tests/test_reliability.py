@@ -12,13 +12,15 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tbz_drake.builder import build_diagram, make_control_plant
+from tbz_drake import schema
 from tbz_drake.app.cli import main
+from tbz_drake.app.run import SINGULAR, CalibrationWarning, run
+from tbz_drake.builder import build_diagram
 from tbz_drake.control import TbzController
 from tbz_drake.geometry import pose_error
-from tbz_drake.app.run import SINGULAR, CalibrationWarning, run
-from tbz_drake.scene import true_image_errors
 from tbz_drake.scenario import Scenario, load_scenario
+from tbz_drake.scene import make_control_plant, true_image_errors
+from tbz_drake.schema import Tagged
 from tbz_drake.vision.camera import intrinsic_matrix
 from tbz_drake.vision.homography import estimate_homography
 
@@ -26,37 +28,39 @@ from tbz_drake.vision.homography import estimate_homography
 # 1. Bad scenario input: ValueError from the Python API, exit 2 and one line from the CLI.
 
 BAD_SCENARIOS = [
-    ("{mode: tbs", "YAML syntax error at line 1, column 11"),
-    ("{mdoe: tbs}", "mdoe: unknown field; did you mean 'mode'?"),
-    ("{gains: {lamda_w: 2.0}}", "gains.lamda_w: unknown field; did you mean 'lambda_w'?"),
+    ("{teacher: !Showing {}", "YAML syntax error at line 1, column 22"),
+    ("{durtion: 3}", "durtion: unknown field; did you mean 'duration'?"),
+    ("{controller: !Tbz {gains: {lamda_w: 2.0}}}",
+     "controller.gains.lamda_w: unknown field of !Gains; did you mean 'lambda_w'?"),
     ("{duration: twenty}", r"duration: expected a number, got a string \('twenty'\)"),
-    ("{seed: 1.5}", r"seed: expected an integer, got a number \(1.5\)"),
-    ("{gains: 3}", "gains: expected a mapping of fields"),
+    ("{camera: !Ideal {seed: 1.5}}", r"camera.seed: expected an integer, got a number \(1.5\)"),
+    ("{controller: !Tbz {gains: 3}}", "controller.gains: expected a mapping of fields"),
+    ("{controller: tbz}", "controller: the old flat form; write controller: !Tbz {}"),
     ("{A: {l1: -868.0}}", "A: focal terms must be positive"),
-    ("{A_star: {phi: 3.2}}", r"A_star: phi must lie in \(0, pi\)"),
+    ("{teacher: !Zooming {A_star: {phi: 3.2}}}", r"teacher.A_star: phi must lie in \(0, pi\)"),
     ("{A_hat: {phi: 0.0}}", r"A_hat: phi must lie in \(0, pi\)"),
-    ("{markers_T: [[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]]}",
-     "markers_T: needs at least 4 points"),
-    ("{markers_T: [[0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [0, 0.1, 0]]}",
-     "markers_T: markers 1, 2 and 3 are collinear"),
-    ("{markers_T: [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0.05], [0, 0.1, 0]]}",
-     "markers_T: the markers are not coplanar"),
+    ("{target: !Points {markers_T: [[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]]}}",
+     "target.markers_T: needs at least 4 points"),
+    ("{target: !Points {markers_T: [[0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [0, 0.1, 0]]}}",
+     "target.markers_T: markers 1, 2 and 3 are collinear"),
+    ("{target: !Points {markers_T: [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0.05], [0, 0.1, 0]]}}",
+     "target.markers_T: the markers are not coplanar"),
     ("{duration: 0.0}", "duration: must be a positive finite number"),
     ("{duration: -3}", "duration: must be a positive finite number"),
     ("{duration: .nan}", "duration: must be finite, got nan"),
     ("{X_WT: {xyz: [0.6, .inf, 0]}}", r"X_WT.xyz\[1\]: must be finite, got inf"),
-    ("{q0: [0.2, 0.3, -0.4, -0.9, 0.1, 1.9, .nan]}", r"q0\[6\]: must be finite"),
+    ("{arm: {q0: [0.2, 0.3, -0.4, -0.9, 0.1, 1.9, .nan]}}", r"arm.q0\[6\]: must be finite"),
     ("[1, 2]", "the top level must be a mapping"),
 ]
 # Refused only when the diagram is built: the scene cannot start.
 UNSTARTABLE = [
-    ("{X_WF: {xyz: [0.6, 0.0, -1.2]}}",
-     "X_WF: the target is behind the fixed camera after its zoom"),
-    ("{mode: tbs, q_teach: [0, 0, 0, 0, 0, 0, 0]}",
-     "q_teach: the target is behind the on-board camera at the teach pose"),
-    ("{q0: [0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 3.5]}",
-     r"q0: joint 7 is 3.500 rad, outside its limits"),
-    ("{X_WT: {xyz: [0.9, 0.3, 0.0]}}", "q0: marker 1 is outside the 640x480 image"),
+    ("{teacher: !Zooming {X_WF: {xyz: [0.6, 0.0, -1.2]}}}",
+     "teacher.X_WF: the target is behind the fixed camera after its zoom"),
+    ("{teacher: !Showing {q_teach: [0, 0, 0, 0, 0, 0, 0]}}",
+     "teacher.q_teach: the target is behind the on-board camera at the teach pose"),
+    ("{arm: {q0: [0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 3.5]}}",
+     r"arm.q0: joint 7 is 3.500 rad, outside its limits"),
+    ("{X_WT: {xyz: [0.9, 0.3, 0.0]}}", "arm.q0: marker 1 is outside the 640x480 image"),
 ]
 
 
@@ -87,7 +91,7 @@ def test_the_cli_exits_2_with_the_same_one_line_message(text, match, tmp_path, c
 
 def test_a_bad_scenario_file_is_named_in_its_error(tmp_path, capsys):
     path = tmp_path / "broken.yaml"
-    path.write_text("mode: tbz\nduration: [1\n")
+    path.write_text("teacher: !Zooming {}\nduration: [1\n")
     with pytest.raises(ValueError, match=r"broken.yaml: YAML syntax error at line 3"):
         load_scenario(path)
     assert main(["run", str(path), "--out", str(tmp_path)]) == 2
@@ -103,8 +107,8 @@ def assert_all_finite(results):
 
 
 def test_a_hidden_marker_stops_the_arm_and_the_loop_resumes_when_it_is_back():
-    s = load_scenario(text="{mode: tbs, duration: 20, feature_faults: "
-                           "[{marker: 2, start: 1.5, end: 3.0}]}")
+    s = load_scenario(text="{teacher: !Showing {}, duration: 20, camera: !Ideal {faults: "
+                           "[{marker: 2, start: 1.5, end: 3.0}]}}")
     results = run(scenario=s)
     assert_all_finite(results)
     (lost,) = results["intervals"]["features_lost"]
@@ -124,7 +128,8 @@ def test_a_hidden_marker_stops_the_arm_and_the_loop_resumes_when_it_is_back():
 
 def test_a_marker_that_leaves_the_view_is_reported_and_nothing_diverges():
     # A desired image rotated by 170 deg: the markers leave the view on the way.
-    results = run(scenario=load_scenario(text="{X_WF: {rpy_deg: [180, 0, 260]}, duration: 6}"))
+    results = run(scenario=load_scenario(
+        text="{teacher: !Zooming {X_WF: {rpy_deg: [180, 0, 260]}}, duration: 6}"))
     assert_all_finite(results)
     assert results["final"]["status"] == "features_lost"
     assert not results["final"]["converged"]
@@ -138,8 +143,8 @@ def test_a_marker_that_leaves_the_view_is_reported_and_nothing_diverges():
 # 3. Degenerate geometry during a run.
 
 def test_collinear_features_mid_run_are_flagged_and_the_run_continues():
-    s = load_scenario(text="{mode: tbs, duration: 16, feature_faults: "
-                           "[{marker: 3, start: 2.0, end: 2.5, kind: collinear}]}")
+    s = load_scenario(text="{teacher: !Showing {}, duration: 16, camera: !Ideal {faults: "
+                           "[{marker: 3, start: 2.0, end: 2.5, kind: collinear}]}}")
     results = run(scenario=s)
     assert_all_finite(results)
     (span,) = results["intervals"]["degenerate"]
@@ -172,8 +177,8 @@ EQUILIBRIUM_Q = [0.1243, 0.47, -0.3118, -0.9486, 0.1415, 1.741, 1.4393]
 def test_an_unreachable_goal_is_reported_and_the_arm_stays_inside_its_limits():
     # The zoomed view from 1.8 m asks for a camera ~1 m above the target, looking straight
     # down: joint 6 reaches its limit and the arm straightens towards a singularity.
-    s = load_scenario(text=f"{{X_WF: {{xyz: [0.6, 0.0, 1.8]}}, q0: {EQUILIBRIUM_Q}, "
-                           "duration: 8}")
+    s = load_scenario(text=f"{{teacher: !Zooming {{X_WF: {{xyz: [0.6, 0.0, 1.8]}}}}, "
+                           f"arm: {{q0: {EQUILIBRIUM_Q}}}, duration: 8}}")
     results = run(scenario=s)
     assert_all_finite(results)
     reason = results["final"]["reason"]
@@ -201,8 +206,8 @@ def test_a_start_next_to_the_wrist_singularity_is_damped_and_converges():
     # (rows w, joints 5-7) is nearly rank 2. The 7-DOF arm as a whole keeps rank 6.
     wrist = np.linalg.svd(J[:3, 4:], compute_uv=False)
     assert wrist[-1] < 0.03 and np.linalg.svd(J, compute_uv=False)[-1] > SINGULAR
-    s = load_scenario(text=f"{{mode: tbs, q0: {q0}, q_teach: [0.0, 0.6, 0.0, -1.95, 0.0, 0.15, "
-                           "0.05], duration: 15}")
+    s = load_scenario(text=f"{{teacher: !Showing {{q_teach: [0.0, 0.6, 0.0, -1.95, 0.0, 0.15, "
+                           f"0.05]}}, arm: {{q0: {q0}}}, duration: 15}}")
     results = run(scenario=s)
     assert_all_finite(results)
     qdot = np.abs(np.asarray(results["qdot"]))
@@ -258,21 +263,22 @@ def steady_error(text):
 # The paper's controller settles to about 8 sigma at lambda_w = 1, the default (precision stage)
 # to 1-2 sigma (benchmarks/noise.py; README).
 @pytest.mark.parametrize("sigma", [0.1, 0.5, 1.0])
-@pytest.mark.parametrize("refine, bound", [("none", 10.0), ("image", 3.0)])
+@pytest.mark.parametrize("refine, bound", [("NoRefine", 10.0), ("ImageRefine", 3.0)])
 def test_with_pixel_noise_the_image_error_settles_within_a_multiple_of_sigma(sigma, refine,
                                                                               bound):
-    rms, s = steady_error(f"{{mode: tbs, noise_px: {sigma}, duration: 15, seed: 4, "
-                          f"refine: {refine}}}")
+    rms, s = steady_error(f"{{teacher: !Showing {{}}, camera: !Ideal {{noise_px: {sigma}, "
+                          f"seed: 4}}, duration: 15, controller: !Tbz {{refine: !{refine} {{}}}}}}")
     assert rms < bound * sigma, rms
-    start = true_image_errors(s, [s.q0])
+    start = true_image_errors(s, [s.arm.q0])
     assert rms < 0.2 * np.sqrt((start ** 2).mean())  # it did converge, to a noise band
 
 
-@pytest.mark.parametrize("mode", ["tbs", "tbz"])
-def test_under_noise_the_default_controller_settles_no_worse_than_ibvs(mode):
-    text = f"{{mode: {mode}, noise_px: 0.5, duration: 15, seed: 3, controller: %s}}"
-    default, _ = steady_error(text % "tbz")
-    ibvs, _ = steady_error(text % "ibvs")
+@pytest.mark.parametrize("teacher", ["Showing", "Zooming"])
+def test_under_noise_the_default_controller_settles_no_worse_than_ibvs(teacher):
+    text = (f"{{teacher: !{teacher} {{}}, camera: !Ideal {{noise_px: 0.5, seed: 3}}, "
+            "duration: 15, controller: %s}")
+    default, _ = steady_error(text % "!Tbz {}")
+    ibvs, _ = steady_error(text % "!Ibvs {}")
     assert default <= ibvs, (default, ibvs)
 
 
@@ -280,7 +286,7 @@ def test_under_noise_the_default_controller_settles_no_worse_than_ibvs(mode):
 # 7. Determinism.
 
 def test_the_same_scenario_and_seed_give_identical_results_json(tmp_path):
-    text = "{mode: tbs, noise_px: 0.5, seed: 7, duration: 3}"
+    text = "{teacher: !Showing {}, camera: !Ideal {noise_px: 0.5, seed: 7}, duration: 3}"
     paths, codes = [], []
     for name in ("a", "b", "c"):
         seed_text = text if name != "c" else text.replace("seed: 7", "seed: 8")
@@ -313,7 +319,10 @@ documents = st.dictionaries(st.one_of(st.sampled_from(FIELDS), st.text(max_size=
           suppress_health_check=[HealthCheck.too_slow])
 @given(documents)
 def test_fuzzed_scenario_files_either_run_or_get_a_value_error(document):
-    text = yaml.safe_dump(document)
+    fuzzed_text_runs_or_gets_a_value_error(yaml.safe_dump(document))
+
+
+def fuzzed_text_runs_or_gets_a_value_error(text):
     try:
         scenario = load_scenario(text=text)
     except ValueError as error:
@@ -331,31 +340,36 @@ def test_fuzzed_scenario_files_either_run_or_get_a_value_error(document):
 
 
 near = st.floats(-0.3, 0.3)
+faults = st.lists(st.fixed_dictionaries({
+    "marker": st.integers(-1, 5), "start": st.floats(-0.1, 0.2), "end": st.floats(-0.1, 0.3),
+    "kind": st.sampled_from(["hidden", "collinear", "x"])}), max_size=2)
 plausible = st.fixed_dictionaries({}, optional={
-    "mode": st.sampled_from(["tbz", "tbs"]),
+    "teacher": st.one_of(
+        st.fixed_dictionaries({}, optional={"zoom_end": st.floats(-0.1, 0.2)}).map(
+            lambda d: Tagged("Zooming", d)),
+        st.just(Tagged("Showing", {}))),
     "duration": st.floats(-0.5, 0.2),
-    "noise_px": st.floats(-0.5, 3.0),
-    "quantize": st.booleans(),
-    "seed": st.integers(-3, 2**40),
-    "zoom_end": st.floats(-0.1, 0.2),
+    "camera": st.fixed_dictionaries({}, optional={
+        "noise_px": st.floats(-0.5, 3.0), "quantize": st.booleans(),
+        "seed": st.integers(-3, 2**40), "faults": faults}).map(lambda d: Tagged("Ideal", d)),
     "Z1_star_hat": st.floats(-0.5, 2.0),
     "camera_rate_hz": st.floats(0.0, 200.0),
-    "time_step": st.floats(0.0, 0.05),
+    "arm": st.fixed_dictionaries({}, optional={
+        "time_step": st.floats(0.0, 0.05),
+        "q0": st.lists(near, min_size=7, max_size=7).map(
+            lambda d: [a + b for a, b in zip([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654],
+                                             d)])}),
     "A_hat": st.fixed_dictionaries({"l1": st.floats(-100.0, 3000.0),
                                     "phi": st.floats(-0.5, 3.5)}),
     "X_EC_hat": st.fixed_dictionaries({"rpy_deg": st.lists(st.floats(-180, 180), min_size=3,
                                                            max_size=3)}),
     "X_WT": st.fixed_dictionaries({"xyz": st.tuples(st.floats(0.3, 0.9), near,
                                                     st.floats(-0.2, 0.4)).map(list)}),
-    "q0": st.lists(near, min_size=7, max_size=7).map(
-        lambda d: [a + b for a, b in zip([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654],
-                                         d)]),
-    "gains": st.fixed_dictionaries({"lambda_w": st.floats(-1.0, 5.0),
-                                    "k_n0": st.floats(-1.0, 5.0)}),
-    "feature_faults": st.lists(st.fixed_dictionaries({
-        "marker": st.integers(-1, 5), "start": st.floats(-0.1, 0.2),
-        "end": st.floats(-0.1, 0.3), "kind": st.sampled_from(["hidden", "collinear", "x"])}),
-        max_size=2),
+    "controller": st.one_of(
+        st.fixed_dictionaries({"gains": st.fixed_dictionaries({"lambda_w": st.floats(-1.0, 5.0),
+                                                               "k_n0": st.floats(-1.0, 5.0)})})
+        .map(lambda d: Tagged("Tbz", d)),
+        st.fixed_dictionaries({"gain": st.floats(-1.0, 5.0)}).map(lambda d: Tagged("Ibvs", d))),
 })
 
 
@@ -363,7 +377,7 @@ plausible = st.fixed_dictionaries({}, optional={
           suppress_health_check=[HealthCheck.too_slow])
 @given(plausible)
 def test_fuzzed_plausible_scenarios_run_or_get_a_value_error(document):
-    test_fuzzed_scenario_files_either_run_or_get_a_value_error.hypothesis.inner_test(document)
+    fuzzed_text_runs_or_gets_a_value_error(schema.flow(document))
 
 
 @settings(max_examples=int(os.environ.get("FUZZ", 150)), deadline=None)

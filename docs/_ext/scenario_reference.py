@@ -17,23 +17,41 @@ from docutils.statemachine import StringList
 
 
 def field_docstrings(cls):
-    """``{field: docstring}`` of a dataclass, from the literals after its fields."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-    body = tree.body[0].body
+    """``{field: docstring}`` of a dataclass, from the literals after its fields (in the class
+    and the dataclasses it derives from)."""
     out = {}
-    for node, after in zip(body, body[1:] + [None]):
-        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
-                and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
-                and isinstance(after.value.value, str)):
-            out[node.target.id] = inspect.cleandoc(after.value.value)
+    for klass in reversed(cls.__mro__):
+        if not dataclasses.is_dataclass(klass) or klass is object:
+            continue
+        tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        body = tree.body[0].body
+        for node, after in zip(body, body[1:] + [None]):
+            if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                    and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+                    and isinstance(after.value.value, str)):
+                out[node.target.id] = inspect.cleandoc(after.value.value)
     return out
 
 
-def type_name(annotation):
-    """A short name of a field's type: ``float``, ``list[list[float]]``, ``Optional[float]``."""
+def _short(annotation):
     if isinstance(annotation, type) and not typing.get_args(annotation):
         return annotation.__name__
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is typing.Union:
+        members = [a for a in args if a is not type(None)]
+        if len(members) == 1:
+            return f"Optional[{_short(members[0])}]"
+        if all(dataclasses.is_dataclass(a) for a in members):
+            return " | ".join(f"!{a.__name__}" for a in members)
+    if origin is list:
+        return f"list[{_short(args[0])}]"
     return str(annotation).replace("typing.", "")
+
+
+def type_name(annotation):
+    """A short name of a field's type: ``float``, ``list[list[float]]``, ``Optional[Pose]``,
+    ``!Zooming | !Showing`` for a choice."""
+    return _short(annotation)
 
 
 def default_of(field):
@@ -44,6 +62,8 @@ def default_of(field):
     else:
         return "(required)"
     if dataclasses.is_dataclass(value):
+        if field.type is not type(value) and not isinstance(field.type, type):
+            return f"!{type(value).__name__}"  # a choice: its default type
         return ", ".join(f"{f.name}: {getattr(value, f.name)!r}" for f in dataclasses.fields(value))
     return repr(value)
 
@@ -84,6 +104,9 @@ def reference_rst(root):
         out += [title, "-" * len(title), ""]
         summary = inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0]
         out += [f"{summary} (:class:`{cls.__module__}.{cls.__qualname__}`)", ""]
+        if not dataclasses.fields(cls):
+            out += ["No fields: the tag alone, ``!" + cls.__name__ + " {}``.", ""]
+            continue
         out += [".. list-table::", "   :header-rows: 1", "   :widths: 18 14 20 48", "",
                 "   * - field", "     - type", "     - default", "     - meaning"]
         for name, kind, default, doc in reference_rows(cls):

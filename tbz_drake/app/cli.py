@@ -7,8 +7,12 @@
     tbz-drake diagram SCENARIO.yaml [--out FILE.svg]
     tbz-drake sweep SCENARIO.yaml --runs N --controllers tbz,ibvs,pbvs --workers K --out DIR
                     [--tilt DEG] [--depth REL] [--executor dask://HOST:PORT]
+    tbz-drake upgrade OLD_SCENARIO.yaml
 
-(``sweep``'s options: :mod:`tbz_drake.app.sweep`.)
+(``sweep``'s options: :mod:`tbz_drake.app.sweep`.) Every command reads a scenario file and
+``--scenario_text`` through the same deep merge (:func:`tbz_drake.scenario.load_scenario`).
+``upgrade`` prints a scenario of the old flat form (``mode: tbs``, ``controller: ibvs``, ...)
+in the new one, with its type tags.
 
 ``run`` simulates the scenario (with no file, the default teach-by-zooming scenario, the
 defaults of :class:`tbz_drake.scenario.Scenario`) and writes into DIR (default ``out``):
@@ -32,11 +36,29 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from pydrake.geometry import StartMeshcat
 
+from tbz_drake import schema
+from tbz_drake.app.figures import write_figures
+from tbz_drake.app.pictures import render_camera_views, write_diagram_picture
 from tbz_drake.app.progress import SimulationProgress, SweepProgress
+from tbz_drake.app.replay import write_replay
+from tbz_drake.app.run import CalibrationWarning, run
+from tbz_drake.app.sweep.execution import execute
+from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
+from tbz_drake.app.sweep.summary import format_table, summarize
+from tbz_drake.app.sweep.summary import write_outputs as write_sweep_outputs
+from tbz_drake.builder import build_diagram
+from tbz_drake.cameras import CAMERA_TYPES
+from tbz_drake.controllers import controller_variants
 from tbz_drake.geometry import pose_error
-from tbz_drake.scenario import load_scenario
+from tbz_drake.legacy import old_keys, upgrade
+from tbz_drake.scenario import load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
+from tbz_drake.systems import RendererUnavailable
+
+#: ``--camera`` names -> camera model types.
+CAMERA_NAMES = {cls.__name__.lower(): cls for cls in CAMERA_TYPES}
 
 
 def _first_line(error):
@@ -47,8 +69,8 @@ def _load(args):
     try:
         scenario = load_scenario(args.scenario, args.scenario_text)
         if getattr(args, "camera", None):
-            scenario.camera = args.camera
-            scenario.check()
+            tag = CAMERA_NAMES[args.camera].__name__
+            scenario = merge_scenario(scenario, {"camera": schema.Tagged(tag, {})}, "--camera")
         return scenario
     except (ValueError, OSError) as error:
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
@@ -100,15 +122,10 @@ def summary(results, scenario, wall):
 
 
 def _run(args):
-    from tbz_drake.app.run import CalibrationWarning, run
-    from tbz_drake.systems import RendererUnavailable
-
     scenario = _load(args)
     out = Path(args.out)
     meshcat = None
     if args.meshcat or not args.no_replay:
-        from pydrake.geometry import StartMeshcat
-
         drake_log = logging.getLogger("drake")
         level = drake_log.level
         drake_log.setLevel(logging.WARNING)  # we print the URL ourselves when it matters
@@ -119,8 +136,6 @@ def _run(args):
         meshcat.SetCameraPose([1.5, -1.1, 1.1], [0.45, 0.0, 0.35])  # the arm and both cameras
         if args.meshcat:
             print(f"Meshcat: open {meshcat.web_url()} to watch the run live")
-    from tbz_drake.builder import build_diagram
-
     progress = SimulationProgress(scenario.duration)
     try:
         built = build_diagram(scenario, meshcat=meshcat)
@@ -154,11 +169,6 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=No
     ``timing.json``, the rest to ``results.json``); ``meshcat`` a recorded instance for
     ``replay.html``; ``diagram`` the run's Diagram for ``diagram.svg`` (default: built again).
     """
-    from tbz_drake.builder import build_diagram
-    from tbz_drake.app.figures import write_figures
-    from tbz_drake.app.pictures import render_camera_views, write_diagram_picture
-    from tbz_drake.app.replay import write_replay
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = dict(results)
@@ -177,7 +187,7 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=No
     written.append(picture)
     if message:
         print(f"tbz-drake: note: {message}", file=sys.stderr)
-    if scenario.camera == "rendered" and figures:
+    if scenario.camera.renders and figures:
         q = np.asarray(results["q"])
         written.append(render_camera_views(scenario, q[0], q[-1], results["desired_pixels"],
                                            out / "camera_views.png"))
@@ -185,9 +195,6 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=No
 
 
 def _diagram(args):
-    from tbz_drake.builder import build_diagram
-    from tbz_drake.app.pictures import write_diagram_picture
-
     scenario = _load(args)
     path = Path(args.out) if args.out else Path(args.scenario).with_suffix(".svg")
     try:
@@ -202,44 +209,25 @@ def _diagram(args):
 
 
 def _sweep(args):
-    from tbz_drake.app.sweep import (
-        VARIANTS,
-        SweepConfig,
-        execute,
-        format_table,
-        make_tasks,
-        summarize,
-        write_outputs as write_sweep_outputs,
-    )
-
-    _load(args)  # a clear one-line error for a bad file, before any worker starts
+    scenario = _load(args)  # a clear one-line error for a bad file, before any worker starts
+    variants = controller_variants()
     controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
-    bad = [c for c in controllers if c not in VARIANTS]
+    bad = [c for c in controllers if c not in variants]
     if bad or not controllers:
         raise SystemExit(f"tbz-drake: --controllers: unknown controller {bad[0] if bad else ''!r}"
-                         f"; choose from {', '.join(VARIANTS)}")
+                         f"; choose from {', '.join(variants)}")
     if not 0 <= args.depth < 1:
         raise SystemExit(f"tbz-drake: --depth: must be from 0 to below 1, got {args.depth:g}")
     if args.tilt < 0 or args.tilt >= 90:
         raise SystemExit(f"tbz-drake: --tilt: must be from 0 to 90 deg, got {args.tilt:g}")
     if args.runs < 1 or args.workers < 1:
         raise SystemExit("tbz-drake: --runs and --workers must be at least 1")
-    text = Path(args.scenario).read_text()
-    if args.scenario_text:
-        from tbz_drake.scenario import _parse
-
-        data = _parse(text, args.scenario) or {}
-        data.update(_parse(args.scenario_text, "scenario_text") or {})
-        import yaml
-
-        text = yaml.safe_dump(data)
     config = SweepConfig(runs=args.runs, controllers=controllers, focal=args.focal,
                          principal=args.principal, skew=args.skew, rotation=args.rotation,
                          start=args.start, seed=args.seed, tilt=args.tilt, depth=args.depth,
-                         duration=args.duration,
-                         timeout_s=args.timeout)
+                         duration=args.duration, timeout_s=args.timeout)
     try:
-        tasks = make_tasks(text, config)
+        tasks = make_tasks(scenario, config)
     except ValueError as error:
         raise SystemExit(f"tbz-drake: bad sweep: {_first_line(error)}") from None
     start = time.perf_counter()
@@ -261,6 +249,30 @@ def _sweep(args):
     return 0
 
 
+def _upgrade(args):
+    text = Path(args.scenario).read_text()
+    try:
+        data = schema.read_yaml(text, args.scenario)
+    except ValueError as error:
+        raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
+    header = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        header.append(line)
+    if not old_keys(data):
+        print(f"tbz-drake: note: {args.scenario} is already in the new form", file=sys.stderr)
+        new_text = text.rstrip("\n")
+    else:
+        new_text = "\n".join([*header, schema.to_yaml(upgrade(data))])
+    try:
+        load_scenario(text=new_text)
+    except ValueError as error:
+        raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
+    print(new_text)
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="tbz-drake", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -271,8 +283,9 @@ def main(argv=None):
     run_parser.add_argument("--out", default="out", help="output directory (default: out)")
     run_parser.add_argument("--meshcat", action="store_true",
                             help="show the run live in Meshcat (paced to real time)")
-    run_parser.add_argument("--camera", choices=("ideal", "rendered"),
-                            help="override the scenario's camera")
+    run_parser.add_argument("--camera", choices=tuple(CAMERA_NAMES),
+                            help="override the scenario's camera model (keeping the scenario's "
+                                 "fields of that model)")
     run_parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     run_parser.add_argument("--no-figures", action="store_true", help="skip the figures")
     diagram_parser = sub.add_parser("diagram", help="write the picture of a scenario's Diagram")
@@ -307,12 +320,16 @@ def main(argv=None):
     sweep_parser.add_argument("--timeout", type=float, default=300.0,
                               help="wall-clock limit of one run [s] (default 300)")
     sweep_parser.set_defaults(camera=None)
+    upgrade_parser = sub.add_parser(
+        "upgrade", help="print an old flat scenario file in the new typed form")
+    upgrade_parser.add_argument("scenario", help="scenario YAML of the old form")
     args = parser.parse_args(argv)
     if args.scenario is not None and not Path(args.scenario).is_file():
         print(f"tbz-drake: no scenario file {args.scenario}", file=sys.stderr)
         return 2
     try:
-        return {"run": _run, "diagram": _diagram, "sweep": _sweep}[args.command](args)
+        return {"run": _run, "diagram": _diagram, "sweep": _sweep,
+                "upgrade": _upgrade}[args.command](args)
     except SystemExit as exit_:
         if isinstance(exit_.code, str):
             print(exit_.code, file=sys.stderr)

@@ -17,26 +17,36 @@ import argparse
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from tbz_drake.scene import add_scene
 from tbz_drake.geometry import look_at
 from tbz_drake.scenario import Scenario
+from tbz_drake.scene import add_scene
+from tbz_drake.targets import Discs, Grid
 from tbz_drake.systems import add_renderer
 from tbz_drake.systems.rendered_camera import render_image
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
-from tbz_drake.vision.markers import GridMarkerDetector, extract_markers, plane_layout
+from tbz_drake.vision.markers import plane_layout
 
 #: The arm folded back behind its base, out of every view of the target.
 ARM_AWAY = [np.pi, 0.0, 0.0, -0.3, 0.0, 0.0, 0.0]
+
+
+#: ``--target`` names -> the target plates with a model to render.
+TARGETS = {"discs": Discs, "grid": Grid}
+
+
+def target_scenario(target):
+    """The default scenario with the plate ``target`` (a name of :data:`TARGETS`)."""
+    return Scenario(target=TARGETS[target]()).check()
 
 
 def accuracy_poses(count, seed=0, width=640, height=480, A=None, target="discs"):
     """``count`` camera poses ``X_WC`` that see every marker of the ``target``'s plate: a
     quarter square-on, a quarter tilted 30-40 deg, a quarter with a marker within 40 px of the
     image border, the rest random; distances 0.3-1.0 m."""
-    s = Scenario(target=target).check()
+    s = target_scenario(target)
     A = s.A.matrix() if A is None else A
     centre = np.asarray(s.X_WT.xyz, dtype=float)
-    p_WM = np.asarray(s.markers_T) + centre
+    p_WM = np.asarray(s.target.markers_T) + centre
     rng = np.random.default_rng(seed)
     kinds = ["square", "tilted", "border", "random"]
     poses, tries = [], 0
@@ -74,7 +84,8 @@ class TargetRenderer:
     def __init__(self, backend="", target="discs"):
         builder = DiagramBuilder()
         self.target = target
-        self.plant, self.scene_graph, arm = add_scene(builder, Scenario(target=target).check())
+        scene = add_scene(builder, target_scenario(target))
+        self.plant, self.scene_graph, arm = scene.plant, scene.scene_graph, scene.arm
         add_renderer(self.scene_graph, backend)
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
@@ -94,16 +105,13 @@ def measure(poses, A, renderer, supersample=1):
     perspective correction, ``valid_fraction``, ``rms``, ``bias`` (2,), ``raw_rms``,
     ``max_correction`` [px].
     """
-    s = Scenario(target=renderer.target).check()
-    p_WM = np.asarray(s.markers_T) + np.asarray(s.X_WT.xyz, dtype=float)
-    layout = plane_layout(s.markers_T)
+    s = target_scenario(renderer.target)
+    p_WM = np.asarray(s.target.markers_T) + np.asarray(s.X_WT.xyz, dtype=float)
+    detect = s.target.detector()
     errors, raw, valid, corrections = [], [], 0, []
     for X_WC in poses:
         image = renderer.render(X_WC, A, supersample=supersample)
-        if renderer.target == "grid":
-            det = GridMarkerDetector(layout)(image)
-        else:
-            det = extract_markers(image, layout=layout)
+        det = detect(image)
         truth = project_points(p_WM, X_WC, A)[0]
         ok = det.valid
         valid += ok.sum()
@@ -113,7 +121,7 @@ def measure(poses, A, renderer, supersample=1):
     errors, raw = np.concatenate(errors), np.concatenate(raw)
     return {
         "errors": errors, "raw_errors": raw,
-        "valid_fraction": valid / (len(s.markers_T) * len(poses)),
+        "valid_fraction": valid / (len(s.target.markers_T) * len(poses)),
         "rms": float(np.sqrt((errors ** 2).sum(axis=1).mean())),
         "bias": errors.mean(axis=0),
         "raw_rms": float(np.sqrt((raw ** 2).sum(axis=1).mean())),
@@ -125,7 +133,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=48)
     parser.add_argument("--supersample", type=int, default=1)
-    parser.add_argument("--target", choices=("discs", "grid"), default="discs")
+    parser.add_argument("--target", choices=tuple(TARGETS), default="discs")
     args = parser.parse_args(argv)
     renderer = TargetRenderer(target=args.target)
     s = Scenario()

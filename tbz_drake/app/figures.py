@@ -23,6 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from tbz_drake.control.refine import STAGES  # noqa: E402
 from tbz_drake.scene import marker_positions, onboard_camera_pose  # noqa: E402
 from tbz_drake.vision.camera import project_points  # noqa: E402
 
@@ -101,12 +102,13 @@ def write_figures(results, scenario, out_dir):
         paths.append(out / name)
         return out / name
 
-    mode = "teach by zooming" if scenario.mode == "tbz" else "teach by showing"
+    mode = scenario.teacher.label
     # Shade the teach phase: until the desired image is held the controllers output zero.
     waiting = results.get("intervals", {}).get("waiting_for_desired_image", [])
     teach = waiting[0][1] if waiting and waiting[0][0] == 0.0 and waiting[0][1] > 0.1 else None
     stage = np.asarray(results.get("stage", []), dtype=float)
-    image_stage = float(np.asarray(t)[np.argmax(stage > 0.5)]) if (stage > 0.5).any() else None
+    image = stage == STAGES.index("image")
+    image_stage = float(np.asarray(t)[np.argmax(image)]) if image.any() else None
     marks = dict(teach_end=teach, image_stage=image_stage)
     _time_plot(add("fig3_rotation_error.png"), t, results["e_w"],
                f"Fig. 3: rotation error e_w ({mode})", "e_w [rad]",
@@ -165,8 +167,7 @@ def write_figures(results, scenario, out_dir):
     ax.plot(*positions.T, color="tab:blue", lw=1.5, label="camera path")
     ax.scatter(*positions[0], color="tab:blue", marker="o", s=30, label="start")
     ax.scatter(*positions[-1], color="tab:blue", marker="x", s=50, label="end")
-    goal_label = ("teach pose" if scenario.mode == "tbs"
-                  else "pose that best reproduces p* (least squares)")
+    goal_label = scenario.teacher.goal_label
     ax.scatter(*goal[:3, 3], color="tab:red", marker="*", s=120, label=goal_label)
     p_WM = marker_positions(scenario)
     ax.scatter(*p_WM.T, color="k", s=12, label="markers")

@@ -6,7 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
+from pydrake.systems.framework import DiagramBuilder
+
 from tbz_drake.app.figures import MARKER_COLORS, plt
+from tbz_drake.scene import add_scene, onboard_camera_pose
+from tbz_drake.systems.rendered_camera import render_image
 
 
 def write_diagram_picture(diagram, path, max_depth=1):
@@ -35,40 +39,33 @@ def write_diagram_picture(diagram, path, max_depth=1):
 
 
 def render_camera_views(scenario, q_start, q_end, p_star, path):
-    """``camera_views.png``: the rendered on-board view at the start, the desired view (the
+    """``camera_views.png``: the rendered on-board view at the start, the teacher's view (the
     fixed camera after zooming, or the on-board camera at the teach pose), and the on-board
     view at the end, each with the extracted features (o) and the desired ones (+)."""
-    from pydrake.systems.framework import DiagramBuilder
-
-    from tbz_drake.scene import add_scene, onboard_camera_pose
-    from tbz_drake.systems import add_renderer
-    from tbz_drake.systems.rendered_camera import render_image
-    from tbz_drake.vision.markers import extract_markers, plane_layout
-
     s = scenario
     builder = DiagramBuilder()
-    plant, scene_graph, arm = add_scene(builder, s)
-    add_renderer(scene_graph, s.render_backend)
+    scene = add_scene(builder, s)
+    s.camera.prepare(scene.scene_graph)
+    plant, scene_graph, arm = scene.plant, scene.scene_graph, scene.arm
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyContextFromRoot(context)
     A = s.A.matrix()
-    layout = plane_layout(s.markers_T)
+    detect = s.target.detector()
 
     def view(q, X_WC, A_view):
         plant.SetPositions(plant_context, arm, q)
         query = scene_graph.get_query_output_port().Eval(
             scene_graph.GetMyContextFromRoot(context))
         image = render_image(query, A_view, X_WC, s.image_width, s.image_height,
-                             s.render_supersample)
-        return image, extract_markers(image, layout=layout).pixels
+                             s.camera.supersample)
+        return image, detect(image).pixels
 
-    if s.mode == "tbz":
-        desired_title = "fixed camera after zooming (desired image)"
-        desired = view(q_start, s.X_WF.matrix(), s.A_star.matrix())
-    else:
-        desired_title = "on-board camera at the teach pose (desired image)"
-        desired = view(s.q_teach, onboard_camera_pose(s, s.q_teach), A)
+    teach = s.teacher.teach_view(s)
+    desired_title = f"{teach.description} (desired image)"
+    # The arm where the teacher had it (teach by showing), else at the start.
+    q_teach = next(iter(s.teacher.arm_poses().values()), q_start)
+    desired = view(q_teach, teach.X_WC, teach.A)
     panels = [("on-board camera at the start", view(q_start, onboard_camera_pose(s, q_start), A)),
               (desired_title, desired),
               ("on-board camera at the end", view(q_end, onboard_camera_pose(s, q_end), A))]

@@ -51,11 +51,11 @@ def main(argv=None):
     R, R_hat = np.asarray(truth["X_EC"])[:3, :3], np.asarray(truth["X_EC_hat"])[:3, :3]
     rate_w = decay_rate(t, results["e_w"], teach + 0.5)
     rate_v = decay_rate(t, results["e_v"], teach + 0.5)
-    bound = predicted_rotation_rate(A, A_hat, R, R_hat, s.gains.lambda_w)
+    bound = predicted_rotation_rate(A, A_hat, R, R_hat, s.controller.gains.lambda_w)
     final = results["final"]
-    print(f"scenario {PAPER.name}: gains lambda_w = {s.gains.lambda_w:g} 1/s, "
-          f"k_n0 = {s.gains.k_n0:g} m^2/s, k_n1 = {s.gains.k_n1:g} 1/s, "
-          f"k_n2 = {s.gains.k_n2:g} 1/s")
+    print(f"scenario {PAPER.name}: gains lambda_w = {s.controller.gains.lambda_w:g} 1/s, "
+          f"k_n0 = {s.controller.gains.k_n0:g} m^2/s, k_n1 = {s.controller.gains.k_n1:g} 1/s, "
+          f"k_n2 = {s.controller.gains.k_n2:g} 1/s")
     print(f"converged: {final['converged']} ({final['reason']}); |e_w| = "
           f"{np.linalg.norm(final['e_w']):.2e} rad, |e_v| = {np.linalg.norm(final['e_v']):.2e}"
           f" at {t[-1]:.0f} s; pixel errors "
@@ -65,7 +65,7 @@ def main(argv=None):
     print(f"|e_v| decays at {rate_v:.3f} 1/s (measured)")
     print(f"peak |w_E| = {np.linalg.norm(results['w_E'], axis=1).max():.3f} rad/s, peak |v_E| = "
           f"{np.linalg.norm(results['v_E'], axis=1).max():.3f} m/s")
-    tbs = load_scenario(PAPER, text="{mode: tbs}")
+    tbs = load_scenario(PAPER, text="{teacher: !Showing {}}")
     shown = run(scenario=tbs)
     print(f"teach by showing, same controller: converged {shown['final']['converged']}, "
           f"|e_w| decays at {decay_rate(shown['t'], shown['e_w'], 0.5):.3f} 1/s")

@@ -9,48 +9,12 @@ from pydrake.systems.analysis import Simulator
 
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import beta0
-from tbz_drake.scene import (  # noqa: F401 (onboard_camera_pose, true_image_errors: re-exported)
-    FLANGE,
-    camera_pose,
-    desired_pixels,
-    marker_positions,
-    onboard_camera_pose,
-    true_image_errors,
-)
-from tbz_drake.systems import STATUS
+from tbz_drake.scene import FLANGE, camera_pose, marker_positions
+from tbz_drake.signals import STATUS, status_name
 from tbz_drake.vision.camera import project_points
-from tbz_drake.vision.realizability import best_camera_pose
 
-#: A run with ideal cameras has converged when ``|e_w|`` and ``|e_v|`` end below these (they
-#: reach ~1e-10 without noise).
-CONVERGED_E_W = 1e-4
-CONVERGED_E_V = 1e-4
-#: With rendered cameras the estimated errors are noise-limited (pixelisation, ~0.04 px): they
-#: settle at 1e-3 - 5e-3 rad and ~5e-4 while the pose stays within about a millimetre.
-CONVERGED_RENDERED_E_W = 1e-2
-CONVERGED_RENDERED_E_V = 2e-3
-
-
-#: A twist-settled controller (IBVS, PBVS, TBZ with ``refine: image``) has converged when its
-#: twist, averaged over the verdict window, is below a bound [rad/s and m/s]: this with ideal
-#: noise-free cameras; :data:`SETTLED_RENDERED` with rendered (or quantised) features; and
-#: :data:`SETTLED_PER_PX` times ``noise_px`` with pixel noise. The twist then carries the noise,
-#: amplified by the weak tilt-against-shift direction of close features: at 0.5 px its mean
-#: over a second was measured at 2.7e-3 to 6.8e-3 for every controller, seeds 3 and 4.
-BASELINE_SETTLED = 1e-4
-SETTLED_RENDERED = 2e-3
-SETTLED_PER_PX = 2e-2
 #: The verdict looks at the last this many seconds of the run, not its last sample.
 VERDICT_WINDOW = 1.0
-
-
-def settled_bound(scenario):
-    """The twist bound [rad/s and m/s] of a twist-settled controller's verdict."""
-    if scenario.converged_twist is not None:
-        return scenario.converged_twist
-    s = scenario
-    return max(BASELINE_SETTLED, SETTLED_PER_PX * s.noise_px,
-               SETTLED_RENDERED if s.camera == "rendered" or s.quantize else 0.0)
 
 
 def verdict(scenario, t, series):
@@ -59,40 +23,29 @@ def verdict(scenario, t, series):
 
     The status must be ``ok`` throughout the window. Then:
 
-    * the paper's controller (``controller: tbz, refine: none``): the means of ``|e_w|`` and
-      ``|e_v|`` over the window are below :func:`convergence_thresholds`;
-    * every other controller: the twist, averaged over the window, is below
-      :func:`settled_bound` -- it has died out, so the law's own equilibrium (for the
-      precision stage, the least image error over all the features) is reached; the precision
-      stage must also be in its image stage throughout.
+    * the paper's laws alone (a controller whose ``verdict_by_errors``, such as
+      ``!Tbz {refine: !NoRefine {}}``): the means of ``|e_w|`` and ``|e_v|`` over the window
+      are below the scenario's ``convergence_thresholds()``;
+    * every other controller: the twist, averaged over the window, is below the scenario's
+      ``settled_bound()`` -- it has died out, so the law's own equilibrium (for the precision
+      stage, the least image error over all the features) is reached; the precision stage must
+      also be in its image stage throughout.
     """
     t = np.asarray(t)
     window = t >= t[-1] - VERDICT_WINDOW - 1e-9
     if not np.all(series["status"][window, 0] == STATUS["ok"]):
         return False, "status not ok throughout the last second"
-    if scenario.controller == "tbz" and scenario.refine == "none":
-        bound_w, bound_v = convergence_thresholds(scenario)
+    if scenario.controller.verdict_by_errors:
+        bound_w, bound_v = scenario.convergence_thresholds()
         e_w = float(np.linalg.norm(series["e_w"][window], axis=1).mean())
         e_v = float(np.linalg.norm(series["e_v"][window], axis=1).mean())
         return e_w < bound_w and e_v < bound_v, f"mean |e_w| {e_w:.2e}, mean |e_v| {e_v:.2e}"
     if "stage" in series and not np.all(series["stage"][window, 0] == 1.0):
         return False, "the precision stage is not in its image stage"
-    bound = settled_bound(scenario)
+    bound = scenario.settled_bound()
     w = float(np.linalg.norm(series["w_E"][window].mean(axis=0)))
     v = float(np.linalg.norm(series["v_E"][window].mean(axis=0)))
     return w < bound and v < bound, f"mean twist |w_E| {w:.2e} rad/s, |v_E| {v:.2e} m/s"
-
-
-def convergence_thresholds(scenario):
-    """``(e_w, e_v)`` bounds for ``final.converged``: the scenario's, or the defaults above."""
-    rendered = scenario.camera == "rendered"
-    e_w = scenario.converged_e_w
-    e_v = scenario.converged_e_v
-    if e_w is None:
-        e_w = CONVERGED_RENDERED_E_W if rendered else CONVERGED_E_W
-    if e_v is None:
-        e_v = CONVERGED_RENDERED_E_V if rendered else CONVERGED_E_V
-    return e_w, e_v
 
 
 def truth(scenario, plant, arm):
@@ -100,20 +53,20 @@ def truth(scenario, plant, arm):
     s = scenario
     A, A_hat, X_EC, X_EC_hat = s.A.matrix(), s.A_hat.matrix(), s.X_EC.matrix(), s.X_EC_hat.matrix()
     p_WM = marker_positions(s)
-    X_WC0 = camera_pose(plant, arm, s.q0, X_EC)
+    goal = s.teacher.ground_truth(s)
     out = {
-        "A": A, "A_hat": A_hat, "A_f": s.A_f.matrix(), "A_star": s.A_star.matrix(),
-        "X_EC": X_EC, "X_EC_hat": X_EC_hat, "X_WF": s.X_WF.matrix(), "p_W_markers": p_WM,
-        "X_WC_initial": X_WC0, "Z1_star_hat": s.Z1_star_hat, "gains": s.gains.as_dict(),
+        "A": A, "A_hat": A_hat, "X_EC": X_EC, "X_EC_hat": X_EC_hat, "p_W_markers": p_WM,
+        "X_WC_initial": camera_pose(plant, arm, s.arm.q0, X_EC),
+        "Z1_star_hat": s.Z1_star_hat,
         "beta0": beta0(A, A_hat, X_EC[:3, :3], X_EC_hat[:3, :3]),
+        "realizability_residual_px": goal.residual_px,
+        # The pose to compare against: the teach pose, or the one that best reproduces the zoom.
+        "X_WC_desired": goal.X_WC_goal,
     }
-    guess = X_WC0
-    if s.mode == "tbs":
-        guess = out["X_WC_teach"] = camera_pose(plant, arm, s.q_teach, X_EC)
-    X_best, out["realizability_residual_px"] = best_camera_pose(p_WM, A, desired_pixels(s),
-                                                                 guess)
-    # The pose to compare against: the teach pose, or the one that best reproduces the zoom.
-    out["X_WC_desired"] = out["X_WC_teach"] if s.mode == "tbs" else X_best
+    view = s.teacher.teach_view(s)  # the camera that took the desired image, then
+    out["X_W_teacher"], out["A_teacher"] = view.X_WC, view.A
+    if goal.X_WC_teach is not None:
+        out["X_WC_teach"] = goal.X_WC_teach
     # The depth Z1_star_hat estimates (eq. 59): point 1's at that pose.
     out["Z1_star"] = float(np.linalg.solve(out["X_WC_desired"], np.r_[p_WM[0], 1.0])[2])
     return out
@@ -223,10 +176,9 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
             f"beta0 = {truths['beta0']:.3f} <= 0: with these estimates of A and R_EC the "
             "rotation controller's stability condition (Property 1, eq. 45) fails; the run "
             "may not converge", CalibrationWarning, stacklevel=2)
-    simulator = Simulator(built.diagram)
+    simulator = Simulator(built.diagram)  # a fresh context: every run starts the same
     context = simulator.get_mutable_context()
     plant_context = built.plant.GetMyContextFromRoot(context)
-    built.plant.SetPositions(plant_context, built.arm, scenario.q0)
     if monitor is not None:
         simulator.set_monitor(monitor)
     simulator.set_target_realtime_rate(realtime_rate)
@@ -258,7 +210,7 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     status_code = series["status"][-1][0]
     converged, detail = verdict(scenario, t, series)
     converged = bool(converged)
-    status = next(name for name, code in STATUS.items() if code == status_code)
+    status = status_name(status_code)
     intervals = status_intervals(t, series["status"])
     results = {
         "t": t, "e_w": series["e_w"], "e_v": series["e_v"], "e_p": e_p,

@@ -33,33 +33,15 @@ import numpy as np
 
 from tbz_drake._checks import finite_array, positive_scalar
 from tbz_drake.control.controller import TbzController
+from tbz_drake.control.interaction import point_interaction_matrix
 from tbz_drake.control.rotation import rotation_error
+from tbz_drake.control.refine import layout_depths
 from tbz_drake.control.translation import translation_error
 from tbz_drake.vision.homography import depth_ratios
 
 INTERACTIONS = ("current", "desired", "mean")
-KINDS = ("ibvs", "pbvs", "hbvs")
-
-
-def point_interaction_matrix(m, Z):
-    """Stacked ``(2N, 6)`` interaction matrix of normalised points ``m`` (N, 2 or 3) at depths
-    ``Z`` (N,) [m]: ``d[x, y]/dt = L [v_C; w_C]`` (Chaumette and Hutchinson 2006, eq. 11)."""
-    m = finite_array(m, "m")
-    Z = finite_array(Z, "Z", shape=(len(m),))
-    if np.any(Z <= 0.0):
-        raise ValueError("depths Z must be positive")
-    return interaction_blocks(m[:, 0], m[:, 1], 1.0 / Z).reshape(-1, 6)
-
-
-def interaction_blocks(x, y, rho):
-    """``(N, 2, 6)`` interaction matrices of normalised points ``(x, y)`` at inverse depths
-    ``rho``, unchecked (the hot path of :func:`point_interaction_matrix`)."""
-    L = np.zeros((len(x), 2, 6))
-    L[:, 0, 0] = L[:, 1, 1] = -rho
-    L[:, 0, 2], L[:, 1, 2] = x * rho, y * rho
-    L[:, 0, 3], L[:, 0, 4], L[:, 0, 5] = x * y, -(1.0 + x * x), y
-    L[:, 1, 3], L[:, 1, 4], L[:, 1, 5] = 1.0 + y * y, -x * y, -x
-    return L
+#: How IBVS estimates the features' depths.
+IBVS_DEPTHS = ("homography", "layout")
 
 
 def ibvs_twist(m, m_d, Z, Z_d, lam, interaction="mean"):
@@ -132,50 +114,104 @@ class BaselineTick(NamedTuple):
     message: str
 
 
-class BaselineController:
-    """IBVS, PBVS or HBVS as a drop-in for :class:`~tbz_drake.control.TbzController`'s ``step``.
+class LawInput(NamedTuple):
+    """What a baseline law sees in one tick (:meth:`LawController.step`)."""
 
-    ``kind`` is ``"ibvs"`` (``interaction``: ``"current"``, ``"desired"`` or ``"mean"``, gain
-    ``lam`` [1/s]), ``"pbvs"`` or ``"hbvs"`` (gains ``lambda_v``, ``lambda_w`` [1/s]). The estimate --
-    homography, ``R_hat_d``, plane normal, depth ratio -- is the TBZ controller's, with the
-    same ``A_hat``, ``R_EC_hat`` and ``Z1_star_hat``.
-    """
+    est: object
+    """The TBZ estimate of the tick (:class:`~tbz_drake.control.Estimate`): homography,
+    ``R_hat_d``, normal, ``alpha_1``."""
+    n: np.ndarray
+    """The unit plane normal in use, in the desired frame."""
+    p: np.ndarray
+    """(N, 2) current pixels."""
+    p_star: np.ndarray
+    """(N, 2) desired pixels."""
+    m: np.ndarray
+    """(N, 3) ``A_hat^-1 p`` (eq. 11)."""
+    m_d: np.ndarray
+    """(N, 3) ``A_hat^-1 p*`` (eq. 13)."""
+    rows: object
+    """The features' indices when ``p`` is a subset of them (the visible ones), else None."""
 
-    def __init__(self, kind, *, A_hat, R_EC_hat, Z1_star_hat, lam=1.0, lambda_v=1.0,
-                 lambda_w=1.0, interaction="mean", layout=None):
-        if kind not in KINDS:
-            raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+
+class IbvsLaw:
+    """IBVS's camera twist ``-lam L^+ (m - m*)`` (module docstring), with ``interaction`` where
+    ``L`` is evaluated and ``depths`` from the homography's depth ratios with the held normal
+    (``"homography"``) or, with the target's ``layout``, from the layout homographies
+    (``"layout"``, the precision stage's depths)."""
+
+    def __init__(self, *, Z1_star_hat, gain=1.0, interaction="mean", layout=None):
         if interaction not in INTERACTIONS:
             raise ValueError(f"interaction must be one of {INTERACTIONS}, got {interaction!r}")
-        self.kind = kind
+        self.lam = positive_scalar(gain, "gain")
         self.interaction = interaction
-        self.lam = positive_scalar(lam, "lam")
-        self.lambda_v = positive_scalar(lambda_v, "lambda_v")
-        self.lambda_w = positive_scalar(lambda_w, "lambda_w")
+        self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
+        self.layout = None if layout is None else finite_array(layout, "layout",
+                                                               shape=(None, 2))
+
+    def _depths(self, x):
+        """The current and desired depths (N,) [m] of the tick ``x`` (a :class:`LawInput`)."""
+        if self.layout is not None:
+            layout = self.layout if x.rows is None else self.layout[x.rows]
+            return ((self.Z1_star_hat / x.est.alpha_1) * layout_depths(x.p, layout),
+                    self.Z1_star_hat * layout_depths(x.p_star, layout))
+        along = x.m_d @ x.n
+        alpha = depth_ratios(x.est.H_n, x.m_d)  # Z*_i / Z_i (eq. 22)
+        if np.any(along <= 0.0):
+            raise ValueError("a point's estimated depth is not positive")
+        Z_d = self.Z1_star_hat * float(x.n @ x.m_d[0]) / along
+        return Z_d / alpha, Z_d
+
+    def camera_twist(self, x):
+        """``(v_C, w_C)``; raises ``ValueError`` when the depths are not defined."""
+        Z, Z_d = self._depths(x)
+        return ibvs_twist(x.m, x.m_d, Z, Z_d, self.lam, self.interaction)
+
+
+class PbvsLaw:
+    """PBVS's camera twist from the decomposed homography (module docstring)."""
+
+    def __init__(self, *, Z1_star_hat, gain=1.0):
+        self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
+        self.lambda_v = self.lambda_w = positive_scalar(gain, "gain")
+
+    def camera_twist(self, x):
+        """``(v_C, w_C)``; raises ``ValueError`` when the plane is not in front."""
+        v_C, w_C, _ = pbvs_twist(x.est.H_n, x.est.R_hat_d, x.n, x.m_d[0], self.Z1_star_hat,
+                                 self.lambda_v, self.lambda_w)
+        return v_C, w_C
+
+
+class HbvsLaw:
+    """HBVS's camera twist, with no decomposition (module docstring)."""
+
+    def __init__(self, *, gain=1.0):
+        self.lambda_v = self.lambda_w = positive_scalar(gain, "gain")
+
+    def camera_twist(self, x):
+        """``(v_C, w_C)``; raises ``ValueError`` for a singular homography."""
+        return hbvs_twist(x.est.H_n, x.m_d[0], self.lambda_v, self.lambda_w)
+
+
+class LawController:
+    """A baseline law on the TBZ controller's estimate, as a drop-in for
+    :class:`~tbz_drake.control.TbzController`'s ``step``.
+
+    The estimate -- homography, ``R_hat_d``, plane normal, depth ratio -- is the TBZ
+    controller's, with the same ``A_hat``, ``R_EC_hat`` and ``Z1_star_hat``. ``law`` is any
+    object with ``camera_twist(LawInput) -> (v_C, w_C)`` (:class:`IbvsLaw`, :class:`PbvsLaw`,
+    :class:`HbvsLaw`) that raises ``ValueError`` where its twist is not defined. The camera twist
+    goes to the end effector with ``R_EC_hat`` alone, as in eqs. (42) and (60).
+    """
+
+    def __init__(self, law, *, A_hat, R_EC_hat, Z1_star_hat):
+        self.law = law
         self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
         self._estimator = TbzController(
             A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat,
             gains={"lambda_w": 1.0, "k_n0": 1.0, "k_n1": 1.0, "k_n2": 1.0})
         self.R_EC_hat = self._estimator.R_EC_hat
         self._A_hat_inv = np.linalg.inv(self._estimator.A_hat)
-        self.layout = None if layout is None else finite_array(layout, "layout",
-                                                               shape=(None, 2))
-
-    def _depths(self, est, n, p, p_star, m_d, rows=None):
-        """IBVS's current and desired depths: from the homography with the held normal, or with
-        a ``layout``, from the layout homographies (the precision stage's depths)."""
-        if self.layout is not None:
-            from tbz_drake.control.refine import layout_depths
-
-            layout = self.layout if rows is None else self.layout[rows]
-            return ((self.Z1_star_hat / est.alpha_1) * layout_depths(p, layout),
-                    self.Z1_star_hat * layout_depths(p_star, layout))
-        along = m_d @ n
-        alpha = depth_ratios(est.H_n, m_d)  # Z*_i / Z_i (eq. 22)
-        if np.any(along <= 0.0):
-            raise ValueError("a point's estimated depth is not positive")
-        Z_d = self.Z1_star_hat * float(n @ m_d[0]) / along
-        return Z_d / alpha, Z_d
 
     def step(self, p, p_star, rows=None):
         """``(w_E, v_E, BaselineTick)`` for current and desired pixels (N, 2), N >= 4.
@@ -194,20 +230,10 @@ class BaselineController:
         e_w = rotation_error(est.R_hat_d)
         e_v = translation_error(est.m1, est.m1d, est.alpha_1)
         n = est.n / np.linalg.norm(est.n)
-        if self.kind == "ibvs":
-            try:
-                Z, Z_d = self._depths(est, n, p, p_star, m_d, rows)
-            except ValueError as error:
-                return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate", str(error))
-            v_C, w_C = ibvs_twist(m, m_d, Z, Z_d, self.lam, self.interaction)
-        elif self.kind == "hbvs":
-            try:
-                v_C, w_C = hbvs_twist(est.H_n, m_d[0], self.lambda_v, self.lambda_w)
-            except ValueError as error:
-                return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate", str(error))
-        else:
-            v_C, w_C, _ = pbvs_twist(est.H_n, est.R_hat_d, n, m_d[0], self.Z1_star_hat,
-                                     self.lambda_v, self.lambda_w)
+        try:
+            v_C, w_C = self.law.camera_twist(LawInput(est, n, p, p_star, m, m_d, rows))
+        except ValueError as error:
+            return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate", str(error))
         w_E, v_E = self.R_EC_hat @ w_C, self.R_EC_hat @ v_C
         if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
             return zero, zero, BaselineTick(e_w, e_v, image_error, "degenerate",

@@ -161,33 +161,38 @@ class TbzController:
         self.fast = bool(fast)
         self._A_inv_rows = self._A_hat_inv[:2].tolist()
         self._R_rows = self.R_EC_hat.tolist()
+        self._n_prior_list = self.n_prior.tolist()
+        self._prior_basis = _tick.plane_basis(self._n_prior_list)
         self.reset()
 
     def reset(self):
-        """Forget the held plane normal."""
+        """Forget the held plane normal (of :meth:`step`)."""
         self._n_held = None
-        self._n_prior_list = self.n_prior.tolist()
-        self._prior_basis = _tick.plane_basis(self._n_prior_list)
 
-    def _held_normal(self, H_n, m_d):
+    def held_normal(self, H_n, m_d, n_held=None):
+        """The plane normal a tick uses, in the desired frame (docs/design.md section 2.4):
+        the prior for ``normal_policy "prior"``; otherwise ``n_held`` (the normal held so far,
+        ``None`` before the first), decomposed anew when there is none yet or, for
+        ``"reestimate"``, when ``|x_h . n|`` exceeds the threshold. Raises ``ValueError``
+        when it must decompose and no solution keeps every point in front."""
         if self.normal_policy == "prior":
             return self.n_prior
-        need = self._n_held is None
+        need = n_held is None
         if self.normal_policy == "reestimate" and not need:
-            x_h = H_n - normal_constrained_rotation(H_n, self._n_held)
-            need = np.linalg.norm(x_h @ self._n_held) > self.reestimate_threshold
+            x_h = H_n - normal_constrained_rotation(H_n, n_held)
+            need = np.linalg.norm(x_h @ n_held) > self.reestimate_threshold
         if need:
             solutions = decompose_homography(H_n)
-            prior = self.n_prior if self._n_held is None else self._n_held
+            prior = self.n_prior if n_held is None else n_held
             try:
-                self._n_held = select_decomposition(solutions, m_d, prior).n
+                return select_decomposition(solutions, m_d, prior).n
             except ValueError:
                 # No solution keeps every point in front (a wrong calibration can do this on
                 # a tilted plane): keep the normal held so far; with none, the tick is
                 # degenerate.
-                if self._n_held is None:
+                if n_held is None:
                     raise
-        return self._n_held
+        return np.asarray(n_held, dtype=float)
 
     def _checked(self, p, p_star, q, q_star):
         p = np.asarray(p, dtype=float)
@@ -205,21 +210,23 @@ class TbzController:
     def _kernel_applies(self, p):
         return self.fast and self.mode == "planar"
 
-    def estimate(self, p, p_star, q=None, q_star=None):
+    def estimate(self, p, p_star, q=None, q_star=None, n_held=None):
         """The estimation half of a tick: homography (eq. 18), ``H_hat`` (eq. 23), ``R_hat_d``
-        (eq. 25) and ``alpha_1`` (eq. 57), with no control law. Arguments as :meth:`step`.
+        (eq. 25) and ``alpha_1`` (eq. 57), with no control law. Arguments as :meth:`step`;
+        ``n_held`` is the plane normal held so far (:meth:`held_normal`; ``None`` before the
+        first, and unused with the ``"prior"`` policy). This call keeps no state.
 
-        Returns an :class:`Estimate`; its ``status`` is ``"degenerate"`` when the features do
-        not fix a homography.
+        Returns an :class:`Estimate`; its ``n`` is the normal to hold from now on, and its
+        ``status`` is ``"degenerate"`` when the features do not fix a homography.
         """
         p, p_star = self._checked(p, p_star, q, q_star)
         if self._kernel_applies(p):
-            raw = self._estimate_kernel(p, p_star)
+            raw = self._estimate_kernel(p, p_star, n_held)
             if raw is not None:
                 R, H_n, n, alpha_1, m1, m1d = raw
                 return Estimate(np.array(R), alpha_1, np.array(n), np.array(H_n), STATUS_OK, "",
                                 np.array(m1), np.array(m1d), self.A_hat)
-        return self._estimate_numpy(p, p_star, q, q_star)
+        return self._estimate_numpy(p, p_star, q, q_star, n_held)
 
     def step(self, p, p_star, q=None, q_star=None):
         """One tick: current pixels ``p`` and desired pixels ``p_star``, both ``(N, 2)``, N >= 4.
@@ -236,10 +243,13 @@ class TbzController:
         """
         p, p_star = self._checked(p, p_star, q, q_star)
         if self._kernel_applies(p):
-            raw = self._estimate_kernel(p, p_star)
+            raw = self._estimate_kernel(p, p_star, self._n_held)
             if raw is not None:
+                self._hold(raw[2])
                 return self._laws_kernel(*raw)
-        est = self._estimate_numpy(p, p_star, q, q_star)
+        est = self._estimate_numpy(p, p_star, q, q_star, self._n_held)
+        if est.status == STATUS_OK:
+            self._hold(est.n)
         if est.status != STATUS_OK:
             return np.zeros(3), np.zeros(3), TickDiagnostics(
                 np.zeros(3), np.zeros(3), est.alpha_1, est.R_hat_d, est.n, est.H_n, est.status,
@@ -253,12 +263,17 @@ class TbzController:
         return w_E, v_E, TickDiagnostics(e_w, e_v, est.alpha_1, est.R_hat_d, est.n, est.H_n,
                                          STATUS_OK, "", self.A_hat)
 
-    def _estimate_kernel(self, p, p_star):
+    def _hold(self, n):
+        """Hold ``n`` for :meth:`step`'s next tick (a policy other than the prior)."""
+        if self.normal_policy != "prior" and self.mode == "planar":
+            self._n_held = np.asarray(n, dtype=float)
+
+    def _estimate_kernel(self, p, p_star, n_held=None):
         """The planar estimate on :mod:`_tick` as lists ``(R, H_n, n, alpha_1, m1, m1d)``; None
         sends the tick to the numpy path. 4 points: the closed-form homography; more:
         :func:`~tbz_drake.vision.homography.fast_homography`, then the same closed forms."""
         if len(p) != 4:
-            return self._estimate_kernel_n(p, p_star)
+            return self._estimate_kernel_n(p, p_star, n_held)
         (u0, v0), (u1, v1), (u2, v2), (u3, v3) = p.tolist()
         (s0, t0), (s1, t1), (s2, t2), (s3, t3) = p_star.tolist()
         if not math.isfinite(u0 + v0 + u1 + v1 + u2 + v2 + u3 + v3
@@ -270,9 +285,9 @@ class TbzController:
         m_d = [[a * s0 + b * t0 + c, d * t0 + e, 1.0], [a * s1 + b * t1 + c, d * t1 + e, 1.0],
                [a * s2 + b * t2 + c, d * t2 + e, 1.0], [a * s3 + b * t3 + c, d * t3 + e, 1.0]]
         H = _tick.four_point_homography(m_d, m)
-        return self._finish_kernel(H, m[0], m_d[0], m_d)
+        return self._finish_kernel(H, m[0], m_d[0], m_d, n_held)
 
-    def _estimate_kernel_n(self, p, p_star):
+    def _estimate_kernel_n(self, p, p_star, n_held=None):
         """:meth:`_estimate_kernel` for N > 4 points."""
         G = fast_homography(p_star, p)
         if G is None:
@@ -285,9 +300,9 @@ class TbzController:
         m_d = None
         if self.normal_policy != "prior":
             m_d = np.column_stack([p_star, np.ones(len(p_star))]) @ self._A_hat_inv.T
-        return self._finish_kernel(H, m1, m1d, m_d)
+        return self._finish_kernel(H, m1, m1d, m_d, n_held)
 
-    def _finish_kernel(self, H, m1, m1d, m_d):
+    def _finish_kernel(self, H, m1, m1d, m_d, n_held=None):
         """The rest of the kernel's estimate from ``H`` (normalised coordinates, desired to
         current): normalisation, the held normal, the rotation and ``alpha_1``."""
         H_n = None if H is None else _tick.normalize(H)
@@ -297,7 +312,7 @@ class TbzController:
             n, basis = self._n_prior_list, self._prior_basis
         else:
             try:
-                n = self._held_normal(np.array(H_n), np.array(m_d)).tolist()
+                n = self.held_normal(np.array(H_n), np.array(m_d), n_held).tolist()
             except ValueError:
                 return None  # the numpy path reports it as a degenerate tick
             basis = _tick.plane_basis(n)
@@ -330,7 +345,7 @@ class TbzController:
         return w_E, v_E, TickDiagnostics(np.array(e_w), np.array(e_v), alpha_1, np.array(R),
                                          np.array(n), H_n, STATUS_OK, "", self.A_hat)
 
-    def _estimate_numpy(self, p, p_star, q, q_star):
+    def _estimate_numpy(self, p, p_star, q, q_star, n_held=None):
         """The general estimate: any N >= 4, both modes, exact error messages."""
         finite_array(p, "p")
         finite_array(p_star, "p_star")
@@ -340,7 +355,7 @@ class TbzController:
             H_hat = self._A_hat_inv @ estimate_homography(p_star, p) @ self.A_hat
             if self.mode == "planar":
                 H_n = normalize_homography(H_hat)
-                n = self._held_normal(H_n, m_d)
+                n = self.held_normal(H_n, m_d, n_held)
                 R_hat_d = normal_constrained_rotation(H_n, n)
                 H_n = normalize_in_plane(H_n, n)
             else:

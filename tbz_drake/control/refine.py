@@ -19,12 +19,14 @@ import numpy as np
 
 from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
 from tbz_drake.control import _tick
-from tbz_drake.control.baselines import interaction_blocks
+from tbz_drake.control.interaction import interaction_blocks
 from tbz_drake.control.controller import TbzController
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.homography import estimate_homography
 
 INTERACTIONS = ("current", "desired", "mean")
+#: The precision stage's stages: the paper's twist passed through, or the image law.
+STAGES = ("tbz", "image")
 
 
 def layout_depths(p, layout):
@@ -150,12 +152,9 @@ class PrecisionStage:
         self.params = (params or RefineParams()).check()
         self._A_hat_inv = np.linalg.inv(self.A_hat)
         self._layout_h = np.column_stack([self.layout, np.ones(len(self.layout))])
-        self.stage = "tbz"
+        # A memo of a pure function of its key (the Jacobian at the desired image): it changes
+        # no result, only saves recomputing it every frame.
         self._desired = (None, None)  # (p_star bytes, J at the desired image)
-
-    def reset(self):
-        self.stage = "tbz"
-        self._desired = (None, None)
 
     def _desired_jacobian(self, p_star, Z1_star, layout_h):
         key = p_star.tobytes() + np.float64(Z1_star).tobytes() + layout_h.tobytes()
@@ -169,9 +168,21 @@ class PrecisionStage:
         q = self.params
         return q.gain_near + (q.gain - q.gain_near) * min(1.0, image_error_px / q.near_px)
 
-    def step(self, p, p_star, w_tbz, v_tbz, alpha_1, Z1_star_hat=None, rows=None):
+    def next_stage(self, stage, image_error_px):
+        """The stage after one with the RMS image error ``image_error_px`` [px], from ``stage``:
+        into the image law below ``switch_px``, back to the paper's above ``release_px``."""
+        q = self.params
+        if stage == "tbz" and image_error_px < q.switch_px:
+            return "image"
+        if stage == "image" and image_error_px > q.release_px:
+            return "tbz"
+        return stage
+
+    def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
-        ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57).
+        ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57), from the
+        stage of the last frame ``stage`` (:data:`STAGES`; ``"tbz"`` at the start). The tick's
+        ``stage`` is the stage of this frame, for the next call: this object keeps no state.
         ``Z1_star_hat`` overrides the constant given at construction for this frame (the
         adaptive estimate, docs/design.md section 12). ``rows`` are the features' indices when
         ``p`` is a subset of them (the visible ones), to pick their layout.
@@ -184,11 +195,8 @@ class PrecisionStage:
         e = p - p_star
         error = float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
         q = self.params
-        if self.stage == "tbz" and error < q.switch_px:
-            self.stage = "image"
-        elif self.stage == "image" and error > q.release_px:
-            self.stage = "tbz"
-        if self.stage == "tbz":
+        stage = self.next_stage(stage, error)
+        if stage == "tbz":
             return np.asarray(w_tbz, float), np.asarray(v_tbz, float), RefineTick(
                 "tbz", error, "ok")
         zero = np.zeros(3)
@@ -237,20 +245,20 @@ class RefinedTbzController:
                                  **tbz_kwargs)
         self.precision = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                         layout=layout, Z1_star_hat=Z1_star_hat, params=params)
-
-    @property
-    def stage(self):
-        return self.precision.stage
+        self.stage = "tbz"
 
     def reset(self):
+        """Start again: the paper's stage, no held normal."""
         self.tbz.reset()
-        self.precision.reset()
+        self.stage = "tbz"
 
     def step(self, p, p_star, q=None, q_star=None):
         w_tbz, v_tbz, diag = self.tbz.step(p, p_star, q, q_star)
         if diag.status != "ok":
             return w_tbz, v_tbz, diag
-        w_E, v_E, tick = self.precision.step(p, p_star, w_tbz, v_tbz, diag.alpha_1)
+        w_E, v_E, tick = self.precision.step(p, p_star, w_tbz, v_tbz, diag.alpha_1,
+                                             stage=self.stage)
+        self.stage = tick.stage
         if tick.status != "ok":
             diag.status, diag.message = tick.status, tick.message
         return w_E, v_E, diag

@@ -8,6 +8,7 @@ which is exact for the plane the features lie on (docs/design.md section 13).
 
 import numpy as np
 
+from tbz_drake.signals import yes_flags
 from tbz_drake.vision.homography import estimate_homography, fast_homography
 
 #: Fewest visible features a tick uses (a homography needs 4).
@@ -24,7 +25,7 @@ def select_visible(p, p_star, valid):
     :func:`~tbz_drake.vision.homography.estimate_homography`) when point 1 is hidden and the
     visible ones do not fix a homography.
     """
-    visible = np.flatnonzero(np.asarray(valid) > 0.5)
+    visible = np.flatnonzero(yes_flags(valid))
     if len(visible) == len(p):
         return visible, p, p_star
     if len(visible) < MIN_VISIBLE:
@@ -49,7 +50,7 @@ def features_for_tick(p, p_star, valid):
     With exactly 4 features there is nothing to drop: a hidden one stops the tick. With more,
     the visible ones are used (:func:`select_visible`)."""
     if len(p) <= MIN_VISIBLE:
-        if np.all(np.asarray(valid) > 0.5):
+        if np.all(yes_flags(valid)):
             return np.arange(len(p)), p, p_star
         return "features_lost"
     try:

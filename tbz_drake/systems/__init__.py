@@ -7,7 +7,7 @@ flattened row-major.
 from tbz_drake.systems.baseline_controller import BaselineServoController
 from tbz_drake.systems.depth_estimator import DepthEstimator
 from tbz_drake.systems.desired_image import DesiredImageRecorder
-from tbz_drake.systems.homography_estimator import STATUS, HomographyEstimator
+from tbz_drake.systems.homography_estimator import HomographyEstimator
 from tbz_drake.systems.ideal_camera import IdealPointCamera, ZoomSchedule
 from tbz_drake.systems.joint_velocity_integrator import JointVelocityIntegrator
 from tbz_drake.systems.klt_tracker import KltFeatureTracker
@@ -17,7 +17,6 @@ from tbz_drake.systems.precision_stage import PrecisionStageSystem
 from tbz_drake.systems.rendered_camera import (
     OnboardRenderedCamera,
     RendererUnavailable,
-    SkewWarp,
     ZoomingRenderedCamera,
     add_renderer,
     make_fixed_camera,
@@ -28,10 +27,10 @@ from tbz_drake.systems.translation_controller import TranslationController
 from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
 
 __all__ = [
-    "BaselineServoController", "DepthEstimator", "DesiredImageRecorder", "EndEffectorTwistToJointVelocity", "HomographyEstimator",
-    "IdealPointCamera", "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor",
-    "MeshcatOverlay", "OnboardRenderedCamera", "PrecisionStageSystem",
-    "RendererUnavailable", "RotationController", "STATUS", "SkewWarp", "TranslationController",
-    "ZoomSchedule", "ZoomingRenderedCamera", "add_renderer", "make_fixed_camera",
-    "make_onboard_camera",
+    "BaselineServoController", "DepthEstimator", "DesiredImageRecorder",
+    "EndEffectorTwistToJointVelocity", "HomographyEstimator", "IdealPointCamera",
+    "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor", "MeshcatOverlay",
+    "OnboardRenderedCamera", "PrecisionStageSystem", "RendererUnavailable",
+    "RotationController", "TranslationController", "ZoomSchedule", "ZoomingRenderedCamera",
+    "add_renderer", "make_fixed_camera", "make_onboard_camera",
 ]

@@ -1,17 +1,17 @@
-"""IBVS, PBVS and HBVS as diagram controllers, in place of the TBZ estimator and laws."""
+"""A classic visual servo law (IBVS, PBVS, HBVS, ...) as a diagram controller, in place of the
+TBZ estimator and laws."""
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
-from tbz_drake.control.baselines import BaselineController
 from tbz_drake.control.visibility import features_for_tick
-from tbz_drake.systems.homography_estimator import STATUS
+from tbz_drake.signals import STATUS, is_yes, yes_flags
 
 
 class BaselineServoController(LeafSystem):
-    """A classic visual servo on the same inputs as the TBZ chain
-    (:class:`~tbz_drake.control.baselines.BaselineController`).
+    """Any law with the step of :class:`~tbz_drake.control.baselines.LawController`, once a
+    frame, on the same inputs as the TBZ chain.
 
     .. pydrake_system::
 
@@ -29,21 +29,19 @@ class BaselineServoController(LeafSystem):
         - status
         - features_in_use
 
-    Once a frame (sample and hold at ``rate_hz``, ``offset`` after the camera) it outputs the
-    end-effector twist, and, for comparison, the TBZ errors ``e_w`` and ``e_v`` of the same
-    estimate. ``status`` uses the estimator's codes (:data:`~tbz_drake.systems.STATUS`); the
-    twist is zero unless it is ``ok``. With more than 4 markers it uses the visible ones
-    (:func:`~tbz_drake.control.visibility.features_for_tick`); ``features_in_use`` is how many.
+    ``controller`` has ``step(p, p_star, rows) -> (w_E, v_E, tick)``, the tick with ``e_w``,
+    ``e_v`` and ``status``. Once a frame (sample and hold at ``rate_hz``, ``offset`` after the
+    camera) this system outputs the end-effector twist, and, for comparison, the TBZ errors
+    ``e_w`` and ``e_v`` of the same estimate. ``status`` uses the estimator's codes
+    (:data:`~tbz_drake.signals.STATUS`); the twist is zero unless it is ``ok``. With more than
+    4 markers it uses the visible ones (:func:`~tbz_drake.control.visibility.features_for_tick`);
+    ``features_in_use`` is how many.
     """
 
-    def __init__(self, *, kind, num_markers, A_hat, R_EC_hat, Z1_star_hat, gain=1.0,
-                 interaction="mean", rate_hz=30.0, offset=0.0, layout=None):
+    def __init__(self, *, controller, num_markers, rate_hz=30.0, offset=0.0):
         super().__init__()
         n = int(num_markers)
-        self._ctrl = BaselineController(kind, A_hat=A_hat, R_EC_hat=R_EC_hat,
-                                        Z1_star_hat=Z1_star_hat, lam=gain, lambda_v=gain,
-                                        lambda_w=gain, interaction=interaction,
-                                        layout=layout)
+        self._ctrl = controller
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
@@ -65,7 +63,7 @@ class BaselineServoController(LeafSystem):
         zero = np.zeros(3)
         w_E = v_E = e_w = e_v = zero
         in_use = 0
-        if self._recorded_in.Eval(context)[0] < 0.5:
+        if not is_yes(self._recorded_in.Eval(context)[0]):
             status = STATUS["waiting_for_desired_image"]
         else:
             p = self._pixels_in.Eval(context).reshape(-1, 2)
@@ -79,7 +77,7 @@ class BaselineServoController(LeafSystem):
                 w_E, v_E, tick = self._ctrl.step(p, p_star, rows=rows)
                 status = STATUS["ok" if tick.status == "ok" else "degenerate"]
                 e_w, e_v = (tick.e_w, tick.e_v) if tick.status == "ok" else (zero, zero)
-                in_use = int(np.sum(valid > 0.5)) if tick.status == "ok" else 0
+                in_use = int(np.sum(yes_flags(valid))) if tick.status == "ok" else 0
         for index, value in ((self._w, w_E), (self._v, v_E), (self._e_w, e_w),
                              (self._e_v, e_v), (self._status, [status]),
                              (self._in_use, [in_use])):

@@ -14,7 +14,7 @@ from tbz_drake.control.depth import (
     depth_update,
     initial_estimate,
 )
-from tbz_drake.systems.homography_estimator import STATUS
+from tbz_drake.signals import STATUS, YES, is_yes
 
 
 class DepthEstimator(LeafSystem):
@@ -59,7 +59,7 @@ class DepthEstimator(LeafSystem):
         self._alpha_in = self.DeclareVectorInputPort("alpha_1", 1)
         self._status_in = self.DeclareVectorInputPort("status", 1)
         self._pose_in = self.DeclareVectorInputPort("X_WE", 16)
-        # [theta, P], and the last frame: [m1 (3), alpha_1, 1 if it was ok, X_WE (16)].
+        # [theta, P], and the last frame: [m1 (3), alpha_1, YES if it was ok, X_WE (16)].
         self._estimate = self.DeclareDiscreteState([est.theta, est.P])
         self._last = self.DeclareDiscreteState(np.zeros(21))
         self._z_hat = self.DeclareDiscreteState([est.z1_star_hat])
@@ -77,7 +77,7 @@ class DepthEstimator(LeafSystem):
         alpha = self._alpha_in.Eval(context)[0]
         ok = ok and np.all(np.isfinite(m1)) and np.isfinite(alpha) and alpha > 0.0
         X_WE = self._pose_in.Eval(context)
-        if ok and last[4] == 1.0:
+        if ok and is_yes(last[4]):
             twist = camera_twist_from_poses(last[5:].reshape(4, 4), X_WE.reshape(4, 4),
                                             self._X_EC, self._dt)
             if twist is not None:
@@ -88,7 +88,7 @@ class DepthEstimator(LeafSystem):
                 est = depth_update(est, y, phi, self._params)
         discrete_state.get_mutable_vector(self._estimate).SetFromVector([est.theta, est.P])
         discrete_state.get_mutable_vector(self._last).SetFromVector(
-            np.r_[m1, alpha, 1.0, X_WE] if ok else np.zeros(21))
+            np.r_[m1, alpha, YES, X_WE] if ok else np.zeros(21))
         discrete_state.get_mutable_vector(self._z_hat).SetFromVector([est.z1_star_hat])
         discrete_state.get_mutable_vector(self._caution).SetFromVector(
             [caution_factor(est, self._params)])

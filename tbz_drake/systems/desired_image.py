@@ -4,6 +4,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
+from tbz_drake.signals import YES, is_yes, yes_flags
 
 
 class DesiredImageRecorder(LeafSystem):
@@ -23,7 +24,7 @@ class DesiredImageRecorder(LeafSystem):
         - q_star (only with num_directions > 0)
 
     In teach by zooming the input is the fixed camera, and ``record_time`` the end of its zoom.
-    In teach by showing it is the on-board camera at the teach pose. ``recorded`` is 1 once the
+    In teach by showing it is the on-board camera at the teach pose. ``recorded`` is yes once the
     image is held. With ``num_directions`` the vanishing points of that frame are held too.
     """
 
@@ -48,15 +49,15 @@ class DesiredImageRecorder(LeafSystem):
                                                 offset, self._update)
 
     def _update(self, context, discrete_state):
-        if context.get_discrete_state(self._recorded).get_value()[0] > 0.5:
+        if is_yes(context.get_discrete_state(self._recorded).get_value()[0]):
             return
         if context.get_time() + 1e-9 < self._record_time:
             return
         valid = self._valid_in.Eval(context)
-        if np.all(valid > 0.5):
+        if np.all(yes_flags(valid)):
             discrete_state.get_mutable_vector(self._p_star).SetFromVector(
                 self._pixels_in.Eval(context))
-            discrete_state.get_mutable_vector(self._recorded).SetFromVector([1.0])
+            discrete_state.get_mutable_vector(self._recorded).SetFromVector([YES])
             if self._q_in is not None:
                 discrete_state.get_mutable_vector(self._q_star).SetFromVector(
                     self._q_in.Eval(context))

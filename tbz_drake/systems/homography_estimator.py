@@ -6,10 +6,7 @@ from pydrake.systems.framework import LeafSystem
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control.controller import TbzController
 from tbz_drake.control.visibility import features_for_tick
-
-#: Codes of the ``status`` port.
-STATUS = {"ok": 0.0, "waiting_for_desired_image": 1.0, "features_lost": 2.0,
-          "degenerate": 3.0}
+from tbz_drake.signals import NO, STATUS, YES, is_yes, yes_flags
 
 
 class HomographyEstimator(LeafSystem):
@@ -37,12 +34,14 @@ class HomographyEstimator(LeafSystem):
         - features_in_use
 
     Matrices are 9-vectors, row-major. ``m1_hat`` and ``m1d_hat`` are ``A_hat^-1 p_1`` and
-    ``A_hat^-1 p*_1`` (eqs. 11, 13) of the frame estimated, for the translation controller. ``status`` is a :data:`STATUS` code; when it is not
-    ``ok`` the other outputs hold their last good values (identity and 1 at the start). The
-    math is :meth:`tbz_drake.control.TbzController.estimate`: planar mode with a held normal,
-    or, with ``num_directions > 0``, vanishing-point mode (valid only in teach by showing).
+    ``A_hat^-1 p*_1`` (eqs. 11, 13) of the frame estimated, for the translation controller.
+    ``status`` is a :data:`~tbz_drake.signals.STATUS` code; when it is not ``ok`` the other
+    outputs hold their last good values (identity and 1 at the start). The math is
+    :meth:`tbz_drake.control.TbzController.estimate`: planar mode with a plane normal chosen by
+    ``normal_policy`` (held in this system's state, so every simulation starts afresh), or,
+    with ``num_directions > 0``, vanishing-point mode (valid only in teach by showing).
 
-    With more than 4 markers, hidden ones (``valid`` 0) are dropped and the tick goes on with
+    With more than 4 markers, hidden ones (``valid`` no) are dropped and the tick goes on with
     the visible ones while at least 4 are (:func:`~tbz_drake.control.visibility.select_visible`:
     a hidden point 1 is predicted from their homography;
     :func:`~tbz_drake.control.visibility.features_for_tick`); ``features_in_use`` is how many
@@ -50,12 +49,13 @@ class HomographyEstimator(LeafSystem):
     """
 
     def __init__(self, *, num_markers, A_hat, rate_hz=30.0, offset=0.0, normal_policy="prior",
-                 num_directions=0):
+                 reestimate_threshold=0.02, num_directions=0):
         super().__init__()
         n = int(num_markers)
         # Only the controller's estimation half is used here (its gains are irrelevant).
         self._ctrl = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=1.0,
                                    normal_policy=normal_policy,
+                                   reestimate_threshold=reestimate_threshold,
                                    mode="vanishing_points" if num_directions else "planar")
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
@@ -68,6 +68,7 @@ class HomographyEstimator(LeafSystem):
         self._R = self.DeclareDiscreteState(np.eye(3).ravel())
         self._alpha = self.DeclareDiscreteState([1.0])
         self._normal = self.DeclareDiscreteState(self._ctrl.n_prior)
+        self._holding = self.DeclareDiscreteState([NO])  # YES once a normal is held
         self._G = self.DeclareDiscreteState(np.eye(3).ravel())
         self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
         self._m1 = self.DeclareDiscreteState([0.0, 0.0, 1.0])
@@ -81,9 +82,10 @@ class HomographyEstimator(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
                                                 offset, self._update)
 
-    def estimate(self, pixels, valid, p_star, recorded, q=None, q_star=None):
-        """``(status, Estimate or None, features in use)`` for flattened inputs."""
-        if recorded < 0.5:
+    def estimate(self, pixels, valid, p_star, recorded, q=None, q_star=None, n_held=None):
+        """``(status, Estimate or None, features in use)`` for flattened inputs, with the plane
+        normal held so far ``n_held`` (``None`` before the first)."""
+        if not is_yes(recorded):
             return STATUS["waiting_for_desired_image"], None, 0
         p, p_star = pixels.reshape(-1, 2), p_star.reshape(-1, 2)
         use = features_for_tick(p, p_star, valid)
@@ -92,17 +94,21 @@ class HomographyEstimator(LeafSystem):
         _, p, p_star = use
         if q is not None:
             q, q_star = q.reshape(-1, 3), q_star.reshape(-1, 3)
-        est = self._ctrl.estimate(p, p_star, q, q_star)
+        est = self._ctrl.estimate(p, p_star, q, q_star, n_held=n_held)
         return (STATUS["ok" if est.status == "ok" else "degenerate"], est,
-                int(np.sum(np.asarray(valid) > 0.5)))
+                int(np.sum(yes_flags(valid))))
 
     def _update(self, context, discrete_state):
         q = q_star = None
         if self._q_in is not None:
             q, q_star = self._q_in.Eval(context), self._q_star_in.Eval(context)
+        n_held = None
+        if is_yes(context.get_discrete_state(self._holding).get_value()[0]):
+            n_held = context.get_discrete_state(self._normal).get_value()
         status, diag, in_use = self.estimate(
             self._pixels_in.Eval(context), self._valid_in.Eval(context),
-            self._p_star_in.Eval(context), self._recorded_in.Eval(context)[0], q, q_star)
+            self._p_star_in.Eval(context), self._recorded_in.Eval(context)[0], q, q_star,
+            n_held)
         discrete_state.get_mutable_vector(self._status).SetFromVector([status])
         discrete_state.get_mutable_vector(self._in_use).SetFromVector(
             [in_use if status == STATUS["ok"] else 0.0])
@@ -110,6 +116,8 @@ class HomographyEstimator(LeafSystem):
             discrete_state.get_mutable_vector(self._R).SetFromVector(diag.R_hat_d.ravel())
             discrete_state.get_mutable_vector(self._alpha).SetFromVector([diag.alpha_1])
             discrete_state.get_mutable_vector(self._normal).SetFromVector(diag.n)
+            if np.all(np.isfinite(diag.n)):
+                discrete_state.get_mutable_vector(self._holding).SetFromVector([YES])
             discrete_state.get_mutable_vector(self._G).SetFromVector(diag.G.ravel())
             discrete_state.get_mutable_vector(self._m1).SetFromVector(diag.m1)
             discrete_state.get_mutable_vector(self._m1d).SetFromVector(diag.m1d)

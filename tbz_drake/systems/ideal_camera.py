@@ -111,7 +111,13 @@ class IdealPointCamera(LeafSystem):
 
     @property
     def period(self):
+        """The frame period [s]."""
         return self._period
+
+    @property
+    def has_vanishing_points(self):
+        """Whether it has the ``vanishing_points`` output (it was given a rig)."""
+        return self._directions is not None
 
     def _X_WC(self, body_poses):
         X_WP = RigidTransform() if self._parent_index is None else body_poses[self._parent_index]

@@ -40,7 +40,8 @@ class KltFeatureTracker(LeafSystem):
     with a window about three marker radii wide and a 3-level pyramid. When any track is lost
     (LK's status flag, or an image residual above ``max_error``), or at the first frame, all
     markers are detected again with :func:`~tbz_drake.vision.markers.extract_markers` and the
-    tracks restart from the detections.
+    tracks restart from the detections. The tracks, the last grey image and the count of
+    detections are this system's abstract state (:meth:`detections`).
 
     A tracked point follows the image of the patch: it carries no per-frame perspective
     correction, and small drifts accumulate until the next detection.
@@ -55,7 +56,7 @@ class KltFeatureTracker(LeafSystem):
         n = self._n = len(self._detector)
         self._image = self.DeclareAbstractInputPort("color_image",
                                                     AbstractValue.Make(ImageRgba8U()))
-        self._track = self.DeclareAbstractState(AbstractValue.Make({"gray": None}))
+        self._track = self.DeclareAbstractState(AbstractValue.Make({"gray": None, "detections": 0}))
         self._pixels = self.DeclareDiscreteState(2 * n)
         self._valid = self.DeclareDiscreteState(n)
         self._reason = self.DeclareDiscreteState(np.full(n, float(REASONS.index("missing"))))
@@ -64,17 +65,20 @@ class KltFeatureTracker(LeafSystem):
         self.DeclareStateOutputPort("reason", self._reason)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             1.0 / positive_scalar(rate_hz, "rate_hz"), float(offset), self._update)
-        self.detections = 0
-        """How many times the markers were detected (rather than tracked), all contexts."""
+
+    def detections(self, context):
+        """How many times this context's frames had the markers detected (rather than
+        tracked)."""
+        return context.get_abstract_state(int(self._track)).get_value()["detections"]
 
     def _detect(self, rgba):
         det = self._detector(rgba)
-        self.detections += 1
         radius = np.sqrt(np.maximum(det.area, 1.0) / np.pi)
         return det.pixels, det.valid, [REASONS.index(r) for r in det.reason], radius
 
     def track(self, previous, rgba):
-        """``(pixels (N, 2), valid (N,), reason codes, new track state)`` for one frame."""
+        """``(pixels (N, 2), valid (N,), reason codes, new track state)`` for one frame, from
+        the track state of the last frame (``{"gray": None, "detections": 0}`` at first)."""
         cv2 = self._cv2
         gray = cv2.cvtColor(np.ascontiguousarray(rgba), cv2.COLOR_RGBA2GRAY)
         if previous.get("gray") is not None and previous["valid"].all():
@@ -97,7 +101,8 @@ class KltFeatureTracker(LeafSystem):
                 state = dict(previous, gray=gray, pixels=pixels)
                 return pixels, ok, reason, state
         pixels, valid, reason, radius = self._detect(rgba)
-        state = {"gray": gray, "pixels": pixels, "valid": valid, "radius": radius}
+        state = {"gray": gray, "pixels": pixels, "valid": valid, "radius": radius,
+                 "detections": previous.get("detections", 0) + 1}
         return pixels, valid, reason, state
 
     def _update(self, context, state):

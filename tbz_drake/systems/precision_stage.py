@@ -4,9 +4,9 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
-from tbz_drake.control.refine import PrecisionStage
+from tbz_drake.control.refine import STAGES, PrecisionStage
 from tbz_drake.control.visibility import select_visible
-from tbz_drake.systems.homography_estimator import STATUS
+from tbz_drake.signals import STATUS, yes_flags
 
 
 class PrecisionStageSystem(LeafSystem):
@@ -34,7 +34,9 @@ class PrecisionStageSystem(LeafSystem):
     :func:`~tbz_drake.control.visibility.select_visible`), as the estimator does.
     ``w_tbz``, ``v_tbz`` are the rotation and translation controllers' outputs (eqs. 42, 60) of
     the same frame, ``alpha_1`` and ``tbz_status`` the estimator's. ``stage`` is 0 while the
-    paper's twist is passed through and 1 in the image stage. ``status`` is ``tbz_status``, or
+    paper's twist is passed through and 1 in the image stage (the index in
+    :data:`~tbz_drake.control.refine.STAGES`); it is this system's state, so every simulation
+    starts in the paper's stage. ``status`` is ``tbz_status``, or
     ``degenerate`` when the image law has no twist for the frame; the twist is zero unless it is
     ``ok``. Sample and hold at ``rate_hz``, ``offset`` after the laws.
 
@@ -72,21 +74,23 @@ class PrecisionStageSystem(LeafSystem):
     def _update(self, context, discrete_state):
         status = self._status_in.Eval(context)[0]
         w_E = v_E = np.zeros(3)
+        stage = STAGES[int(context.get_discrete_state(self._stage_state).get_value()[0])]
         if status == STATUS["ok"]:
             p = self._pixels_in.Eval(context).reshape(-1, 2)
             p_star = self._p_star_in.Eval(context).reshape(-1, 2)
             rows = None
             valid = self._valid_in.Eval(context)
-            if not np.all(valid > 0.5):
+            if not np.all(yes_flags(valid)):
                 # The estimator ran (status ok), so at least 4 are visible and they fix a
                 # homography: the same selection succeeds here.
                 rows, p, p_star = select_visible(p, p_star, valid)
             w_E, v_E, tick = self._stage.step(
                 p, p_star, self._w_in.Eval(context), self._v_in.Eval(context),
-                self._alpha_in.Eval(context)[0],
-                None if self._depth_in is None else self._depth_in.Eval(context)[0], rows)
-            status = STATUS[tick.status]
-        stage = 1.0 if self._stage.stage == "image" else 0.0
-        for index, value in ((self._w, w_E), (self._v, v_E), (self._stage_state, [stage]),
+                self._alpha_in.Eval(context)[0], stage=stage,
+                Z1_star_hat=None if self._depth_in is None else self._depth_in.Eval(context)[0],
+                rows=rows)
+            status, stage = STATUS[tick.status], tick.stage
+        for index, value in ((self._w, w_E), (self._v, v_E),
+                             (self._stage_state, [float(STAGES.index(stage))]),
                              (self._status, [status])):
             discrete_state.get_mutable_vector(index).SetFromVector(value)

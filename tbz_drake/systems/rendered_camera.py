@@ -28,6 +28,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
 from tbz_drake._checks import positive_scalar
+from tbz_drake.signals import is_yes
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.skew import apply_skew, box_downsample, render_geometry, supersampled
@@ -64,7 +65,7 @@ def add_renderer(scene_graph, backend=""):
     except RuntimeError as error:
         raise RendererUnavailable(
             f"camera: rendered: Drake's VTK renderer could not start ({_first_line(error)}); "
-            "use camera: ideal") from None
+            "use camera: !Ideal {}") from None
     if not scene_graph.HasRenderer(RENDERER):
         scene_graph.AddRenderer(RENDERER, engine)
 
@@ -97,46 +98,6 @@ def render_image(query, A, X_PC, width, height, supersample=1, parent_frame_id=N
     return finish_image(image_u, A, width, g, supersample)
 
 
-class SkewWarp(LeafSystem):
-    """Turns a raw render into the skewed camera's image: averages ``supersample`` x
-    ``supersample`` blocks (anti-aliasing), then applies the pixel map ``A A_u^-1``
-    (:func:`~tbz_drake.vision.skew.apply_skew`).
-
-    .. pydrake_system::
-
-        name: SkewWarp
-        input_ports:
-        - image_u
-        output_ports:
-        - color_image
-
-    ``image_u`` is rendered with the camera of :func:`~tbz_drake.vision.skew.render_geometry`
-    for ``A``, ``supersample`` times finer; ``color_image`` is the ``width x height`` image of
-    the skewed camera ``A``.
-    """
-
-    def __init__(self, *, A, width, height, supersample=1):
-        super().__init__()
-        self._A = check_intrinsics(A, "A")
-        self._width, self._height = int(width), int(height)
-        self._supersample = int(supersample)
-        self._geometry, info = camera_info(self._A, self._width, self._height, supersample)
-        self._input = self.DeclareAbstractInputPort(
-            "image_u", AbstractValue.Make(ImageRgba8U(info.width(), info.height())))
-        self.DeclareAbstractOutputPort(
-            "color_image", lambda: AbstractValue.Make(ImageRgba8U(self._width, self._height)),
-            self._calc, {self._input.ticket()})  # not time: once per new input image
-
-    @property
-    def geometry(self):
-        return self._geometry
-
-    def _calc(self, context, output):
-        image_u = self._input.Eval(context).data
-        output.get_mutable_value().mutable_data[:] = finish_image(
-            image_u, self._A, self._width, self._geometry, self._supersample)
-
-
 class ZoomingRenderedCamera(LeafSystem):
     """A fixed camera with a zoom lens, rendered through ``QueryObject.RenderColorImage``.
 
@@ -149,15 +110,16 @@ class ZoomingRenderedCamera(LeafSystem):
         output_ports:
         - color_image
         - intrinsics
+        - frames_rendered
 
     Each frame (a periodic update at ``rate_hz``, held between frames) it renders the scene
     with the intrinsics ``schedule(t)`` -- a new ``CameraInfo`` every frame, ``supersample``
     times finer, finished by :func:`finish_image` -- from ``X_PC`` on the geometry frame ``parent_frame_id``
     (``None``: the world). ``intrinsics`` is the 9 entries of ``A`` at the last frame.
 
-    Once ``recorded`` (from the desired-image recorder) is 1 it stops rendering and holds its
+    Once ``recorded`` (from the desired-image recorder) is yes it stops rendering and holds its
     last image: after the teach step nothing reads it. Leave ``recorded`` unconnected to render
-    throughout.
+    throughout. ``frames_rendered`` counts the frames it rendered (for tests and benchmarks).
     """
 
     def __init__(self, *, schedule, X_PC, parent_frame_id=None, width=640, height=480,
@@ -174,25 +136,26 @@ class ZoomingRenderedCamera(LeafSystem):
         self._image = self.DeclareAbstractState(
             AbstractValue.Make(ImageRgba8U(self._width, self._height)))
         self._A = self.DeclareDiscreteState(np.asarray(schedule(0.0)).ravel())
+        self._count = self.DeclareDiscreteState([0.0])
         self.DeclareStateOutputPort("color_image", self._image)
         self.DeclareStateOutputPort("intrinsics", self._A)
+        self.DeclareStateOutputPort("frames_rendered", self._count)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
-        self.frames_rendered = 0
-        """Frames rendered so far (all contexts), for tests and benchmarks."""
 
     def render(self, query, t):
         """``(image (H, W, 4) uint8, A)``: the skewed camera's image at time ``t``."""
         A = np.asarray(self._schedule(t))
-        self.frames_rendered += 1
         return render_image(query, A, self._X_PC, self._width, self._height, self._supersample,
                             self._parent), A
 
     def _update(self, context, state):
-        if self._recorded.HasValue(context) and self._recorded.Eval(context)[0] > 0.5:
+        if self._recorded.HasValue(context) and is_yes(self._recorded.Eval(context)[0]):
             return
         image, A = self.render(self._query.Eval(context), context.get_time())
         state.get_mutable_abstract_state(int(self._image)).get_mutable_value().mutable_data[:] = image
         state.get_mutable_discrete_state(int(self._A)).SetFromVector(A.ravel())
+        count = state.get_mutable_discrete_state(int(self._count))
+        count.SetFromVector(count.get_value() + 1.0)
 
 
 class OnboardRenderedCamera(LeafSystem):
@@ -206,13 +169,15 @@ class OnboardRenderedCamera(LeafSystem):
         - query_object
         output_ports:
         - color_image
+        - frames_rendered
 
     Each frame (a periodic update at ``rate_hz``, held between frames) it renders the scene from
     ``X_PC`` on the geometry frame ``parent_frame_id`` (the flange) with the skew-free
     intrinsics of :func:`~tbz_drake.vision.skew.render_geometry` for ``A``, ``supersample``
     times finer, and stores the skewed ``width x height`` image. It does what an ``RgbdSensor``,
-    a ``ZeroOrderHold`` of its image and a :class:`SkewWarp` do, with one image copy a frame in
+    a ``ZeroOrderHold`` of its image and a skew warp would do, with one image copy a frame in
     place of three and two fewer systems (docs/benchmarks.md, the rendered budget).
+    ``frames_rendered`` counts the frames it rendered (for tests and benchmarks).
     """
 
     def __init__(self, *, parent_frame_id, X_PC, A, width=640, height=480, rate_hz=30.0,
@@ -229,14 +194,13 @@ class OnboardRenderedCamera(LeafSystem):
         self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
         self._image = self.DeclareAbstractState(
             AbstractValue.Make(ImageRgba8U(self._width, self._height)))
+        self._count = self.DeclareDiscreteState([0.0])
         self.DeclareStateOutputPort("color_image", self._image)
+        self.DeclareStateOutputPort("frames_rendered", self._count)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
-        self.frames_rendered = 0
-        """Frames rendered so far (all contexts), for tests and benchmarks."""
 
     def render(self, query):
         """The raw ``(H', W', 4)`` uint8 render of this frame, before :meth:`finish`."""
-        self.frames_rendered += 1
         return query.RenderColorImage(self._camera, self._parent, self._X_PC).data
 
     def finish(self, raw):
@@ -246,6 +210,8 @@ class OnboardRenderedCamera(LeafSystem):
     def _update(self, context, state):
         image = self.finish(self.render(self._query.Eval(context)))
         state.get_mutable_abstract_state(int(self._image)).get_mutable_value().mutable_data[:] = image
+        count = state.get_mutable_discrete_state(int(self._count))
+        count.SetFromVector(count.get_value() + 1.0)
 
 
 def _extractor(builder, extractor, features_from):
@@ -272,7 +238,7 @@ def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate
         parent_frame_id=parent_frame_id, X_PC=X_PC, A=A, width=width, height=height,
         rate_hz=rate_hz, supersample=supersample))
     builder.ExportInput(camera.get_input_port(), "query_object")
-    image = camera.get_output_port()
+    image = camera.GetOutputPort("color_image")
     _extractor(builder, extractor or MarkerFeatureExtractor(), image)
     intrinsics = builder.AddNamedSystem("intrinsics", ConstantVectorSource(A.ravel()))
     builder.ExportOutput(intrinsics.get_output_port(), "intrinsics")

@@ -10,15 +10,16 @@ import numpy as np
 import pytest
 
 from tbz_drake.app.cli import main
+from tbz_drake.scenario import load_scenario
 
 FIGURES = ("fig2_features.png", "fig3_rotation_error.png", "fig4_translation_error.png",
            "fig5_angular_velocity.png", "fig6_linear_velocity.png", "fig7_image_error.png",
            "image_trajectories.png", "camera_path_3d.png")
-SERIES = ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "qdot", "stage",  # stage: refine: image
+SERIES = ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "qdot", "stage",  # the precision stage
           "features_in_use")
 FINAL = ("X_WC", "pixel_error", "e_w", "e_v", "converged", "verdict", "status", "reason")
-TRUTH = ("A", "A_hat", "A_f", "A_star", "X_EC", "X_EC_hat", "X_WF", "p_W_markers",
-         "X_WC_initial", "X_WC_desired", "Z1_star_hat", "gains", "beta0",
+TRUTH = ("A", "A_hat", "X_EC", "X_EC_hat", "X_W_teacher", "A_teacher", "p_W_markers",
+         "X_WC_initial", "X_WC_desired", "Z1_star_hat", "beta0",
          "realizability_residual_px", "Z1_star")
 
 
@@ -44,7 +45,7 @@ def test_run_writes_every_output(tbz_run):
     html = (out / "replay.html").read_text()
     assert len(html) > 100_000 and "<script" in html and "src=\"http" not in html
     svg = (out / "diagram.svg").read_text()
-    assert svg.lstrip().startswith("<?xml") and "homography_estimator" in svg
+    assert svg.lstrip().startswith("<?xml") and "name=controller<" in svg
     timing = json.loads((out / "timing.json").read_text())
     assert timing["wall_time_s"] > 0 and timing["real_time_factor"] > 0
     assert not (out / "camera_views.png").exists()  # ideal cameras
@@ -59,14 +60,13 @@ def test_results_json_has_every_key_of_the_contract(tbz_run):
         assert len(results[key]) == n, key
     assert set(results["final"]) == set(FINAL)
     assert set(TRUTH) <= set(results["truth"])
-    assert set(results["truth"]["gains"]) == {"lambda_w", "k_n0", "k_n1", "k_n2"}
     assert np.array(results["final"]["X_WC"]).shape == (4, 4)
     assert np.array(results["desired_pixels"]).shape == (4, 2)
     assert results["intervals"]["waiting_for_desired_image"][0][0] == 0.0
 
 
 def test_the_run_prints_progress_and_a_summary_table(capsys, tmp_path):
-    main(["run", "--scenario_text", "{mode: tbs, duration: 1.0}", "--out", str(tmp_path),
+    main(["run", "--scenario_text", "{teacher: !Showing {}, duration: 1.0}", "--out", str(tmp_path),
           "--no-replay", "--no-figures"])
     captured = capsys.readouterr()
     assert "simulated 1.00 / 1.00 s" in captured.err
@@ -87,7 +87,7 @@ def test_rendered_runs_also_write_the_camera_views(tmp_path):
 def test_diagram_writes_svg_beside_the_scenario_or_dot_without_graphviz(tmp_path, monkeypatch,
                                                                         capsys):
     scenario = tmp_path / "scene.yaml"
-    scenario.write_text("mode: tbs\n")
+    scenario.write_text("teacher: !Showing {}\n")
     assert main(["diagram", str(scenario)]) == 0
     assert "teach_camera" in (tmp_path / "scene.svg").read_text()
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))  # no `dot` on the PATH
@@ -150,7 +150,7 @@ def test_the_replay_page_works_in_headless_chromium(tbz_run, tmp_path):
 
 
 def test_meshcat_shows_the_run_live_and_prints_its_url(tmp_path, capsys):
-    code = main(["run", "--meshcat", "--scenario_text", "{mode: tbs, duration: 0.5}",
+    code = main(["run", "--meshcat", "--scenario_text", "{teacher: !Showing {}, duration: 0.5}",
                  "--no-figures", "--out", str(tmp_path)])
     assert code in (0, 1)
     out = capsys.readouterr().out
@@ -158,3 +158,24 @@ def test_meshcat_shows_the_run_live_and_prints_its_url(tmp_path, capsys):
     timing = json.loads((tmp_path / "timing.json").read_text())
     assert timing["real_time_factor"] < 1.5  # paced to real time
     assert (tmp_path / "replay.html").stat().st_size > 100_000
+
+
+def test_upgrade_prints_an_old_scenario_in_the_new_form(tmp_path, capsys):
+    old = tmp_path / "old.yaml"
+    old.write_text("# A teach-by-showing run with IBVS.\nmode: tbs\ncontroller: ibvs\n"
+                   "baseline_gain: 0.8\nnoise_px: 0.5\nduration: 5.0\n")
+    assert main(["run", str(old)]) == 2
+    assert "mode: the old flat form; write teacher: !Showing {}" in capsys.readouterr().err
+    assert main(["upgrade", str(old)]) == 0
+    printed = capsys.readouterr().out
+    assert printed == ("# A teach-by-showing run with IBVS.\nteacher: !Showing {}\n"
+                       "camera: !Ideal {noise_px: 0.5}\ncontroller: !Ibvs {gain: 0.8}\n"
+                       "duration: 5.0\n")
+    new = tmp_path / "new.yaml"
+    new.write_text(printed)
+    s = load_scenario(new)
+    assert (s.controller.gain, s.camera.noise_px, s.duration) == (0.8, 0.5, 5.0)
+    assert main(["upgrade", str(new)]) == 0  # already new: printed as it is
+    captured = capsys.readouterr()
+    assert captured.out == printed and "already in the new form" in captured.err
+

@@ -7,7 +7,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
-SOURCES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+# docs/extending.md's examples are files of a new controller: tests/test_extending.py runs them.
+SOURCES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").glob("*.md")
+                                       if p.name != "extending.md")]
 BLOCKS = [(source, block) for source in SOURCES
           for block in re.findall(r"```python\n(.*?)```", source.read_text(), flags=re.S)]
 
@@ -24,11 +26,12 @@ def run_block(marker, monkeypatch):
 
 
 def test_the_build_and_change_a_gain_example(monkeypatch, capsys):
-    namespace = run_block("scenario.gains.lambda_w = 2.0", monkeypatch)
+    namespace = run_block("gains: {lambda_w: 2.0}", monkeypatch)
     out = capsys.readouterr().out
     value = float(re.search(r"\|e_w\| = (\S+) rad after 8 s", out).group(1))
     assert value < 1e-4  # twice the gain: converged well within 8 s
-    assert namespace["built"].diagram.HasSubsystemNamed("rotation_controller")
+    assert namespace["built"].controller.diagram.HasSubsystemNamed("rotation_controller")
+    assert namespace["scenario"].controller.gains.lambda_w == 2.0
 
 
 def test_the_own_plant_example_builds_a_loop_that_holds_its_taught_pose(monkeypatch):
@@ -50,7 +53,7 @@ def test_the_one_tick_example(monkeypatch, capsys):
 
 
 def test_every_python_block_is_covered():
-    markers = ("scenario.gains.lambda_w = 2.0", "add_tbz_controller(", "ctrl.step(p, p_star)")
+    markers = ("gains: {lambda_w: 2.0}", "add_tbz_controller(", "ctrl.step(p, p_star)")
     # Every example is one of the three that the tests above run, and the README has one.
     assert all(sum(m in b for m in markers) == 1 for _, b in BLOCKS)
     assert {m for m in markers for _, b in BLOCKS if m in b} == set(markers)

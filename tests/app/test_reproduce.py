@@ -1,11 +1,13 @@
 """``python -m tbz_drake.app.reproduce``: the paper's experiment with the paper's controller."""
 
 from tbz_drake.app import reproduce
+from tbz_drake.controllers.tbz import NoRefine
 from tbz_drake.scenario import load_scenario
 
 
 def test_the_reproduction_runs_the_papers_controller_and_writes_its_figures(tmp_path, capsys):
-    assert load_scenario(reproduce.PAPER).refine == "none"  # exactly the paper's controller
+    # exactly the paper's controller
+    assert isinstance(load_scenario(reproduce.PAPER).controller.refine, NoRefine)
     reproduce.main(["--out", str(tmp_path)])
     printed = capsys.readouterr().out
     assert "converged: True" in printed

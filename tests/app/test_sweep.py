@@ -7,11 +7,20 @@ import numpy as np
 import pytest
 
 from tbz_drake.app.cli import main
+from tbz_drake.app.sweep.execution import execute, trial_scenario
+from tbz_drake.app.sweep.sampling import (
+    SweepConfig,
+    make_tasks,
+    sample_trial,
+    trial_goal_reachable,
+)
+from tbz_drake.app.sweep.summary import summarize
+from tbz_drake.config import Pose
 from tbz_drake.geometry import rotation_angle
-from tbz_drake.scenario import load_scenario
-from tbz_drake.app.sweep import SweepConfig, execute, make_tasks, sample_trial, summarize
+from tbz_drake.scenario import load_scenario, merge_scenario
+from tbz_drake.scene import desired_depth
 
-TBS = "mode: tbs\nduration: 3.0\n"
+TBS = "teacher: !Showing {}\nduration: 3.0\n"
 
 
 def test_trials_are_seeded_and_stay_inside_their_bounds():
@@ -23,9 +32,7 @@ def test_trials_are_seeded_and_stay_inside_their_bounds():
         assert abs(o["A_hat"]["l1"] / s.A.l1 - 1) <= 0.2
         assert abs(o["A_hat"]["u0"] - s.A.u0) <= 20.0
         assert abs(o["A_hat"]["phi"] - s.A.phi) <= 0.02
-        assert np.all(np.abs(np.asarray(o["q0"]) - s.q0) <= 0.1)
-        from tbz_drake.scenario import Pose
-
+        assert np.all(np.abs(np.asarray(o["arm"]["q0"]) - s.arm.q0) <= 0.1)
         R_hat = Pose(**o["X_EC_hat"]).matrix()[:3, :3]
         assert np.degrees(rotation_angle(s.X_EC.matrix()[:3, :3].T @ R_hat)) <= 5.0 + 1e-9
     assert sample_trial(s, config, 0) != sample_trial(s, config, 1)
@@ -34,7 +41,7 @@ def test_trials_are_seeded_and_stay_inside_their_bounds():
 def test_failed_crashed_and_hung_runs_are_recorded_and_the_rest_go_on():
     config = SweepConfig(runs=2, controllers=("tbz", "ibvs"), timeout_s=5.0)
     faults = {("tbz", 0): "crash", ("ibvs", 0): "hang", ("tbz", 1): "raise"}
-    tasks = make_tasks(TBS, config, faults)
+    tasks = make_tasks(load_scenario(text=TBS), config, faults)
     rows = execute(tasks, workers=2)
     by = {(r["controller"], r["trial"]): r for r in rows}
     assert by[("tbz", 0)]["reason"] == "worker process died"
@@ -51,7 +58,8 @@ def test_a_small_sweep_on_a_dask_local_cluster():
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         config = SweepConfig(runs=2, controllers=("tbz",))
-        rows = execute(make_tasks(TBS, config), executor=f"dask://{cluster.scheduler_address}")
+        rows = execute(make_tasks(load_scenario(text=TBS), config),
+                       executor=f"dask://{cluster.scheduler_address}")
     assert [r["outcome"] for r in rows] == ["ok", "ok"]
     assert all(r["image_error_px"] < 50.0 for r in rows)
 
@@ -74,10 +82,7 @@ def test_the_sweep_cli_writes_its_table_csv_and_plots(tmp_path, capsys):
 
 
 def test_tilted_trials_stay_inside_their_bound_and_have_a_reachability_check():
-    from tbz_drake.app.sweep import trial_goal_reachable, _with
-    from tbz_drake.scenario import Pose
-
-    s = load_scenario(text="mode: tbz\nduration: 2.0\n")
+    s = load_scenario(text="duration: 2.0\n")
     config = SweepConfig(tilt=35.0, seed=1)
     normal_0 = s.X_WT.matrix()[:3, 2]
     for trial in range(4):
@@ -85,13 +90,10 @@ def test_tilted_trials_stay_inside_their_bound_and_have_a_reachability_check():
         assert o == sample_trial(s, config, trial)
         normal = Pose(**o["X_WT"]).matrix()[:3, 2]
         assert np.degrees(np.arccos(np.clip(normal @ normal_0, -1, 1))) <= 35.0 + 1e-6
-        assert trial_goal_reachable(_with(s, o)) is True  # tilts this small stay in reach
+        assert trial_goal_reachable(merge_scenario(s, o)) is True  # these stay in reach
     # A goal far beyond the arm is reported unreachable, not as a controller failure.
-    import copy
-
-    far = copy.deepcopy(s)
-    far.X_WT = Pose([1.6, 0.0, 0.0], [0.0, 0.0, 0.0])
-    far.X_WF = Pose([1.6, 0.0, 1.2], [180.0, 0.0, 90.0])
+    far = merge_scenario(s, "{X_WT: {xyz: [1.6, 0.0, 0.0]}, "
+                            "teacher: {X_WF: {xyz: [1.6, 0.0, 1.2]}}}")
     assert trial_goal_reachable(far) is False
 
 
@@ -114,15 +116,12 @@ def test_the_sweep_cli_refuses_a_bad_tilt(tmp_path, capsys):
 
 
 def test_depth_trials_draw_the_guess_around_the_true_depth():
-    from tbz_drake.app.sweep import _with
-    from tbz_drake.scene import desired_depth
-
     s = load_scenario(text=TBS)
     config = SweepConfig(depth=0.5, seed=2)
     guesses = []
     for trial in range(6):
         o = sample_trial(s, config, trial)
-        truth = desired_depth(_with(s, o))
+        truth = desired_depth(merge_scenario(s, o))
         assert 0.5 * truth <= o["Z1_star_hat"] <= 1.5 * truth
         guesses.append(o["Z1_star_hat"] / truth)
     assert max(guesses) - min(guesses) > 0.2  # drawn, not one value
@@ -131,7 +130,7 @@ def test_depth_trials_draw_the_guess_around_the_true_depth():
 
 def test_a_depth_sweep_compares_fixed_and_adaptive_on_the_same_trials(tmp_path, capsys):
     scenario = tmp_path / "s.yaml"
-    scenario.write_text("mode: tbs\nduration: 5.0\n")
+    scenario.write_text("teacher: !Showing {}\nduration: 5.0\n")
     out = tmp_path / "out"
     assert main(["sweep", str(scenario), "--runs", "1", "--controllers",
                  "tbz_paper,tbz_paper_adaptive", "--depth", "0.5", "--workers", "2",
@@ -145,3 +144,31 @@ def test_a_depth_sweep_compares_fixed_and_adaptive_on_the_same_trials(tmp_path, 
     assert "Z1* err" in capsys.readouterr().out
     assert main(["sweep", str(scenario), "--depth", "1.5"]) == 2
     assert "--depth: must be from 0 to below 1" in capsys.readouterr().err
+
+
+def test_run_and_sweep_resolve_the_same_scenario_from_a_file_and_an_override(tmp_path):
+    """One deep merge: the sweep's trials start from exactly what ``tbz-drake run`` reads, nested
+    overrides included, and a trial's draws and controller merge over it the same way."""
+    path = tmp_path / "s.yaml"
+    path.write_text("A_hat: {l1: 800, l2: 800}\ncontroller: !Tbz {gains: {k_n0: 2.0}}\n"
+                    "teacher: !Showing {}\nduration: 2.0\n")
+    text = "{A_hat: {l1: 900}, controller: {refine: !NoRefine {}}}"
+    resolved = load_scenario(path, text)
+    assert (resolved.A_hat.l1, resolved.A_hat.l2) == (900.0, 800.0)
+    config = SweepConfig(runs=1, controllers=("tbz", "ibvs"))
+    tasks = make_tasks(resolved, config)
+    tbz, ibvs = (trial_scenario(task) for task in tasks)
+    draws = merge_scenario(resolved, sample_trial(resolved, config, 0))
+    # The trial changes only what it draws; the variant only the controller.
+    assert tbz == draws
+    assert tbz.controller.gains.k_n0 == 2.0  # the file's gain, kept by the "tbz" variant
+    assert type(ibvs.controller).__name__ == "Ibvs"
+    assert ibvs.A_hat == tbz.A_hat and ibvs.arm == tbz.arm
+    # The CLI's sweep gets the same: its tasks carry the same resolved scenario.
+    import argparse
+
+    from tbz_drake.app.cli import _load
+
+    args = argparse.Namespace(scenario=str(path), scenario_text=text, camera=None)
+    assert _load(args) == resolved
+    assert load_scenario(text=tasks[0]["scenario_yaml"]) == resolved

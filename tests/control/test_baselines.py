@@ -1,21 +1,21 @@
-"""IBVS, PBVS and HBVS baselines: the math against finite differences and synthetic truth, and closed
-loops in the diagram on the same pixels and calibration as TBZ."""
+"""IBVS, PBVS and HBVS baselines: the math against finite differences and synthetic truth (the
+closed loops in the diagram are tests/controllers/test_baseline_controllers.py)."""
 
 import numpy as np
 import pytest
 from synthetic import plane_scene, random_intrinsics
 
 from tbz_drake.control.baselines import (
-    BaselineController,
+    HbvsLaw,
+    IbvsLaw,
+    LawController,
+    PbvsLaw,
     hbvs_errors,
     hbvs_twist,
     ibvs_twist,
     pbvs_twist,
-    point_interaction_matrix,
 )
-from tbz_drake.geometry import pose_error
-from tbz_drake.app.run import run
-from tbz_drake.scenario import load_scenario
+from tbz_drake.control.interaction import point_interaction_matrix
 
 
 def project(P_C):
@@ -61,11 +61,11 @@ def test_pbvs_drives_its_translation_estimate_to_zero():
     np.testing.assert_allclose(-v - np.cross(w, t_hat), -2.0 * t, atol=1e-12)
 
 
-def test_baseline_controllers_are_zero_at_the_goal_and_refuse_bad_arguments():
+def test_baseline_laws_are_zero_at_the_goal_and_refuse_bad_arguments():
     rng = np.random.default_rng(3)
     scene = plane_scene(rng, A=random_intrinsics(rng))
-    for kind in ("ibvs", "pbvs", "hbvs"):
-        ctrl = BaselineController(kind, A_hat=scene.A, R_EC_hat=np.eye(3), Z1_star_hat=1.0)
+    for law in (IbvsLaw(Z1_star_hat=1.0), PbvsLaw(Z1_star_hat=1.0), HbvsLaw()):
+        ctrl = LawController(law, A_hat=scene.A, R_EC_hat=np.eye(3), Z1_star_hat=1.0)
         w_E, v_E, tick = ctrl.step(scene.p_D, scene.p_D)
         assert tick.status == "ok"
         np.testing.assert_allclose(w_E, 0.0, atol=1e-9)
@@ -73,36 +73,25 @@ def test_baseline_controllers_are_zero_at_the_goal_and_refuse_bad_arguments():
         collinear = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 5.0]])
         w_E, v_E, tick = ctrl.step(collinear, scene.p_D)
         assert tick.status == "degenerate" and not w_E.any() and not v_E.any()
-    with pytest.raises(ValueError, match="kind must be one of ibvs, pbvs, hbvs"):
-        BaselineController("tbz", A_hat=scene.A, R_EC_hat=np.eye(3), Z1_star_hat=1.0)
+    with pytest.raises(ValueError, match="interaction must be one of"):
+        IbvsLaw(Z1_star_hat=1.0, interaction="median")
+    with pytest.raises(ValueError, match="gain must be positive"):
+        HbvsLaw(gain=0.0)
 
 
-@pytest.mark.parametrize("controller", ["ibvs", "pbvs", "hbvs"])
-def test_baselines_servo_the_arm_to_the_teach_pose(controller):
-    s = load_scenario(text=f"{{mode: tbs, controller: {controller}, duration: 15}}")
-    results = run(scenario=s)
-    assert results["final"]["converged"], results["final"]["reason"]
-    distance, angle = pose_error(np.asarray(results["final"]["X_WC"]),
-                                 np.asarray(results["truth"]["X_WC_teach"]))
-    assert distance < 1e-3 and np.degrees(angle) < 0.1
+def test_a_law_whose_twist_is_undefined_gives_a_degenerate_tick_not_an_error():
+    rng = np.random.default_rng(4)
+    scene = plane_scene(rng, A=random_intrinsics(rng))
 
+    class Undefined:
+        def camera_twist(self, tick):
+            raise ValueError("no twist here")
 
-def test_the_scenario_refuses_unknown_controllers():
-    with pytest.raises(ValueError, match="controller: must be 'tbz', 'ibvs', 'pbvs' or 'hbvs'"):
-        load_scenario(text="{controller: lqr}")
-    with pytest.raises(ValueError, match="ibvs_interaction: must be"):
-        load_scenario(text="{ibvs_interaction: both}")
-
-
-def test_a_large_rotation_about_the_optical_axis_defeats_ibvs_but_not_tbz():
-    from tbz_drake.builder import MODELS
-
-    path = MODELS.parent / "diagrams" / "optical_axis_rotation.yaml"
-    tbz = run(scenario=load_scenario(path))
-    assert tbz["final"]["converged"]
-    ibvs = run(scenario=load_scenario(path, text="{controller: ibvs, duration: 4}"))
-    assert not ibvs["final"]["converged"]
-    assert ibvs["final"]["status"] == "features_lost"
+    ctrl = LawController(Undefined(), A_hat=scene.A, R_EC_hat=np.eye(3), Z1_star_hat=1.0)
+    w_E, v_E, tick = ctrl.step(scene.p_C, scene.p_D)
+    assert tick.status == "degenerate" and tick.message == "no twist here"
+    assert not w_E.any() and not v_E.any()
+    assert np.linalg.norm(tick.e_w) > 0.0  # the paper's errors of the tick, for comparison
 
 
 # --- HBVS (Benhimane and Malis 2006) -------------------------------------------------------
@@ -167,20 +156,3 @@ def test_the_hbvs_law_drives_a_plane_scene_to_its_goal():
     end = np.linalg.norm(np.concatenate(hbvs_errors(euclidean_homography(R, p, n, d), m1d)))
     assert end < 1e-4 * start
     assert np.linalg.norm(p) < 1e-5 and np.abs(R - np.eye(3)).max() < 1e-5
-
-
-def test_ibvs_with_the_layout_depths_lands_at_the_best_pose_on_a_tilted_target():
-    """The precision stage's depths given to IBVS too: the same equilibrium, a fair peer."""
-    from tbz_drake.builder import MODELS
-
-    path = MODELS.parent / "diagrams" / "tilted_target.yaml"
-    results = {depths: run(scenario=load_scenario(
-        path, text=f"{{controller: ibvs, ibvs_depths: {depths}}}"))
-        for depths in ("homography", "layout")}
-    best = results["layout"]["truth"]["realizability_residual_px"]
-    rms = {k: float(np.sqrt(np.mean(np.square(r["final"]["pixel_error"]))))
-           for k, r in results.items()}
-    assert results["layout"]["final"]["converged"]
-    assert rms["layout"] < 1.02 * best < rms["homography"], rms
-    with pytest.raises(ValueError, match="ibvs_depths: must be 'homography' or 'layout'"):
-        load_scenario(text="{ibvs_depths: true_depths}")

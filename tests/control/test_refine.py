@@ -29,14 +29,14 @@ from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.markers import plane_layout
 from tbz_drake.vision.realizability import best_camera_pose
 
-LAYOUT = plane_layout(Scenario().markers_T)
+LAYOUT = plane_layout(Scenario().target.markers_T)
 
 
 def plate_view(rng, A):
     """Pixels and depths of the default plate seen from a random pose about 0.6 m away."""
     eye = np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(0.4, 0.8)])
     X_WC = look_at(eye, np.array([rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), 0.0]))
-    p_WM = np.asarray(Scenario().markers_T)
+    p_WM = np.asarray(Scenario().target.markers_T)
     p, Z = project_points(p_WM, X_WC, A)
     return p, Z, X_WC, p_WM
 
@@ -91,10 +91,12 @@ def test_the_switch_has_hysteresis_and_passes_the_papers_twist_far_away():
     p, _, _, _ = plate_view(rng, A)
     dut = stage(switch_px=10.0, release_px=20.0)
     w_tbz, v_tbz = np.array([0.1, 0.2, 0.3]), np.array([0.01, 0.02, 0.03])
+    last = "tbz"
     for offset, expected in ((30.0, "tbz"), (15.0, "tbz"), (5.0, "image"), (15.0, "image"),
                              (25.0, "tbz"), (15.0, "tbz")):
-        w, v, tick = dut.step(p, p + offset / np.sqrt(2.0), w_tbz, v_tbz, 1.0)
-        assert tick.stage == expected == dut.stage, offset
+        w, v, tick = dut.step(p, p + offset / np.sqrt(2.0), w_tbz, v_tbz, 1.0, stage=last)
+        assert tick.stage == expected == dut.next_stage(last, offset), offset
+        last = tick.stage
         assert tick.image_error_px == pytest.approx(offset)
         if expected == "tbz":
             np.testing.assert_array_equal(w, w_tbz)
@@ -109,10 +111,10 @@ def test_the_image_law_reduces_the_image_error_and_is_zero_at_the_goal():
     p, Z, X_WC, p_WM = plate_view(rng, A)
     dut = PrecisionStage(A_hat=A, R_EC_hat=np.eye(3), p_EC_hat=np.zeros(3), layout=LAYOUT,
                          Z1_star_hat=Z[0], params=RefineParams(interaction="current"))
-    w, v, tick = dut.step(p, p, np.zeros(3), np.zeros(3), 1.0)
+    w, v, tick = dut.step(p, p, np.zeros(3), np.zeros(3), 1.0, stage="image")
     assert tick.status == "ok" and np.allclose(w, 0.0) and np.allclose(v, 0.0)
     p_star = p + rng.normal(0.0, 2.0, p.shape)
-    w, v, _ = dut.step(p, p_star, np.zeros(3), np.zeros(3), 1.0)
+    w, v, _ = dut.step(p, p_star, np.zeros(3), np.zeros(3), 1.0, stage="image")
     J = pixel_interaction_matrix(p, Z, A)
     rate = J @ np.concatenate([v, w])  # E = C here
     assert rate @ (p - p_star).ravel() < 0.0  # the error shrinks
@@ -127,10 +129,10 @@ def test_the_gain_schedule_falls_near_the_goal():
 def test_a_frame_the_image_law_cannot_use_gives_a_zero_twist_and_degenerate():
     dut = stage()
     p = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])
-    w, v, tick = dut.step(p, p + 1.0, np.ones(3), np.ones(3), 1.0)
+    w, v, tick = dut.step(p, p + 1.0, np.ones(3), np.ones(3), 1.0, stage="tbz")
     assert tick.stage == "image" and tick.status == "degenerate"
     assert not w.any() and not v.any()
-    w, v, tick = dut.step(p, p + 1.0, np.ones(3), np.ones(3), float("nan"))
+    w, v, tick = dut.step(p, p + 1.0, np.ones(3), np.ones(3), float("nan"), stage="image")
     assert tick.status == "degenerate" and "depth ratio" in tick.message
 
 
@@ -182,13 +184,14 @@ def tilted_case(seed, tilt=30.0):
     s = Scenario()
     s.X_WT = tilted_target(s, rng.uniform(0.6, 1.0) * tilt, rng.uniform(0, 360),
                            rng.uniform(-180, 180))
+    teacher = s.teacher
     A_hat = perturbed_intrinsics(s.A.matrix(), rng, focal=0.2, centre=20.0, skew=0.02)
     from synthetic import random_rotation
 
     R_EC_hat = s.X_EC.matrix()[:3, :3] @ random_rotation(rng, np.radians(5.0))
     p_WM = marker_positions(s)
-    p_star = project_points(p_WM, s.X_WF.matrix(), s.A_star.matrix())[0]
-    X_WC0 = onboard_camera_pose(s, s.q0)
+    p_star = project_points(p_WM, teacher.X_WF.matrix(), teacher.A_star.matrix())[0]
+    X_WC0 = onboard_camera_pose(s, s.arm.q0)
     _, best = best_camera_pose(p_WM, s.A.matrix(), p_star, X_WC0)
     return s, A_hat, R_EC_hat, p_WM, p_star, X_WC0 @ inverse(s.X_EC.matrix()), best
 
@@ -233,17 +236,22 @@ def test_no_tick_raises_on_tilted_planes(seed, tilt, policy):
 def test_the_precision_stage_can_be_added_for_any_arm():
     from pydrake.systems.framework import DiagramBuilder
 
-    from tbz_drake.controllers import add_tbz_controller
+    from tbz_drake.arms import add_tbz_controller
 
     s = Scenario()
     plant = make_control_plant()
     builder = DiagramBuilder()
     ports = add_tbz_controller(
         builder, control_plant=plant, frame_E=plant.GetFrameByName("iiwa_link_ee"),
-        num_markers=4, A_hat=s.A_hat.matrix(), R_EC_hat=np.eye(3), Z1_star_hat=0.6,
-        gains=s.gains.as_dict(), q0=s.q0,
-        refine={"layout": LAYOUT, "p_EC_hat": [0.06, 0.0, 0.02], "params": RefineParams()})
-    assert "precision_stage" in ports.servo.systems
-    assert ports.servo.outputs["w_E"].get_system().get_name() == "precision_stage"
+        markers_T=s.target.markers_T, A_hat=s.A_hat.matrix(), R_EC_hat=np.eye(3),
+        Z1_star_hat=0.6, q0=s.arm.q0, p_EC_hat=[0.06, 0.0, 0.02])
+    controller = ports.controller.diagram
+    assert controller.HasSubsystemNamed("precision_stage")
+    assert ports.controller.outputs[-1] == "stage"
+    diagram = builder.Build()
+    assert diagram.HasSubsystemNamed("twist_to_joint_velocity")
     # pixels and p_star feed both the estimator and the precision stage
-    assert len(ports.servo.inputs["pixels"]) == len(ports.servo.inputs["p_star"]) == 2
+    for port in ("pixels", "p_star"):
+        index = controller.GetInputPort(port).get_index()
+        fed = {system.get_name() for system, _ in controller.GetInputPortLocators(index)}
+        assert fed == {"homography_estimator", "precision_stage"}, port

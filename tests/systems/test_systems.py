@@ -5,12 +5,12 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 
-from tbz_drake.builder import FLANGE, body_poses_at, make_control_plant
+from tbz_drake.scene import FLANGE, VP_DIRECTIONS, body_poses_at, make_control_plant
 from tbz_drake.control import TbzController, rotation_error, rotation_law, translation_law
 from tbz_drake.control.joints import damped_least_squares
 from tbz_drake.geometry import look_at, pose, rotation_from_vector
+from tbz_drake.signals import STATUS
 from tbz_drake.systems import (
-    STATUS,
     DesiredImageRecorder,
     EndEffectorTwistToJointVelocity,
     HomographyEstimator,
@@ -245,7 +245,6 @@ def test_body_poses_at_matches_forward_kinematics(control_plant):
 
 
 def test_camera_recorder_and_estimator_carry_vanishing_points():
-    from tbz_drake.scenario import VP_DIRECTIONS
     from tbz_drake.vision.camera import project_directions
 
     X_WD = look_at([0.02, 0.01, 0.5], [0.0, 0.0, 0.0], up_W=(0.0, 1.0, 0.0))

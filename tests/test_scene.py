@@ -4,8 +4,9 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from tbz_drake.builder import FLANGE, MODELS, make_control_plant
-from tbz_drake.scenario import DEFAULT_MARKERS_T, VP_DIRECTIONS
+from tbz_drake.scene import FLANGE, MODELS, VP_DIRECTIONS, make_control_plant
+from tbz_drake.targets import DISC_MARKERS_T as DEFAULT_MARKERS_T
+from tbz_drake.targets import GRID_MARKERS_T
 
 
 def test_arm_has_iiwa14_offsets_and_limits():
@@ -57,3 +58,14 @@ def test_vp_rig_bars_follow_the_declared_directions():
     d = np.array(VP_DIRECTIONS)
     for skip in range(4):
         assert abs(np.linalg.det(np.delete(d, skip, axis=0))) > 0.1
+
+
+def test_grid_target_markers_match_the_model():
+    root = ET.parse(MODELS / "target_grid.sdf").getroot()
+    centres = []
+    for visual in root.findall(".//visual"):
+        if visual.get("name", "").startswith("marker"):
+            xyz = np.array(visual.find("pose").text.split(), dtype=float)[:3]
+            thickness = float(visual.find(".//length").text)
+            centres.append(xyz + [0.0, 0.0, thickness / 2])
+    np.testing.assert_allclose(np.array(centres), np.array(GRID_MARKERS_T), atol=1e-9)

@@ -5,7 +5,7 @@ import pytest
 from synthetic import PLATE_RGB, disc_image
 
 from tbz_drake.geometry import look_at
-from tbz_drake.scenario import DEFAULT_MARKERS_T
+from tbz_drake.targets import DISC_MARKERS_T as DEFAULT_MARKERS_T
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
 from tbz_drake.vision.markers import (
     MIN_BRIGHTNESS,

@@ -1,5 +1,6 @@
-"""Rendered cameras with Drake's VTK renderer: feature accuracy, the sensor pipeline, faults,
-and short closed loops. These are the suite's rendering tests; each is kept short."""
+"""Rendered cameras with Drake's VTK renderer in the whole diagram: feature accuracy, the sensor
+pipeline, faults, and closed loops. The closed loops of 15-20 s are marked ``slow`` (a minute or
+two each); ``pytest -m "not slow"`` skips them."""
 
 import os
 import subprocess
@@ -10,12 +11,15 @@ import pytest
 from pydrake.geometry import SceneGraph
 from pydrake.systems.analysis import Simulator
 
-from tbz_drake.builder import build_diagram
+from conftest import run_quietly as run
+from conftest import scenario_of
+
 from tbz_drake.app.feature_accuracy import TargetRenderer, accuracy_poses, measure
+from tbz_drake.builder import build_diagram
+from tbz_drake.cameras.ideal import Ideal
 from tbz_drake.geometry import pose_error
-from tbz_drake.app.run import run
-from tbz_drake.scene import camera_pose, marker_positions
 from tbz_drake.scenario import Scenario, load_scenario
+from tbz_drake.scene import camera_pose, marker_positions, true_image_errors
 from tbz_drake.systems import RendererUnavailable, add_renderer
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
 
@@ -45,17 +49,16 @@ def test_supersampling_cuts_the_pixelisation_noise(renderer):
 
 def test_the_onboard_sensor_pipeline_sees_what_the_ideal_camera_sees():
     # The render on the flange, finished with the skew warp, -> extractor, in the diagram.
-    s = load_scenario(text="{mode: tbz, camera: rendered}")
+    s = load_scenario(text="{camera: !Rendered {}}")
     built = build_diagram(s)
     context = built.diagram.CreateDefaultContext()
-    built.plant.SetPositions(built.plant.GetMyContextFromRoot(context), built.arm, s.q0)
     simulator = Simulator(built.diagram, context)
     simulator.AdvanceTo(1e-9)  # the frame at t = 0
     camera = built.diagram.GetSubsystemByName("onboard_camera")
     camera_context = camera.GetMyContextFromRoot(context)
     pixels = camera.GetOutputPort("pixels").Eval(camera_context).reshape(-1, 2)
     assert (camera.GetOutputPort("valid").Eval(camera_context) == 1.0).all()
-    X_WC = camera_pose(built.plant, built.arm, s.q0, s.X_EC.matrix())
+    X_WC = camera_pose(built.plant, built.arm, s.arm.q0, s.X_EC.matrix())
     ideal = project_points(marker_positions(s), X_WC, s.A.matrix())[0]
     np.testing.assert_allclose(pixels, ideal, atol=0.2)
     np.testing.assert_array_equal(camera.GetOutputPort("intrinsics").Eval(camera_context),
@@ -65,30 +68,34 @@ def test_the_onboard_sensor_pipeline_sees_what_the_ideal_camera_sees():
 
 
 def test_the_fixed_camera_zooms_and_stops_rendering_once_the_image_is_recorded():
-    s = load_scenario(text="{mode: tbz, camera: rendered, duration: 2.0}")
+    s = load_scenario(text="{camera: !Rendered {}, duration: 2.0}")
+    teacher = s.teacher
     built = build_diagram(s)
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
-    built.plant.SetPositions(built.plant.GetMyContextFromRoot(context), built.arm, s.q0)
     fixed = built.diagram.GetSubsystemByName("fixed_camera")
     camera = fixed.GetSubsystemByName("camera")
     simulator.AdvanceTo(0.5 + 1e-6)  # just past the frame at 0.5 s
     fixed_context = fixed.GetMyContextFromRoot(context)
     A_half = fixed.GetOutputPort("intrinsics").Eval(fixed_context).reshape(3, 3)
-    np.testing.assert_allclose(A_half, (s.A_f.matrix() + s.A_star.matrix()) / 2, atol=1e-9)
+    np.testing.assert_allclose(A_half, (teacher.A_f.matrix() + teacher.A_star.matrix()) / 2,
+                               atol=1e-9)
     simulator.AdvanceTo(2.0)
     # Frames at 0, 1/30, ..., 1.0 s: the recorder holds the zoomed image from t = 1 s on.
-    assert camera.frames_rendered == 31
+    camera_context = camera.GetMyContextFromRoot(context)
+    assert camera.GetOutputPort("frames_rendered").Eval(camera_context)[0] == 31
     recorder = built.diagram.GetSubsystemByName("desired_image")
     recorder_context = recorder.GetMyContextFromRoot(context)
     p_star = recorder.GetOutputPort("p_star").Eval(recorder_context).reshape(-1, 2)
-    ideal = project_points(marker_positions(s), s.X_WF.matrix(), s.A_star.matrix())[0]
+    ideal = project_points(marker_positions(s), teacher.X_WF.matrix(),
+                           teacher.A_star.matrix())[0]
     np.testing.assert_allclose(p_star, ideal, atol=0.25)
 
 
 def test_teach_by_showing_with_rendered_cameras_reaches_the_teach_pose():
-    s = load_scenario(text="{mode: tbs, camera: rendered, render_supersample: 2, duration: 6}")
-    results = run(scenario=s)
+    s = load_scenario(text="{teacher: !Showing {}, camera: !Rendered {supersample: 2}, "
+                           "duration: 6}")
+    results = run(s)
     distance, angle = pose_error(np.array(results["final"]["X_WC"]),
                                  np.array(results["truth"]["X_WC_teach"]))
     assert results["final"]["status"] == "ok"
@@ -96,9 +103,9 @@ def test_teach_by_showing_with_rendered_cameras_reaches_the_teach_pose():
 
 
 def test_teach_by_zooming_with_rendered_cameras_reaches_the_ideal_runs_equilibrium():
-    text = "{mode: tbz, duration: 8, camera: %s, refine: none}"  # the paper's controller
-    ideal = run(scenario=load_scenario(text=text % "ideal"))
-    rendered = run(scenario=load_scenario(text=text % "rendered"))
+    text = "{duration: 8, camera: %s, controller: !Tbz {refine: !NoRefine {}}}"  # the paper's
+    ideal = run(load_scenario(text=text % "!Ideal {}"))
+    rendered = run(load_scenario(text=text % "!Rendered {}"))
     assert rendered["final"]["status"] == "ok"
     assert rendered["final"]["converged"]  # under the rendered bounds of tbz_drake.app.run
     distance, angle = pose_error(np.array(rendered["final"]["X_WC"]),
@@ -107,12 +114,12 @@ def test_teach_by_zooming_with_rendered_cameras_reaches_the_ideal_runs_equilibri
 
 
 def test_klt_tracking_follows_the_markers_between_detections():
-    s = load_scenario(text="{mode: tbs, camera: rendered, features: klt, duration: 2}")
+    s = load_scenario(text="{teacher: !Showing {}, camera: !Rendered {extractor: !Klt {}}, "
+                           "duration: 2}")
     built = build_diagram(s)
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
     plant_context = built.plant.GetMyContextFromRoot(context)
-    built.plant.SetPositions(plant_context, built.arm, s.q0)
     camera = built.diagram.GetSubsystemByName("onboard_camera")
     tracker = camera.GetSubsystemByName("features")
     errors = []
@@ -125,7 +132,8 @@ def test_klt_tracking_follows_the_markers_between_detections():
         ideal = project_points(marker_positions(s), X_WC, s.A.matrix())[0]
         pixels = camera.GetOutputPort("pixels").Eval(camera.GetMyContextFromRoot(context))
         errors.append(np.abs(pixels.reshape(-1, 2) - ideal).max())
-    assert tracker.detections <= 3, tracker.detections  # tracked, not re-detected each frame
+    detections = tracker.detections(tracker.GetMyContextFromRoot(context))
+    assert detections <= 3, detections  # tracked, not re-detected each frame
     assert max(errors) < 0.4, np.round(errors, 3)
 
 
@@ -133,33 +141,33 @@ def test_a_renderer_that_cannot_start_says_so_and_suggests_ideal_cameras(monkeyp
     # A real failure: the GLX backend with no X display.
     monkeypatch.delenv("DISPLAY", raising=False)
     with pytest.raises(RendererUnavailable, match=r"could not start \(.*display.*\); use "
-                                                  "camera: ideal"):
+                                                  "camera: !Ideal {}"):
         add_renderer(SceneGraph(), backend="GLX")
-    with pytest.raises(RendererUnavailable, match="use camera: ideal"):
-        build_diagram(load_scenario(text="{camera: rendered, render_backend: GLX}"))
+    with pytest.raises(RendererUnavailable, match="use camera: !Ideal {}"):
+        build_diagram(load_scenario(text="{camera: !Rendered {backend: GLX}}"))
 
 
 def test_the_cli_reports_a_renderer_failure_in_one_line(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     result = subprocess.run(
         [sys.executable, "-m", "tbz_drake.app.cli", "run", "--scenario_text",
-         "{camera: rendered, render_backend: GLX}", "--out", str(tmp_path)],
+         "{camera: !Rendered {backend: GLX}}", "--out", str(tmp_path)],
         capture_output=True, text=True, env=env, timeout=120)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "use camera: ideal" in lines[0], result.stderr
+    assert len(lines) == 1 and "use camera: !Ideal {}" in lines[0], result.stderr
 
 
 @pytest.mark.parametrize("text, match", [
-    ("{camera: rendered, noise_px: 0.5}", "noise_px: pixel noise and quantize apply to ideal"),
-    ("{camera: rendered, markers_T: [[0,0,0],[1,0,0],[1,1,0],[0,1,0]]}",
-     "markers_T: rendered cameras see models/target.sdf"),
-    ("{camera: rendered, render_supersample: 5}", "render_supersample: must be an integer"),
-    ("{camera: pinhole}", "camera: must be 'ideal' or 'rendered'"),
-    ("{features: sift}", "features: must be 'markers' or 'klt'"),
-    ("{render_backend: OSMesa}", "render_backend: must be"),
-    ("{mode: tbs, camera: rendered, rotation_estimate: vanishing_points}",
-     "rotation_estimate: rendered cameras detect the target's markers only"),
+    ("{camera: !Rendered {noise_px: 0.5}}", "camera.noise_px: unknown field of !Rendered"),
+    ("{camera: !Rendered {}, target: !Points {}}", "target: a rendered camera sees the model's"),
+    ("{camera: !Rendered {supersample: 5}}", "camera.supersample: must be an integer"),
+    ("{camera: !Pinhole {}}", "camera: unknown type !Pinhole; choose from !Ideal or !Rendered"),
+    ("{camera: !Rendered {extractor: !Sift {}}}",
+     "camera.extractor: unknown type !Sift; choose from !Detection or !Klt"),
+    ("{camera: !Rendered {backend: OSMesa}}", "camera.backend: must be"),
+    ("{teacher: !Showing {}, camera: !Rendered {}, controller: !Tbz {rotation: "
+     "!VanishingPoints {}}}", "controller.rotation: rendered cameras detect the target's"),
 ])
 def test_bad_rendered_scenarios_are_refused(text, match):
     with pytest.raises(ValueError, match=match):
@@ -167,31 +175,30 @@ def test_bad_rendered_scenarios_are_refused(text, match):
 
 
 def test_scenario_default_is_still_the_ideal_camera():
-    assert Scenario().camera == "ideal"
+    assert isinstance(Scenario().camera, Ideal)
 
 
 def rendered_steady(text):
     """The run of ``text`` and its noise-free image error RMS over the last 5 s."""
-    from tbz_drake.scene import true_image_errors
-
     s = load_scenario(text=text)
-    results = run(scenario=s)
+    results = run(s)
     t = np.asarray(results["t"])
     errors = true_image_errors(s, np.asarray(results["q"])[t >= t[-1] - 5.0])
     return results, float(np.sqrt((errors ** 2).mean()))
 
 
-@pytest.mark.parametrize("features", ["markers", "klt"])
-def test_the_rendered_default_converges_and_settles_no_worse_than_rendered_ibvs(features):
-    text = f"{{camera: rendered, features: {features}, controller: %s}}"
-    default, default_steady = rendered_steady(text % "tbz")
-    _, ibvs_steady = rendered_steady(text % "ibvs")
+@pytest.mark.slow
+@pytest.mark.parametrize("extractor", ["Detection", "Klt"])
+def test_the_rendered_default_converges_and_settles_no_worse_than_rendered_ibvs(extractor):
+    text = f"{{camera: !Rendered {{extractor: !{extractor} {{}}}}, controller: %s}}"
+    default, default_steady = rendered_steady(text % "!Tbz {}")
+    _, ibvs_steady = rendered_steady(text % "!Ibvs {}")
     assert default["final"]["converged"], default["final"]["verdict"]  # tbz-drake: exit 0
     assert default_steady <= ibvs_steady, (default_steady, ibvs_steady)
     assert default_steady < 1.2 * default["truth"]["realizability_residual_px"]
 
 
-GRID = "diagrams/many_features_rendered.yaml"
+GRID = "many_features_rendered.yaml"
 #: A 1 cm ball between the camera and the plate at the start, off the view at the teach pose.
 OCCLUDER = "occluder: {xyz: [0.545, 0.032, 0.514]}"
 
@@ -204,17 +211,19 @@ def test_the_16_disc_target_is_extracted_to_a_tenth_of_a_pixel():
     assert m["rms"] <= 0.1 and np.all(np.abs(m["bias"]) <= 0.05)
 
 
+@pytest.mark.slow
 def test_the_16_disc_target_converges_rendered_in_teach_by_zooming():
-    r = run(scenario=load_scenario(GRID))
+    r = run(scenario_of(path=GRID))
     assert r["final"]["converged"], r["final"]["verdict"]
     assert set(np.asarray(r["features_in_use"])[-30:]) == {16}
     assert r["final"]["pixel_error"].__len__() == 16
 
 
+@pytest.mark.slow
 def test_rendered_a_ball_passing_in_front_of_the_plate_is_survived():
     # Teach by showing: at the start the ball hides some discs; as the camera moves it leaves
     # the view, and later it clips the red anchor (point 1) for a while.
-    r = run(scenario=load_scenario(GRID, text=f"mode: tbs\n{OCCLUDER}"))
+    r = run(scenario_of(f"teacher: !Showing {{}}\n{OCCLUDER}", GRID))
     t, in_use = np.asarray(r["t"]), np.asarray(r["features_in_use"])
     assert list(r["intervals"]) == ["waiting_for_desired_image"]  # never lost
     assert in_use[(t > 0.02) & (t < 0.1)].max() < 16  # some hidden at the start

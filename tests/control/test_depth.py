@@ -1,13 +1,12 @@
-"""The adaptive depth estimate (``depth_estimate: adaptive``, the paper's Remark 2): the update
-law's sign, its projection and its Lyapunov function, on its own and along a kinematic run;
-then the closed loop with a wrong initial guess."""
+"""The adaptive depth estimate (``depth: !AdaptiveDepth``, the paper's Remark 2): the update
+law's sign, its projection and its Lyapunov function, on its own and along a kinematic run (the
+closed loop is tests/controllers/test_tbz_controller.py)."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tbz_drake.app.run import run
 from tbz_drake.control.depth import (
     DepthParams,
     caution_factor,
@@ -19,7 +18,6 @@ from tbz_drake.control.depth import (
     initial_estimate,
 )
 from tbz_drake.geometry import inverse, look_at, pose, rotation_from_vector
-from tbz_drake.scenario import Scenario, load_scenario
 
 PARAMS = DepthParams()
 
@@ -121,35 +119,3 @@ def test_along_a_kinematic_run_the_estimate_converges_and_V_falls(guess):
     assert values[-1] < 1e-2 * V0
     # Along the way V may only rise by the discretisation error of one frame's measurement.
     assert all(b <= a + 1e-3 * V0 for a, b in zip(values, values[1:]))
-
-
-def test_depth_settings_are_checked():
-    for text, field in (("depth_estimate: learned", "depth_estimate"),
-                        ("{depth_estimate: adaptive, controller: ibvs}", "depth_estimate"),
-                        ("depth_adaptation: {band: 1.0}", "depth_adaptation.band"),
-                        ("depth_adaptation: {noise: 0}", "depth_adaptation.noise"),
-                        ("depth_adaptation: {caution: -1}", "depth_adaptation.caution"),
-                        ("depth_adaptation: {gain: 1}", "depth_adaptation.gain")):
-        with pytest.raises(ValueError, match=field.replace(".", r"\.")):
-            load_scenario(text=text)
-    assert Scenario().depth_estimate == "fixed"
-
-
-@pytest.fixture(scope="module")
-def adaptive_tbs():
-    return run(scenario=load_scenario(
-        text="{mode: tbs, duration: 10.0, Z1_star_hat: 1.2, depth_estimate: adaptive}"))
-
-
-def test_closed_loop_with_a_guess_twice_the_depth(adaptive_tbs):
-    r = adaptive_tbs
-    z = np.asarray(r["z1_star_hat"])
-    caution = np.asarray(r["caution"])
-    assert z[0] == pytest.approx(1.2)
-    truth = r["truth"]["Z1_star"]
-    assert truth == pytest.approx(0.6, abs=0.01)
-    t = np.asarray(r["t"])
-    assert abs(np.interp(0.5, t, z) - truth) < 0.03 * truth   # informed within half a second
-    assert caution[0] < 0.2 and caution[-1] > 0.99
-    assert r["final"]["converged"], r["final"]["verdict"]
-    assert np.linalg.norm(r["final"]["e_v"]) < 1e-3

@@ -1,0 +1,171 @@
+"""The arm: ``arm: !Simulated {...}``, the iiwa-like arm as a Drake multibody plant, driven by an
+end-effector twist.
+
+From the controller's twist to joint torques: :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity`
+-> :class:`~tbz_drake.systems.JointVelocityIntegrator` -> Drake's ``InverseDynamicsController``
+(:func:`add_twist_to_arm`, for any arm). :func:`add_tbz_controller` is the whole chain from
+pixels to torques, for any arm.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.controllers import InverseDynamicsController
+
+from tbz_drake.config import check_joints
+from tbz_drake.controllers.base import Calibration
+from tbz_drake.controllers.tbz import Tbz
+from tbz_drake.scene import FLANGE, make_control_plant
+from tbz_drake.systems import EndEffectorTwistToJointVelocity, JointVelocityIntegrator
+
+#: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
+KP, KI, KD = 400.0, 0.0, 40.0
+
+
+@dataclass
+class ArmPorts:
+    """What :func:`add_twist_to_arm` added, and the ports to wire to the arm."""
+
+    mapper: object
+    integrator: object
+    arm_controller: object
+    arm_state: tuple
+    """Inputs (two) that need the arm's ``[q, v]``: the Jacobian's and the inverse dynamics'."""
+    actuation: object
+    """Output: joint torques for ``plant.get_actuation_input_port(arm)``."""
+    X_WE: object
+    """Output: E's pose in W at the measured joint angles (16, row-major)."""
+
+    def connect_arm(self, builder, state_output, actuation_input):
+        """Connect the arm's state output to both ``arm_state`` inputs, and ``actuation`` to
+        its actuation input."""
+        for port in self.arm_state:
+            builder.Connect(state_output, port)
+        builder.Connect(self.actuation, actuation_input)
+
+
+def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_rate_hz=30.0,
+                     time_step=2e-3, kp=KP, kd=KD):
+    """From an end-effector twist (output ports ``w_E``, ``v_E``) to arm torques:
+    :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity` ->
+    :class:`~tbz_drake.systems.JointVelocityIntegrator` -> ``InverseDynamicsController``
+    (gains ``kp``, ``kd``), for the arm-only plant ``control_plant`` whose frame ``frame_E``
+    the twist moves, starting at ``q0``. Returns :class:`ArmPorts`."""
+    mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
+        plant=control_plant, frame_E=frame_E))
+    builder.Connect(w_E, mapper.GetInputPort("w_E"))
+    builder.Connect(v_E, mapper.GetInputPort("v_E"))
+    integrator = builder.AddNamedSystem("joint_velocity_integrator", JointVelocityIntegrator(
+        q0=q0, q_lower=control_plant.GetPositionLowerLimits(),
+        q_upper=control_plant.GetPositionUpperLimits(), rate_hz=control_rate_hz,
+        time_step=time_step))
+    builder.Connect(mapper.GetOutputPort("qdot"), integrator.get_input_port())
+    nq = control_plant.num_positions()
+    arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
+        control_plant, np.full(nq, kp), np.full(nq, KI), np.full(nq, kd), False))
+    builder.Connect(integrator.get_output_port(), arm_controller.get_input_port_desired_state())
+    return ArmPorts(mapper=mapper, integrator=integrator, arm_controller=arm_controller,
+                    arm_state=(mapper.GetInputPort("state"),
+                               arm_controller.get_input_port_estimated_state()),
+                    actuation=arm_controller.get_output_port_control(),
+                    X_WE=mapper.GetOutputPort("X_WE"))
+
+
+@dataclass
+class Simulated:
+    """The iiwa-like arm (models/iiwa_like.urdf) simulated as a discrete multibody plant, its
+    joints driven by integrating the mapped twist under inverse-dynamics control."""
+
+    q0: list[float] = field(
+        default_factory=lambda: [0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
+    """The arm's 7 joint angles at the start [rad] (the default is about 10 cm and 12 deg from
+    the pose that best reproduces the default desired image)."""
+    time_step: float = 2e-3
+    """The multibody plant's discrete time step [s]."""
+    control_rate_hz: float = 30.0
+    """Rate of the joint-velocity integrator that feeds the arm's controller [Hz]."""
+
+    def check(self, scenario, name="arm"):
+        """Raise ``ValueError`` naming the first invalid field."""
+        check_joints(self.q0, f"{name}.q0")
+        for part, low, high, unit in (("time_step", 1e-5, 0.01, " s"),
+                                      ("control_rate_hz", 1.0, 1000.0, " Hz")):
+            value = getattr(self, part)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name}.{part}: must be a positive finite number, got {value}")
+            if not low <= value <= high:
+                raise ValueError(f"{name}.{part}: must be between {low:g} and {high:g}{unit}, "
+                                 f"got {value:g}")
+        if self.time_step > 1.0 / scenario.camera_rate_hz:
+            raise ValueError(f"{name}.time_step: must not exceed the camera period "
+                             f"{1.0 / scenario.camera_rate_hz:g} s, got {self.time_step:g}")
+
+    def add_to(self, builder, scene, w_E, v_E):
+        """The twist-to-torque chain on the scene's arm (:func:`add_twist_to_arm`), wired to
+        the plant. Returns :class:`ArmPorts`."""
+        control_plant = make_control_plant()
+        ports = add_twist_to_arm(
+            builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
+            w_E=w_E, v_E=v_E, q0=self.q0, control_rate_hz=self.control_rate_hz,
+            time_step=self.time_step)
+        ports.connect_arm(builder, scene.plant.get_state_output_port(scene.arm),
+                          scene.plant.get_actuation_input_port(scene.arm))
+        return ports
+
+
+@dataclass
+class TbzControllerPorts(ArmPorts):
+    """What :func:`add_tbz_controller` added, and the ports to wire."""
+
+    controller: object = None
+    """The controller's :class:`~tbz_drake.controllers.socket.ControllerSocket`."""
+
+    @property
+    def pixels(self):
+        """Input: the on-board camera's pixels (2N)."""
+        return self.controller.input("pixels")
+
+    @property
+    def valid(self):
+        """Input: their yes/no flags (N)."""
+        return self.controller.input("valid")
+
+    @property
+    def p_star(self):
+        """Input: the desired pixels (2N)."""
+        return self.controller.input("p_star")
+
+    @property
+    def recorded(self):
+        """Input: yes once ``p_star`` holds the desired image."""
+        return self.controller.input("recorded")
+
+
+def add_tbz_controller(builder, *, control_plant, frame_E, markers_T, A_hat, R_EC_hat,
+                       Z1_star_hat, q0, config=None, p_EC_hat=(0.0, 0.0, 0.0),
+                       camera_rate_hz=30.0, control_rate_hz=30.0, time_step=2e-3, kp=KP,
+                       kd=KD):
+    """Add the teach-by-zooming controller to ``builder``, for any arm: the controller
+    ``config`` (a :class:`~tbz_drake.controllers.tbz.Tbz`, by default with the precision stage)
+    for the target layout ``markers_T``, then :func:`add_twist_to_arm` (Jacobian of ``frame_E``
+    in ``control_plant``, an arm-only plant; the joint-velocity integrator starts at ``q0``;
+    inverse-dynamics gains ``kp``, ``kd``). ``A_hat``, ``R_EC_hat`` and ``p_EC_hat`` are the
+    estimates of the camera's intrinsics and its pose in ``frame_E``.
+
+    Returns :class:`TbzControllerPorts`: connect the camera to ``pixels`` and ``valid``, a
+    desired image to ``p_star`` and ``recorded``, and the arm with
+    :meth:`TbzControllerPorts.connect_arm`.
+    """
+    X_EC_hat = np.eye(4)
+    X_EC_hat[:3, :3] = np.asarray(R_EC_hat, dtype=float)
+    X_EC_hat[:3, 3] = np.asarray(p_EC_hat, dtype=float)
+    socket = (config or Tbz()).build(Calibration(
+        np.asarray(markers_T, dtype=float), np.asarray(A_hat, dtype=float), X_EC_hat,
+        float(Z1_star_hat), float(camera_rate_hz)))
+    builder.AddSystem(socket.diagram)
+    arm = add_twist_to_arm(builder, control_plant=control_plant, frame_E=frame_E,
+                           w_E=socket.output("w_E"), v_E=socket.output("v_E"), q0=q0,
+                           control_rate_hz=control_rate_hz, time_step=time_step, kp=kp, kd=kd)
+    if "X_WE" in socket.inputs:
+        builder.Connect(arm.X_WE, socket.input("X_WE"))
+    return TbzControllerPorts(**vars(arm), controller=socket)

@@ -1,0 +1,65 @@
+"""What every camera model provides (:class:`CameraModel`) and returns (:class:`CameraPorts`)."""
+
+from dataclasses import dataclass
+
+
+@dataclass
+class CameraPorts:
+    """The outputs of a camera that the loop reads (output ports of the builder's diagram)."""
+
+    system: object
+    """The camera's system (a LeafSystem or a Diagram)."""
+    pixels: object
+    """``2N`` pixels, row-major ``u, v``."""
+    valid: object
+    """``N`` yes/no flags (:data:`~tbz_drake.signals.YES` where the feature was found)."""
+    vanishing_points: object = None
+    """``3M`` vanishing points of the scene's rig, when it has one and the camera sees it."""
+    recorded: object = None
+    """An input that takes the desired-image recorder's ``recorded``, when the camera can stop
+    once the image is held (a rendered fixed camera), else None."""
+
+
+class CameraModel:
+    """Base of the camera model config types; subclasses register themselves.
+
+    ``order`` sorts the types in :data:`~tbz_drake.cameras.CAMERA_TYPES` (the default first).
+    """
+
+    order = 100
+    #: Whether the camera renders images (so the run can draw what it saw).
+    renders = False
+    _registry = []
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        CameraModel._registry.append(cls)
+
+    @classmethod
+    def registered(cls):
+        """The registered types, by ``order`` then name."""
+        return tuple(sorted(cls._registry, key=lambda t: (t.order, t.__name__)))
+
+    def check(self, scenario, name="camera"):
+        """Raise ``ValueError`` naming the first invalid field (of this type, or of the
+        scenario where this camera cannot serve it)."""
+
+    def prepare(self, scene_graph):
+        """Get the scene graph ready for this camera (a renderer); nothing by default."""
+
+    def add_onboard(self, builder, scene):
+        raise NotImplementedError
+
+    def add_zooming(self, builder, scene, teacher):
+        raise NotImplementedError
+
+    def add_at_pose(self, builder, scene, q):
+        raise NotImplementedError
+
+    def error_bounds(self):
+        """``(e_w [rad], e_v)``: below these a run of the paper's laws has converged."""
+        raise NotImplementedError
+
+    def settled_twist(self):
+        """The twist [rad/s and m/s] below which a twist-settled controller has converged."""
+        raise NotImplementedError

@@ -1,0 +1,218 @@
+"""``controller: !Tbz {...}``: the paper's controller (eqs. 42, 60), with the precision stage by
+default and the choices of its rotation estimate and depth.
+
+Inside the ``controller`` Diagram: :class:`~tbz_drake.systems.HomographyEstimator` (eqs. 18-28)
+-> :class:`~tbz_drake.systems.RotationController` (eq. 42) and
+:class:`~tbz_drake.systems.TranslationController` (eq. 60); with ``refine: !ImageRefine`` a
+:class:`~tbz_drake.systems.PrecisionStageSystem` after the laws (docs/design.md section 10); with
+``depth: !AdaptiveDepth`` a :class:`~tbz_drake.systems.DepthEstimator` (docs/design.md section 12).
+"""
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Union
+
+from pydrake.systems.framework import DiagramBuilder
+
+from tbz_drake.config import Pose, check_positive
+from tbz_drake.control.controller import NORMAL_POLICIES
+from tbz_drake.control.depth import DepthParams
+from tbz_drake.control.refine import RefineParams
+from tbz_drake.controllers.base import ControllerConfig
+from tbz_drake.controllers.socket import export_socket
+from tbz_drake.phases import Phase, phase_offset
+from tbz_drake.scene import VP_DIRECTIONS
+from tbz_drake.systems import (
+    DepthEstimator,
+    HomographyEstimator,
+    PrecisionStageSystem,
+    RotationController,
+    TranslationController,
+)
+from tbz_drake.vision.markers import plane_layout
+
+
+@dataclass
+class Gains:
+    """Control gains in SI units: ``lambda_w`` [1/s] (eq. 42), ``k_n0`` [m^2/s], ``k_n1``,
+    ``k_n2`` [1/s] (eqs. 60-61)."""
+
+    lambda_w: float = 1.0
+    """The rotation gain of eq. (42) [1/s]."""
+    k_n0: float = 1.0
+    """The constant part of ``lambda_v`` in eq. (61) [m^2/s]."""
+    k_n1: float = 0.5
+    """The nonlinear damping gain on ``Z1_hat^2`` in eq. (60) [1/s]."""
+    k_n2: float = 0.5
+    """The nonlinear damping gain on ``Z1_hat^2 |e_v|^2`` in eq. (60) [1/s]."""
+
+    def as_dict(self):
+        """``{name: gain}``."""
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class Planar:
+    """The rotation from the homography of the target's plane (eqs. 24-25), with a held plane
+    normal (docs/design.md section 2.4)."""
+
+    normal_policy: str = "prior"
+    """Which normal to hold: ``prior`` (``[0, 0, 1]``, the target roughly facing the desired
+    view; 40/40 in the sweep of docs/design.md section 4.2), ``first`` (the first frame's
+    decomposition) or ``reestimate`` (decomposed again whenever ``|x_h . n|`` exceeds
+    ``reestimate_threshold``)."""
+    reestimate_threshold: float = 0.02
+    """``|x_h . n|`` above which the ``reestimate`` policy decomposes again."""
+
+    def check(self, scenario, name):
+        """Raise ``ValueError`` naming the first invalid field."""
+        if self.normal_policy not in NORMAL_POLICIES:
+            raise ValueError(f"{name}.normal_policy: must be one of "
+                             f"{', '.join(NORMAL_POLICIES)}, got {self.normal_policy!r}")
+        check_positive(self.reestimate_threshold, f"{name}.reestimate_threshold")
+
+
+@dataclass
+class VanishingPoints:
+    """The rotation from the vanishing points of a rig of bars (the paper's Section 3), valid
+    only when the on-board camera took the desired image itself (teach by showing)."""
+
+    X_WV: Pose = field(default_factory=lambda: Pose([0.6, 0.14, 0.0], [0.0, 0.0, 30.0]))
+    """The rig's pose in the world (models/vp_rig.sdf)."""
+
+    def check(self, scenario, name):
+        """Raise ``ValueError`` naming the field: the rig's pose, and a teacher whose camera
+        is the on-board one."""
+        self.X_WV.check(f"{name}.X_WV")
+        if not scenario.teacher.onboard_camera_teaches:
+            raise ValueError(
+                f"{name}: !VanishingPoints is invalid in {scenario.teacher.label}: the desired "
+                "image came from another camera, whose vanishing points scale with its focal "
+                "length (docs/design.md section 2.4); use !Planar")
+
+
+@dataclass
+class ImageRefine(RefineParams):
+    """The precision stage (the default): the paper's laws for the large motion, then a
+    pixel-space image law on all the features that lands where the image error is least
+    (beyond the paper; docs/design.md section 10)."""
+
+
+@dataclass
+class NoRefine:
+    """No precision stage: exactly the paper's controller."""
+
+
+@dataclass
+class FixedDepth:
+    """The paper's constant guess ``Z1_star_hat`` (eq. 59)."""
+
+
+@dataclass
+class AdaptiveDepth(DepthParams):
+    """An online estimate of ``Z1*`` that each frame's measured motion updates, starting at
+    ``Z1_star_hat`` (the paper's Remark 2; docs/design.md section 12)."""
+
+
+@dataclass
+class Tbz(ControllerConfig):
+    """The paper's homography-based controller: the rotation law of eq. (42) and the composite
+    translation law of eq. (60)."""
+
+    gains: Gains = field(default_factory=Gains)
+    """The paper's gains (eqs. 42, 60, 61)."""
+    rotation: Union[Planar, VanishingPoints] = field(default_factory=Planar)
+    """How ``R_hat_d`` is estimated: ``!Planar {}`` or ``!VanishingPoints {}``."""
+    refine: Union[ImageRefine, NoRefine] = field(default_factory=ImageRefine)
+    """``!ImageRefine {...}`` (the precision stage's switch and gains) or ``!NoRefine {}``
+    (exactly the paper's controller)."""
+    depth: Union[FixedDepth, AdaptiveDepth] = field(default_factory=FixedDepth)
+    """``!FixedDepth {}`` (the constant ``Z1_star_hat``) or ``!AdaptiveDepth {...}`` (the
+    online estimate's band, noise and caution)."""
+
+    order = 0
+
+    @classmethod
+    def variants(cls):
+        return {"tbz": cls(), "tbz_paper": cls(refine=NoRefine()),
+                "tbz_adaptive": cls(depth=AdaptiveDepth()),
+                "tbz_paper_adaptive": cls(refine=NoRefine(), depth=AdaptiveDepth())}
+
+    def check(self, scenario, name="controller"):
+        for part, value in self.gains.as_dict().items():
+            check_positive(value, f"{name}.gains.{part}")
+        self.rotation.check(scenario, f"{name}.rotation")
+        if isinstance(self.refine, ImageRefine):
+            self.refine.check(f"{name}.refine")
+        if isinstance(self.depth, AdaptiveDepth):
+            self.depth.check(f"{name}.depth")
+
+    def vanishing_point_rig(self):
+        return self.rotation.X_WV if isinstance(self.rotation, VanishingPoints) else None
+
+    @property
+    def verdict_by_errors(self):
+        return isinstance(self.refine, NoRefine)
+
+    def build(self, calibration):
+        cal = calibration
+        rate = cal.rate_hz
+        n = cal.num_markers
+        A_hat, R_EC_hat, p_EC_hat = cal.A_hat, cal.R_EC_hat, cal.p_EC_hat
+        adaptive = isinstance(self.depth, AdaptiveDepth)
+        planar = isinstance(self.rotation, Planar)
+        builder = DiagramBuilder()
+        estimator = builder.AddNamedSystem("homography_estimator", HomographyEstimator(
+            num_markers=n, A_hat=A_hat, rate_hz=rate, offset=phase_offset(Phase.ESTIMATE, rate),
+            num_directions=0 if planar else len(VP_DIRECTIONS),
+            **(dict(normal_policy=self.rotation.normal_policy,
+                    reestimate_threshold=self.rotation.reestimate_threshold) if planar else {})))
+        rotation = builder.AddNamedSystem("rotation_controller", RotationController(
+            R_EC_hat=R_EC_hat, lambda_w=self.gains.lambda_w, rate_hz=rate,
+            offset=phase_offset(Phase.LAW, rate)))
+        builder.Connect(estimator.GetOutputPort("R_hat_d"), rotation.GetInputPort("R_hat_d"))
+        builder.Connect(estimator.GetOutputPort("status"), rotation.GetInputPort("status"))
+        translation = builder.AddNamedSystem("translation_controller", TranslationController(
+            R_EC_hat=R_EC_hat, Z1_star_hat=cal.Z1_star_hat, gains=self.gains.as_dict(),
+            rate_hz=rate, offset=phase_offset(Phase.LAW, rate), depth_input=adaptive))
+        for port in ("m1_hat", "m1d_hat", "alpha_1", "status"):
+            builder.Connect(estimator.GetOutputPort(port), translation.GetInputPort(port))
+        inputs = {port: [estimator.GetInputPort(port)]
+                  for port in ("pixels", "valid", "p_star", "recorded")}
+        if not planar:
+            inputs.update({port: [estimator.GetInputPort(port)]
+                           for port in ("vanishing_points", "q_star")})
+        outputs = {"w_E": rotation.GetOutputPort("w_E"), "v_E": translation.GetOutputPort("v_E"),
+                   "e_w": rotation.GetOutputPort("e_w"), "e_v": translation.GetOutputPort("e_v"),
+                   "status": estimator.GetOutputPort("status"),
+                   "features_in_use": estimator.GetOutputPort("features_in_use")}
+        stage = None
+        if isinstance(self.refine, ImageRefine):
+            stage = builder.AddNamedSystem("precision_stage", PrecisionStageSystem(
+                num_markers=n, A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
+                layout=plane_layout(cal.markers_T), Z1_star_hat=cal.Z1_star_hat,
+                params=self.refine, rate_hz=rate, offset=phase_offset(Phase.REFINE, rate),
+                depth_input=adaptive))
+            for source, sink in ((outputs["w_E"], "w_tbz"), (outputs["v_E"], "v_tbz"),
+                                 (estimator.GetOutputPort("alpha_1"), "alpha_1"),
+                                 (outputs["status"], "tbz_status")):
+                builder.Connect(source, stage.GetInputPort(sink))
+            for port in ("pixels", "valid", "p_star"):
+                inputs[port].append(stage.GetInputPort(port))
+            outputs.update({port: stage.GetOutputPort(port)
+                            for port in ("w_E", "v_E", "status", "stage")})
+        if adaptive:
+            depth = builder.AddNamedSystem("depth_estimator", DepthEstimator(
+                R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat, Z1_star_hat=cal.Z1_star_hat,
+                params=self.depth, rate_hz=rate, offset=phase_offset(Phase.DEPTH, rate)))
+            for port in ("m1_hat", "alpha_1", "status"):
+                builder.Connect(estimator.GetOutputPort(port), depth.GetInputPort(port))
+            inputs["X_WE"] = [depth.GetInputPort("X_WE")]
+            z_hat = depth.GetOutputPort("z1_star_hat")
+            builder.Connect(z_hat, translation.GetInputPort("z1_star_hat"))
+            builder.Connect(depth.GetOutputPort("caution"), translation.GetInputPort("caution"))
+            if stage is not None:
+                builder.Connect(z_hat, stage.GetInputPort("z1_star_hat"))
+            outputs.update({port: depth.GetOutputPort(port)
+                            for port in ("z1_star_hat", "caution")})
+        return export_socket(builder, inputs=inputs, outputs=outputs)

@@ -1,0 +1,133 @@
+"""Scenarios of the old flat form (before the typed choices), read only to say how to write
+them now.
+
+An old scenario named its choices with strings and kept every option flat: ``mode: tbs``,
+``controller: ibvs``, ``refine: none``, ``noise_px: 0.5``, ``q0: [...]``. Loading one raises a
+one-line error that gives the new spelling of the first old key; :func:`upgrade` turns a whole
+old scenario into the new form (``tbz-drake upgrade FILE`` prints it).
+"""
+
+from tbz_drake.schema import Tagged, flow
+
+#: Old keys that moved, and the new field each moved into.
+MOVED = {
+    "mode": "teacher", "q_teach": "teacher", "A_f": "teacher", "A_star": "teacher",
+    "X_WF": "teacher", "zoom_start": "teacher", "zoom_end": "teacher",
+    "features": "camera", "render_supersample": "camera", "render_backend": "camera",
+    "noise_px": "camera", "quantize": "camera", "seed": "camera", "feature_faults": "camera",
+    "rotation_estimate": "controller", "X_WV": "controller", "gains": "controller",
+    "refine": "controller", "refinement": "controller", "depth_estimate": "controller",
+    "depth_adaptation": "controller", "ibvs_interaction": "controller",
+    "ibvs_depths": "controller", "baseline_gain": "controller",
+    "q0": "arm", "time_step": "arm", "control_rate_hz": "arm",
+    "markers_T": "target",
+}
+#: For an old key that only mattered beside another, that other key's value, so that the new
+#: spelling of the key alone says where it goes.
+NEEDS = {"q_teach": {"mode": "tbs"}, "features": {"camera": "rendered"},
+         "render_supersample": {"camera": "rendered"}, "render_backend": {"camera": "rendered"},
+         "X_WV": {"rotation_estimate": "vanishing_points"},
+         "depth_adaptation": {"depth_estimate": "adaptive"},
+         "ibvs_interaction": {"controller": "ibvs"}, "ibvs_depths": {"controller": "ibvs"},
+         "baseline_gain": {"controller": "ibvs"}}
+#: Fields that kept their name but took a type in place of a string.
+RETYPED = ("camera", "controller", "target")
+
+_DISCS = [[-0.05, -0.05, 0.0], [0.05, -0.05, 0.0], [0.05, 0.05, 0.0], [-0.05, 0.05, 0.0]]
+
+
+def old_keys(data):
+    """The top-level keys of ``data`` that belong to the old flat form, in order."""
+    return [key for key, value in data.items()
+            if key in MOVED or (key in RETYPED and isinstance(value, str))]
+
+
+def refuse_old_form(data, source):
+    """Raise ``ValueError`` with one line giving the new spelling when ``data`` (a scenario's
+    YAML data) uses the old flat form."""
+    keys = old_keys(data)
+    if not keys:
+        return
+    key = keys[0]
+    home = MOVED.get(key, key)
+    new = upgrade(data)
+    if home not in new:  # the key did nothing here: say where it goes when it matters
+        new = upgrade({**data, **NEEDS.get(key, {})})
+    spelling = f"{home}: {flow(new[home])}" if home in new else f"{home}: (leave it out)"
+    raise ValueError(f"{source}: {key}: the old flat form; write {spelling} (tbz-drake upgrade "
+                     "FILE prints a whole file in the new form)")
+
+
+def _pick(data, names, rename=None):
+    rename = rename or {}
+    return {rename.get(k, k): data[k] for k in names if k in data}
+
+
+def upgrade(data):
+    """The new form of an old flat scenario's data (tags as :class:`~tbz_drake.schema.Tagged`).
+
+    Keys the old form ignored for the choices made (``q_teach`` in teach by zooming, the TBZ
+    gains under a baseline, ...) are dropped, as the old loader ignored them. Keys already in
+    the new form pass through."""
+    if not old_keys(data):
+        return dict(data)
+    old = dict(data)
+    out = {}
+    # Who teaches.
+    mode = old.get("mode", "tbz")
+    zoom = _pick(old, ("A_f", "A_star", "X_WF", "zoom_start", "zoom_end"))
+    if mode == "tbs":
+        out["teacher"] = Tagged("Showing", _pick(old, ("q_teach",)))
+    elif zoom or "mode" in old:
+        out["teacher"] = Tagged("Zooming", zoom)
+    # The camera model.
+    rendered = old.get("camera") == "rendered"
+    if rendered:
+        body = _pick(old, ("render_supersample", "render_backend"),
+                     {"render_supersample": "supersample", "render_backend": "backend"})
+        if old.get("features") == "klt":
+            body = {"extractor": Tagged("Klt", {}), **body}
+        out["camera"] = Tagged("Rendered", body)
+    else:
+        body = _pick(old, ("noise_px", "quantize", "seed", "feature_faults"),
+                     {"feature_faults": "faults"})
+        if body or "camera" in old:
+            out["camera"] = Tagged("Ideal", body)
+    # The controller.
+    kind = old.get("controller", "tbz")
+    if kind == "tbz":
+        body = _pick(old, ("gains",))
+        if old.get("rotation_estimate") == "vanishing_points":
+            body["rotation"] = Tagged("VanishingPoints", _pick(old, ("X_WV",)))
+        if old.get("refine") == "none":
+            body["refine"] = Tagged("NoRefine", {})
+        elif "refinement" in old:
+            body["refine"] = Tagged("ImageRefine", old["refinement"] or {})
+        if old.get("depth_estimate") == "adaptive":
+            body["depth"] = Tagged("AdaptiveDepth", old.get("depth_adaptation") or {})
+        if body or any(k in old for k in ("controller", "refine", "depth_estimate",
+                                          "rotation_estimate")):
+            out["controller"] = Tagged("Tbz", body)
+    else:
+        body = _pick(old, ("baseline_gain",), {"baseline_gain": "gain"})
+        if kind == "ibvs":
+            body.update(_pick(old, ("ibvs_interaction", "ibvs_depths"),
+                              {"ibvs_interaction": "interaction", "ibvs_depths": "depths"}))
+        out["controller"] = Tagged(str(kind).capitalize(), body)
+    # The arm.
+    arm = _pick(old, ("q0", "time_step", "control_rate_hz"))
+    if arm:
+        out["arm"] = Tagged("Simulated", arm)
+    # The target.
+    target = old.get("target", "discs")
+    markers = old.get("markers_T")
+    if target == "grid":
+        out["target"] = Tagged("Grid", {})
+    elif markers is not None and [[float(x) for x in m] for m in markers] != _DISCS:
+        out["target"] = Tagged("Points", {"markers_T": markers})
+    elif "target" in old:
+        out["target"] = Tagged("Discs", {})
+    for key, value in old.items():
+        if key not in MOVED and key not in RETYPED:
+            out[key] = value
+    return out

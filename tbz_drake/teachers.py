@@ -1,0 +1,182 @@
+"""Who takes the desired image: ``teacher: !Zooming {...}`` (teach by zooming, the paper's
+fixed camera) or ``!Showing {q_teach: [...]}`` (teach by showing, the on-board camera itself).
+
+Each teacher owns its geometry and its ground truth: the camera that takes the desired image and
+where it is (:meth:`teach_view`), the noise-free desired pixels, the goal pose and the best
+achievable image error (:meth:`ground_truth`), and one factory (:meth:`add_to`) that adds the
+teaching camera to a diagram. The camera model (``scenario.camera``) supplies the camera
+itself.
+"""
+
+from dataclasses import dataclass, field
+from typing import NamedTuple, Optional, Union
+
+import numpy as np
+
+from tbz_drake.config import Intrinsics, Pose, check_joints
+from tbz_drake.scene import desired_pixels, marker_positions, onboard_camera_pose
+from tbz_drake.systems import ZoomSchedule
+from tbz_drake.vision.realizability import best_camera_pose
+
+
+class TeachView(NamedTuple):
+    """The camera that takes the desired image, at the moment it takes it."""
+
+    X_WC: np.ndarray
+    """Its pose in the world (4x4)."""
+    A: np.ndarray
+    """Its intrinsics then (3x3)."""
+    name: str
+    """The scenario field that places it, for error messages."""
+    description: str
+    """What it is, in words."""
+
+
+class TeachTruth(NamedTuple):
+    """A run's goal, computed from the ground truth at teach time."""
+
+    desired_pixels: np.ndarray
+    """(N, 2) noise-free desired image."""
+    X_WC_goal: np.ndarray
+    """The on-board camera pose the run should reach: the teach pose, or in teach by zooming
+    the pose that best reproduces the desired image (4x4)."""
+    X_WC_best: np.ndarray
+    """The pose that best reproduces the desired image (least squares over the features)."""
+    residual_px: float
+    """The RMS image error at ``X_WC_best``: the best any pose can do [px]."""
+    X_WC_teach: Optional[np.ndarray]
+    """The on-board camera's pose when it took the image (teach by showing), else None."""
+
+
+@dataclass
+class TeacherPorts:
+    """What a teacher's factory added: the outputs the desired-image recorder reads."""
+
+    pixels: object
+    valid: object
+    record_time: float
+    """When the recorder may first hold the image [s]."""
+    vanishing_points: object = None
+    """The rig's vanishing points, when the scene has the rig."""
+    recorded: object = None
+    """An input that takes the recorder's ``recorded`` (a camera that stops once it is), or
+    None."""
+
+
+@dataclass
+class Zooming:
+    """Teach by zooming: a fixed camera at ``X_WF`` zooms from ``A_f`` to ``A_star`` between
+    ``zoom_start`` and ``zoom_end`` and records the desired image."""
+
+    A_f: Intrinsics = field(default_factory=lambda: Intrinsics(571.0, 571.0, 302.0, 272.0, 1.53))
+    """The fixed camera's intrinsics before the zoom."""
+    A_star: Intrinsics = field(
+        default_factory=lambda: Intrinsics(1596.0, 1597.0, 302.0, 272.0, 1.53))
+    """The fixed camera's intrinsics after the zoom, when the desired image is recorded."""
+    X_WF: Pose = field(default_factory=lambda: Pose([0.6, 0.0, 1.2], [180.0, 0.0, 90.0]))
+    """The fixed camera's pose in the world."""
+    zoom_start: float = 0.0
+    """When the fixed camera starts zooming from ``A_f`` towards ``A_star`` [s]."""
+    zoom_end: float = 1.0
+    """When the zoom ends and the desired image is recorded [s]."""
+
+    label = "teach by zooming"
+    diagram_name = "teach_by_zooming"
+    onboard_camera_teaches = False
+    goal_label = "pose that best reproduces p* (least squares)"
+
+    def check(self, scenario, name="teacher"):
+        """Raise ``ValueError`` naming the first invalid field."""
+        for part in ("A_f", "A_star"):
+            getattr(self, part).check(f"{name}.{part}")
+        self.X_WF.check(f"{name}.X_WF")
+        for part in ("zoom_start", "zoom_end"):
+            value = getattr(self, part)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name}.{part}: must be a finite number >= 0, got {value}")
+        if self.zoom_end < self.zoom_start:
+            raise ValueError(f"{name}.zoom_end: must not be before zoom_start")
+
+    def schedule(self):
+        """The fixed camera's intrinsics over time."""
+        return ZoomSchedule(self.A_f.matrix(), self.A_star.matrix(), self.zoom_start,
+                            self.zoom_end)
+
+    def arm_poses(self):
+        """The arm poses this teacher uses, by field (none)."""
+        return {}
+
+    def teach_view(self, scenario):
+        """The fixed camera after its zoom (:class:`TeachView`)."""
+        return TeachView(self.X_WF.matrix(), self.A_star.matrix(), "teacher.X_WF",
+                         "the fixed camera after its zoom")
+
+    def ground_truth(self, scenario):
+        """The goal is the on-board pose that best reproduces the zoomed image (least squares
+        from the start pose; :class:`TeachTruth`)."""
+        desired = desired_pixels(scenario)
+        X_best, residual = best_camera_pose(marker_positions(scenario), scenario.A.matrix(),
+                                            desired,
+                                            onboard_camera_pose(scenario, scenario.arm.q0))
+        return TeachTruth(desired, X_best, X_best, residual, None)
+
+    def add_to(self, builder, scene):
+        """The zooming fixed camera of ``scene.scenario.camera``'s model (:class:`TeacherPorts`)."""
+        ports = scene.scenario.camera.add_zooming(builder, scene, self)
+        return TeacherPorts(ports.pixels, ports.valid, self.zoom_end,
+                            recorded=ports.recorded)
+
+    def overlay_camera(self):
+        """``(schedule, X_WF)`` of the fixed camera to draw in Meshcat."""
+        return self.schedule(), self.X_WF.transform()
+
+
+@dataclass
+class Showing:
+    """Teach by showing: the on-board camera takes the desired image itself, with the arm at
+    ``q_teach``."""
+
+    q_teach: list[float] = field(
+        default_factory=lambda: [0.135, 0.419, -0.294, -1.157, 0.173, 1.593, 1.347])
+    """The joint angles where the desired image is taken [rad]."""
+
+    label = "teach by showing"
+    diagram_name = "teach_by_showing"
+    onboard_camera_teaches = True
+    goal_label = "teach pose"
+
+    def check(self, scenario, name="teacher"):
+        """Raise ``ValueError`` naming the first invalid field."""
+        check_joints(self.q_teach, f"{name}.q_teach")
+
+    def arm_poses(self):
+        """The arm poses this teacher uses, by field: the teach pose."""
+        return {"teacher.q_teach": self.q_teach}
+
+    def teach_view(self, scenario):
+        """The on-board camera at the teach pose (:class:`TeachView`)."""
+        return TeachView(onboard_camera_pose(scenario, self.q_teach), scenario.A.matrix(),
+                         "teacher.q_teach", "the on-board camera at the teach pose")
+
+    def ground_truth(self, scenario):
+        """The goal is the teach pose (:class:`TeachTruth`)."""
+        desired = desired_pixels(scenario)
+        X_teach = onboard_camera_pose(scenario, self.q_teach)
+        X_best, residual = best_camera_pose(marker_positions(scenario), scenario.A.matrix(),
+                                            desired, X_teach)
+        return TeachTruth(desired, X_teach, X_best, residual, X_teach)
+
+    def add_to(self, builder, scene):
+        """The on-board camera's model at ``q_teach`` (:class:`TeacherPorts`)."""
+        ports = scene.scenario.camera.add_at_pose(builder, scene, self.q_teach)
+        return TeacherPorts(ports.pixels, ports.valid, 0.0,
+                            vanishing_points=ports.vanishing_points)
+
+    def overlay_camera(self):
+        """``(None, None)``: no fixed camera to draw."""
+        return None, None
+
+
+#: The ``teacher`` choice.
+TeacherChoice = Union[Zooming, Showing]
+

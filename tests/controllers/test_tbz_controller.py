@@ -1,0 +1,89 @@
+"""``controller: !Tbz``: its config type's checks and choices, the Diagram it builds, and the
+adaptive depth in the closed loop."""
+
+import numpy as np
+import pytest
+from conftest import run_quietly, scenario_of
+
+from tbz_drake.controllers.base import Calibration
+from tbz_drake.controllers.socket import SOCKET
+from tbz_drake.controllers.tbz import AdaptiveDepth, FixedDepth, NoRefine, Tbz, VanishingPoints
+from tbz_drake.scenario import Scenario
+
+
+@pytest.mark.parametrize("text, match", [
+    ("{controller: !Tbz {gains: {k_n0: 0}}}", r"controller\.gains\.k_n0: must be a positive"),
+    ("{controller: !Tbz {refine: !ImageRefine {release_px: 10}}}",
+     r"controller\.refine\.release_px: must exceed switch_px"),
+    ("{controller: !Tbz {refine: !Off {}}}",
+     r"controller\.refine: unknown type !Off; choose from !ImageRefine or !NoRefine"),
+    ("{controller: !Tbz {depth: !AdaptiveDepth {band: 1.0}}}",
+     r"controller\.depth\.band: must be a finite number above 1"),
+    ("{controller: !Tbz {depth: !AdaptiveDepth {noise: 0}}}", r"controller\.depth\.noise"),
+    ("{controller: !Tbz {depth: !AdaptiveDepth {caution: -1}}}", r"controller\.depth\.caution"),
+    ("{controller: !Tbz {depth: !AdaptiveDepth {gain: 1}}}",
+     r"controller\.depth\.gain: unknown field of !AdaptiveDepth"),
+    ("{controller: !Tbz {rotation: !Planar {normal_policy: best}}}",
+     r"controller\.rotation\.normal_policy: must be one of prior, first, reestimate"),
+    ("{controller: !Tbz {rotation: !VanishingPoints {}}}",
+     r"controller\.rotation: !VanishingPoints is invalid in teach by zooming"),
+    ("{controller: {depth: adaptive}}",
+     r"controller\.depth: expected one of !FixedDepth or !AdaptiveDepth"),
+])
+def test_bad_tbz_settings_are_named(text, match):
+    with pytest.raises(ValueError, match=match):
+        scenario_of(text)
+
+
+def test_the_defaults_are_the_precision_stage_and_the_fixed_depth():
+    c = Scenario().controller
+    assert isinstance(c, Tbz) and isinstance(c.depth, FixedDepth)
+    assert not c.verdict_by_errors and c.vanishing_point_rig() is None
+    assert Tbz(refine=NoRefine()).verdict_by_errors
+    assert Tbz(rotation=VanishingPoints()).vanishing_point_rig() == VanishingPoints().X_WV
+
+
+@pytest.mark.parametrize("config, inputs, outputs, systems", [
+    (Tbz(), (), ("stage",), {"homography_estimator", "rotation_controller",
+                             "translation_controller", "precision_stage"}),
+    (Tbz(refine=NoRefine()), (), (), {"homography_estimator", "rotation_controller",
+                                      "translation_controller"}),
+    (Tbz(depth=AdaptiveDepth()), ("X_WE",), ("stage", "z1_star_hat", "caution"),
+     {"homography_estimator", "rotation_controller", "translation_controller",
+      "precision_stage", "depth_estimator"}),
+    (Tbz(rotation=VanishingPoints(), refine=NoRefine()), ("vanishing_points", "q_star"), (),
+     {"homography_estimator", "rotation_controller", "translation_controller"}),
+])
+def test_each_choice_builds_one_named_diagram_with_the_sockets_ports(config, inputs, outputs,
+                                                                      systems):
+    socket = config.build(Calibration.of(Scenario()))
+    diagram = socket.diagram
+    assert diagram.get_name() == "controller"
+    assert socket.inputs == (*SOCKET.inputs, *inputs)
+    assert socket.outputs == (*SOCKET.outputs, *outputs)
+    exported_in = {diagram.get_input_port(k).get_name() for k in range(diagram.num_input_ports())}
+    exported_out = {diagram.get_output_port(k).get_name()
+                    for k in range(diagram.num_output_ports())}
+    assert exported_in == set(socket.inputs) and exported_out == set(socket.outputs)
+    assert {s.get_name() for s in diagram.GetSystems()} == systems
+
+
+@pytest.fixture(scope="module")
+def adaptive_tbs():
+    return run_quietly(scenario_of(
+        "{teacher: !Showing {}, duration: 10.0, Z1_star_hat: 1.2, "
+        "controller: !Tbz {depth: !AdaptiveDepth {}}}"))
+
+
+def test_closed_loop_with_a_guess_twice_the_depth(adaptive_tbs):
+    r = adaptive_tbs
+    z = np.asarray(r["z1_star_hat"])
+    caution = np.asarray(r["caution"])
+    assert z[0] == pytest.approx(1.2)
+    truth = r["truth"]["Z1_star"]
+    assert truth == pytest.approx(0.6, abs=0.01)
+    t = np.asarray(r["t"])
+    assert abs(np.interp(0.5, t, z) - truth) < 0.03 * truth   # informed within half a second
+    assert caution[0] < 0.2 and caution[-1] > 0.99
+    assert r["final"]["converged"], r["final"]["verdict"]
+    assert np.linalg.norm(r["final"]["e_v"]) < 1e-3
