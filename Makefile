@@ -35,7 +35,10 @@ figures: $(STAMP)
 	    --screenshot=docs/figures/replay.png file://$(CURDIR)/out/docs_default/replay.html
 	for f in diagrams/*.yaml; do $(BIN)/tbz-drake diagram $$f; done
 
+# The linter first (ruff, configured in pyproject.toml), then the whole suite;
+# `$(BIN)/python -m pytest -m "not slow"` skips the multi-minute rendered runs.
 test: $(STAMP)
+	$(BIN)/ruff check tbz_drake tests benchmarks docs/_ext
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)

@@ -1,7 +1,8 @@
 """The adaptive depth (``depth: !AdaptiveDepth {}``) against fixed guesses of ``Z1*``.
 
 For teach by showing and teach by zooming, runs the paper's controller (``--refine none``,
-``refine: !NoRefine {}``) and the default (``--refine image``) with ``Z1_star_hat`` at the true depth (the best fixed guess),
+``refine: !NoRefine {}``) and the default (``--refine image``) with ``Z1_star_hat`` at the true
+depth (the best fixed guess),
 and at 0.5x and 2x of it, fixed and adaptive. Prints, for each run:
 
 * ``t(|e_v|<1e-3)``: the time after which ``|e_v|`` stays below 1e-3 [s] (``inf`` if it never
@@ -22,8 +23,8 @@ import argparse
 import numpy as np
 
 from tbz_drake.app.run import run
-from tbz_drake.scene import desired_depth, true_image_errors
 from tbz_drake.scenario import load_scenario
+from tbz_drake.scene import desired_depth, true_image_errors
 
 
 def settle_time(t, values, bound):

@@ -7,7 +7,8 @@ servo), with 0.3 px noise on every frame; the desired image is fixed. Our tick i
 the fast path of :func:`tbz_drake.vision.homography.fast_homography`, on its compiled kernel
 when numba is installed (the ``fast`` extra; the first line says which). The ``numpy`` column
 is the fast path's numpy code, and ``general`` the general numpy path (``fast=False``), as the
-tick was before the fast path. The peer is ``cv2.findHomography`` (method 0) plus ``cv2.decomposeHomographyMat`` on the same
+tick was before the fast path. The peer is ``cv2.findHomography`` (method 0) plus
+``cv2.decomposeHomographyMat`` on the same
 frames. Each figure is the best of ``--repeats`` passes over the path, in microseconds per
 frame; the ratio is ours to OpenCV's.
 

@@ -39,7 +39,6 @@ from tbz_drake.vision.markers import extract_markers, plane_layout
 def wall_time(scenario):
     built = build_diagram(scenario)
     simulator = Simulator(built.diagram)
-    context = simulator.get_mutable_context()
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration)
@@ -178,8 +177,10 @@ def main():
     if args.camera == "ideal":
         repeats = args.repeats or 5
         paper = merge_scenario(tbz, "{controller: !Tbz {refine: !NoRefine {}}}")
-        rows = [("TBZ run (default: precision stage), ideal", best(lambda: wall_time(tbz), repeats)),
-                ("TBZ run, refine: !NoRefine (the paper's laws)", best(lambda: wall_time(paper), repeats)),
+        rows = [("TBZ run (default: precision stage), ideal",
+                 best(lambda: wall_time(tbz), repeats)),
+                ("TBZ run, refine: !NoRefine (the paper's laws)",
+                 best(lambda: wall_time(paper), repeats)),
                 ("same diagram, controllers idle", best(lambda: wall_time(idle), repeats))]
         print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")

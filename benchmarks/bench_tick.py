@@ -44,9 +44,12 @@ def main():
         cv2.decomposeHomographyMat(G, A)
 
     rows = [
-        ("tbz tick (4 points, scalar kernel)", best_us(lambda: fast.step(p, p_star), args.repeats, args.number)),
-        ("tbz tick (4 points, numpy path)", best_us(lambda: general.step(p, p_star), args.repeats, args.number // 10)),
-        ("cv2.findHomography + decomposeHomographyMat", best_us(opencv_pair, args.repeats, args.number)),
+        ("tbz tick (4 points, scalar kernel)",
+         best_us(lambda: fast.step(p, p_star), args.repeats, args.number)),
+        ("tbz tick (4 points, numpy path)",
+         best_us(lambda: general.step(p, p_star), args.repeats, args.number // 10)),
+        ("cv2.findHomography + decomposeHomographyMat",
+         best_us(opencv_pair, args.repeats, args.number)),
     ]
     peer = rows[-1][1]
     print(f"OpenCV {cv2.__version__}, numpy {np.__version__}")

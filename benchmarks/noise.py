@@ -2,7 +2,8 @@
 
 For teach by showing and teach by zooming, runs each controller -- the default (TBZ with the
 precision stage), the paper's controller alone (``refine: !NoRefine {}``), IBVS, PBVS and
-HBVS -- with ``camera: !Ideal {noise_px: sigma}`` on both cameras (the desired image is recorded from a noisy
+HBVS -- with ``camera: !Ideal {noise_px: sigma}`` on both cameras (the desired image is
+recorded from a noisy
 frame too), on the same seed, and prints the RMS over the last 5 s of the noise-free image error
 (:func:`tbz_drake.scene.true_image_errors`), as px and as a multiple of sigma, and each
 controller's ratio to IBVS's in the same run. The issue's bar: the default's ratio <= 1.0 at

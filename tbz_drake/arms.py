@@ -1,8 +1,9 @@
 """The arm: ``arm: !Simulated {...}``, the iiwa-like arm as a Drake multibody plant, driven by an
 end-effector twist.
 
-From the controller's twist to joint torques: :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity`
--> :class:`~tbz_drake.systems.JointVelocityIntegrator` -> Drake's ``InverseDynamicsController``
+From the controller's twist to joint torques:
+:class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity` ->
+:class:`~tbz_drake.systems.JointVelocityIntegrator` -> Drake's ``InverseDynamicsController``
 (:func:`add_twist_to_arm`, for any arm). :func:`add_tbz_controller` is the whole chain from
 pixels to torques, for any arm.
 """

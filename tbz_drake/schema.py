@@ -29,7 +29,6 @@ import typing
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-
 #: A YAML 1.2 float without a dot (``3e-3``), which PyYAML's YAML 1.1 reads as a string.
 _YAML12_FLOAT = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$")
 

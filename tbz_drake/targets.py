@@ -10,7 +10,8 @@ from typing import ClassVar, Union
 
 import numpy as np
 
-from tbz_drake.vision.markers import GridMarkerDetector, MarkerDetector, plane_layout
+from tbz_drake.vision.grid import GridMarkerDetector
+from tbz_drake.vision.markers import MarkerDetector, plane_layout
 
 #: Marker centres of models/target.sdf in the plate frame T (top surface z = 0) [m].
 DISC_MARKERS_T = ((-0.05, -0.05, 0.0), (0.05, -0.05, 0.0), (0.05, 0.05, 0.0),

@@ -141,3 +141,30 @@ def disc_image(A, X_WC, centres_W, normal_W, radius, colors, width=640, height=4
         patch = image[i0:i1, j0:j1, :3]
         image[i0:i1, j0:j1, :3] = alpha * 255.0 * np.asarray(color) + (1 - alpha) * patch
     return np.round(image).astype(np.uint8)
+
+
+#: The 16-disc target (models/target_grid.sdf) seen square-on from 0.45 m, for the grid tests.
+GRID_A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
+GRID_X_WC = look_at([0.63, 0.04, 0.45], [0.6, 0.0, 0.0], up_W=(1.0, 0.0, 0.0))
+
+
+def _grid():
+    from tbz_drake.targets import GRID_MARKERS_T
+    from tbz_drake.vision.grid import GRID_ANCHORS, GRID_FILL_COLOR
+
+    colors = [GRID_FILL_COLOR] * 16
+    for row, color in GRID_ANCHORS:
+        colors[row] = color
+    return np.asarray(GRID_MARKERS_T) + [0.6, 0.0, 0.0], colors
+
+
+GRID_MARKERS_W, GRID_COLORS = _grid()
+
+
+def grid_image(hidden=()):
+    """The 16-disc target's RGBA image with the markers ``hidden`` (0-based rows) left out."""
+    from tbz_drake.vision.grid import GRID_DISC_RADIUS
+
+    keep = [k for k in range(16) if k not in hidden]
+    return disc_image(GRID_A, GRID_X_WC, GRID_MARKERS_W[keep], [0.0, 0.0, 1.0],
+                      GRID_DISC_RADIUS, [GRID_COLORS[k] for k in keep])

@@ -8,11 +8,10 @@ import sys
 
 import numpy as np
 import pytest
-from pydrake.geometry import SceneGraph
-from pydrake.systems.analysis import Simulator
-
 from conftest import run_quietly as run
 from conftest import scenario_of
+from pydrake.geometry import SceneGraph
+from pydrake.systems.analysis import Simulator
 
 from tbz_drake.app.feature_accuracy import TargetRenderer, accuracy_poses, measure
 from tbz_drake.builder import build_diagram

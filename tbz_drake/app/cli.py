@@ -50,6 +50,7 @@ from tbz_drake.app.sweep.summary import format_table, summarize
 from tbz_drake.app.sweep.summary import write_outputs as write_sweep_outputs
 from tbz_drake.builder import build_diagram
 from tbz_drake.cameras import CAMERA_TYPES
+from tbz_drake.control.refine import STAGES
 from tbz_drake.controllers import controller_variants
 from tbz_drake.geometry import pose_error
 from tbz_drake.legacy import old_keys, upgrade
@@ -100,7 +101,8 @@ def summary(results, scenario, wall):
     rows.append(("realizability residual", f"{best:.3f} px RMS (the best any pose can do)"))
     if "stage" in results:
         stage = np.asarray(results["stage"])
-        since = (f"since {results['t'][int(np.argmax(stage > 0.5))]:.2f} s" if stage.any()
+        image = stage == STAGES.index("image")
+        since = (f"since {results['t'][int(np.argmax(image))]:.2f} s" if image.any()
                  else "never entered")
         rows.append(("precision stage", f"image law {since}"))
     if "z1_star_hat" in results:

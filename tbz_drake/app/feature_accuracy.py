@@ -5,7 +5,7 @@
 renders the target from poses square-on, tilted up to 40 deg, near the image border and at
 several distances, with the paper's on-board intrinsics both skewed (phi = 1.53) and
 skew-free, extracts the markers (:func:`~tbz_drake.vision.markers.extract_markers`, or with
-``--target grid`` the 16-disc target's :class:`~tbz_drake.vision.markers.GridMarkerDetector`,
+``--target grid`` the 16-disc target's :class:`~tbz_drake.vision.grid.GridMarkerDetector`,
 a fresh one each pose, so every pose is a first frame) and prints
 the RMS error, the bias (mean error) and the size of the perspective correction. The figures
 of docs/cameras.md come from this command; tests/test_rendered.py asserts the same bounds on
@@ -20,11 +20,10 @@ from pydrake.systems.framework import DiagramBuilder
 from tbz_drake.geometry import look_at
 from tbz_drake.scenario import Scenario
 from tbz_drake.scene import add_scene
-from tbz_drake.targets import Discs, Grid
 from tbz_drake.systems import add_renderer
 from tbz_drake.systems.rendered_camera import render_image
+from tbz_drake.targets import Discs, Grid
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
-from tbz_drake.vision.markers import plane_layout
 
 #: The arm folded back behind its base, out of every view of the target.
 ARM_AWAY = [np.pi, 0.0, 0.0, -0.3, 0.0, 0.0, 0.0]

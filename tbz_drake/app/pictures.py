@@ -5,7 +5,6 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-
 from pydrake.systems.framework import DiagramBuilder
 
 from tbz_drake.app.figures import MARKER_COLORS, plt

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tbz_drake.control import predicted_rotation_rate
 from tbz_drake.app.figures import write_figures
 from tbz_drake.app.run import run
+from tbz_drake.control import predicted_rotation_rate
 from tbz_drake.scenario import load_scenario
 
 PAPER = Path(__file__).resolve().parents[2] / "diagrams" / "paper_experiment.yaml"

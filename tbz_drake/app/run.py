@@ -9,6 +9,7 @@ from pydrake.systems.analysis import Simulator
 
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import beta0
+from tbz_drake.control.refine import STAGES
 from tbz_drake.scene import FLANGE, camera_pose, marker_positions
 from tbz_drake.signals import STATUS, status_name
 from tbz_drake.vision.camera import project_points
@@ -40,7 +41,7 @@ def verdict(scenario, t, series):
         e_w = float(np.linalg.norm(series["e_w"][window], axis=1).mean())
         e_v = float(np.linalg.norm(series["e_v"][window], axis=1).mean())
         return e_w < bound_w and e_v < bound_v, f"mean |e_w| {e_w:.2e}, mean |e_v| {e_v:.2e}"
-    if "stage" in series and not np.all(series["stage"][window, 0] == 1.0):
+    if "stage" in series and not np.all(series["stage"][window, 0] == STAGES.index("image")):
         return False, "the precision stage is not in its image stage"
     bound = scenario.settled_bound()
     w = float(np.linalg.norm(series["w_E"][window].mean(axis=0)))

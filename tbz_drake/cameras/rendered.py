@@ -42,7 +42,9 @@ class Detection:
 
     def make(self, scenario):
         """The extractor system of one camera."""
-        return MarkerFeatureExtractor(detector=scenario.target.detector())
+        rate = scenario.camera_rate_hz
+        return MarkerFeatureExtractor(detector=scenario.target.detector(), rate_hz=rate,
+                                      offset=phase_offset(Phase.TRACK, rate))
 
 
 @dataclass
@@ -160,7 +162,8 @@ class Rendered(CameraModel):
         simulator = Simulator(diagram)
         context = simulator.get_mutable_context()
         plant.SetPositions(plant.GetMyContextFromRoot(context), arm, q)
-        simulator.AdvanceTo(1e-9)  # the camera's frame at t = 0
+        # The camera's frame at t = 0, and its extraction.
+        simulator.AdvanceTo(phase_offset(Phase.RECORD, scenario.camera_rate_hz))
         camera_context = camera.GetMyContextFromRoot(context)
         return (camera.GetOutputPort("pixels").Eval(camera_context).copy(),
                 camera.GetOutputPort("valid").Eval(camera_context).copy(),

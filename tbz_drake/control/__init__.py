@@ -18,7 +18,8 @@ from tbz_drake.control.translation import (
 )
 
 __all__ = [
-    "DEFAULT_GAINS", "Estimate", "L_v", "L_vw", "L_w", "TbzController", "TickDiagnostics", "angle_axis",
+    "DEFAULT_GAINS", "Estimate", "L_v", "L_vw", "L_w", "TbzController", "TickDiagnostics",
+    "angle_axis",
     "beta0", "camera_twist_from_end_effector_twist", "predicted_rotation_rate",
     "rotation_error", "rotation_law", "translation_error", "translation_law",
 ]

@@ -34,10 +34,10 @@ import numpy as np
 from tbz_drake._checks import finite_array, positive_scalar
 from tbz_drake.control.controller import TbzController
 from tbz_drake.control.interaction import point_interaction_matrix
-from tbz_drake.control.rotation import rotation_error
 from tbz_drake.control.refine import layout_depths
+from tbz_drake.control.rotation import rotation_error
 from tbz_drake.control.translation import translation_error
-from tbz_drake.vision.homography import depth_ratios
+from tbz_drake.vision.decomposition import depth_ratios
 
 INTERACTIONS = ("current", "desired", "mean")
 #: How IBVS estimates the features' depths.

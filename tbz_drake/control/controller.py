@@ -15,11 +15,9 @@ from tbz_drake.control import _tick
 from tbz_drake.control.rotation import rotation_error, rotation_law
 from tbz_drake.control.translation import translation_error, translation_law
 from tbz_drake.vision.camera import check_intrinsics
-from tbz_drake.vision.homography import (
+from tbz_drake.vision.decomposition import (
     decompose_homography,
     depth_ratios,
-    estimate_homography,
-    fast_homography,
     normal_constrained_rotation,
     normalize_by_rotation,
     normalize_homography,
@@ -27,6 +25,7 @@ from tbz_drake.vision.homography import (
     rotation_from_vanishing_points,
     select_decomposition,
 )
+from tbz_drake.vision.homography import estimate_homography, fast_homography
 
 #: Gains in SI units that converge smoothly at about 1/s (docs/design.md section 4.3).
 DEFAULT_GAINS = {"lambda_w": 1.0, "k_n0": 1.0, "k_n1": 0.5, "k_n2": 0.5}
@@ -99,7 +98,8 @@ class TickDiagnostics:
 
     @property
     def G(self):
-        """Projective homography with ``p ~ G p*`` (eq. 18), unit Frobenius norm, ``G[2,2] >= 0``."""
+        """Projective homography with ``p ~ G p*`` (eq. 18), unit Frobenius norm,
+        ``G[2,2] >= 0``."""
         return _G_from(self.H_n, self.A_hat)
 
 
@@ -149,7 +149,8 @@ class TbzController:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if normal_policy not in NORMAL_POLICIES:
-            raise ValueError(f"normal_policy must be one of {NORMAL_POLICIES}, got {normal_policy!r}")
+            raise ValueError(f"normal_policy must be one of {NORMAL_POLICIES}, got "
+                             f"{normal_policy!r}")
         self.mode = mode
         self.normal_policy = normal_policy
         n_prior = finite_array(n_prior, "n_prior", shape=(3,))
@@ -200,7 +201,8 @@ class TbzController:
         if p.shape != p_star.shape or p.ndim != 2 or p.shape[1] != 2:
             finite_array(p, "p", shape=(None, 2))
             finite_array(p_star, "p_star", shape=(None, 2))
-            raise ValueError(f"p and p_star must have the same shape, got {p.shape} and {p_star.shape}")
+            raise ValueError(f"p and p_star must have the same shape, got {p.shape} and "
+                             f"{p_star.shape}")
         if len(p) < 4:
             raise ValueError(f"p and p_star need at least 4 points, got {len(p)}")
         if self.mode == "vanishing_points" and (q is None or q_star is None):

@@ -19,8 +19,8 @@ import numpy as np
 
 from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
 from tbz_drake.control import _tick
-from tbz_drake.control.interaction import interaction_blocks
 from tbz_drake.control.controller import TbzController
+from tbz_drake.control.interaction import interaction_blocks
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.homography import estimate_homography
 

@@ -34,7 +34,8 @@ def L_vw(m1):
 
 
 def translation_error(m1_hat, m1d_hat, alpha_1):
-    """Estimated translation error of eq. (53), with the paper's typos fixed (docs/design.md sections 2.7 and 3).
+    """Estimated translation error of eq. (53), with the paper's typos fixed (docs/design.md
+    sections 2.7 and 3).
 
     ``e_v_hat = [m1x_hat - m1dx_hat, m1y_hat - m1dy_hat, ln(Z1 / Z1*)]`` where
     ``ln(Z1 / Z1*) = -ln(alpha_1)`` (eq. 57). ``m1_hat = A_hat^-1 p_1`` and

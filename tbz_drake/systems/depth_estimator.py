@@ -38,7 +38,8 @@ class DepthEstimator(LeafSystem):
     ``X_WE`` the end effector's measured pose (16, row-major, e.g.
     :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity`'s), whose change between the
     frames gives the camera's motion through the estimated ``R_EC_hat`` and ``p_EC_hat``
-    (:func:`~tbz_drake.control.depth.camera_twist_from_poses`). ``z1_star_hat`` is the estimate ``1 / theta`` [m];
+    (:func:`~tbz_drake.control.depth.camera_twist_from_poses`). ``z1_star_hat`` is the estimate
+    ``1 / theta`` [m];
     ``caution`` the scale in (0, 1] for the translation command
     (:func:`~tbz_drake.control.depth.caution_factor`). A frame whose status, or the last
     frame's, is not ``ok`` leaves the estimate as it is. Sample and hold at ``rate_hz``, an

@@ -114,7 +114,8 @@ class ZoomingRenderedCamera(LeafSystem):
 
     Each frame (a periodic update at ``rate_hz``, held between frames) it renders the scene
     with the intrinsics ``schedule(t)`` -- a new ``CameraInfo`` every frame, ``supersample``
-    times finer, finished by :func:`finish_image` -- from ``X_PC`` on the geometry frame ``parent_frame_id``
+    times finer, finished by :func:`finish_image` -- from ``X_PC`` on the geometry frame
+    ``parent_frame_id``
     (``None``: the world). ``intrinsics`` is the 9 entries of ``A`` at the last frame.
 
     Once ``recorded`` (from the desired-image recorder) is yes it stops rendering and holds its
@@ -131,7 +132,8 @@ class ZoomingRenderedCamera(LeafSystem):
         self._parent = parent_frame_id
         self._width, self._height = int(width), int(height)
         period = 1.0 / positive_scalar(rate_hz, "rate_hz")
-        self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
+        self._query = self.DeclareAbstractInputPort("query_object",
+                                                    AbstractValue.Make(QueryObject()))
         self._recorded = self.DeclareVectorInputPort("recorded", 1)
         self._image = self.DeclareAbstractState(
             AbstractValue.Make(ImageRgba8U(self._width, self._height)))
@@ -152,7 +154,8 @@ class ZoomingRenderedCamera(LeafSystem):
         if self._recorded.HasValue(context) and is_yes(self._recorded.Eval(context)[0]):
             return
         image, A = self.render(self._query.Eval(context), context.get_time())
-        state.get_mutable_abstract_state(int(self._image)).get_mutable_value().mutable_data[:] = image
+        held = state.get_mutable_abstract_state(int(self._image)).get_mutable_value()
+        held.mutable_data[:] = image
         state.get_mutable_discrete_state(int(self._A)).SetFromVector(A.ravel())
         count = state.get_mutable_discrete_state(int(self._count))
         count.SetFromVector(count.get_value() + 1.0)
@@ -191,7 +194,8 @@ class OnboardRenderedCamera(LeafSystem):
         self._parent = parent_frame_id
         self._X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
         period = 1.0 / positive_scalar(rate_hz, "rate_hz")
-        self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
+        self._query = self.DeclareAbstractInputPort("query_object",
+                                                    AbstractValue.Make(QueryObject()))
         self._image = self.DeclareAbstractState(
             AbstractValue.Make(ImageRgba8U(self._width, self._height)))
         self._count = self.DeclareDiscreteState([0.0])
@@ -209,7 +213,8 @@ class OnboardRenderedCamera(LeafSystem):
 
     def _update(self, context, state):
         image = self.finish(self.render(self._query.Eval(context)))
-        state.get_mutable_abstract_state(int(self._image)).get_mutable_value().mutable_data[:] = image
+        held = state.get_mutable_abstract_state(int(self._image)).get_mutable_value()
+        held.mutable_data[:] = image
         count = state.get_mutable_discrete_state(int(self._count))
         count.SetFromVector(count.get_value() + 1.0)
 

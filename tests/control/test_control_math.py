@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from synthetic import perturbed_intrinsics, random_intrinsics, random_rotation
+
 from tbz_drake.control import (
     L_v,
     L_vw,

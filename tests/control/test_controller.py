@@ -5,9 +5,8 @@ import pytest
 
 from tbz_drake.control import TbzController, predicted_rotation_rate
 from tbz_drake.control.kinematic import simulate_kinematic
-from tbz_drake.vision.camera import project_directions
 from tbz_drake.geometry import inverse, look_at, pose, pose_error, rotation_from_vector
-from tbz_drake.vision.camera import intrinsic_matrix, project_points
+from tbz_drake.vision.camera import intrinsic_matrix, project_directions, project_points
 
 A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
 A_HAT = intrinsic_matrix(868.0 * 1.1, 878.0 * 0.92, 330.0, 260.0, 1.57)

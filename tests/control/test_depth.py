@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from tbz_drake.control.depth import (
     DepthParams,
-    caution_factor,
     camera_twist_from_poses,
+    caution_factor,
     depth_lyapunov,
     depth_measurement,
     depth_update,

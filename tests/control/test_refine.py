@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from synthetic import perturbed_intrinsics, random_intrinsics
+
 from tbz_drake.control import TbzController
 from tbz_drake.control.joints import (
     damped_least_squares,

@@ -2,15 +2,15 @@
 
 import numpy as np
 import pytest
-
 from synthetic import perturbed_intrinsics, plane_scene, random_rotation
+
 from tbz_drake.control import TbzController, _tick, rotation_error
-from tbz_drake.vision.homography import (
-    estimate_homography,
+from tbz_drake.vision.decomposition import (
     normal_constrained_rotation,
     normalize_homography,
     normalize_in_plane,
 )
+from tbz_drake.vision.homography import estimate_homography
 
 
 def homogeneous(p):

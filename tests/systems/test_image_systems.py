@@ -141,3 +141,28 @@ def test_the_zooming_camera_follows_its_schedule_and_stops_once_recorded(scene):
     context = zoom.GetMyContextFromRoot(root)
     assert zoom.GetOutputPort("frames_rendered").Eval(context)[0] == 16
     np.testing.assert_array_equal(zoom.GetOutputPort("intrinsics").Eval(context), A_half.ravel())
+
+
+def test_a_remembering_detector_keeps_its_memory_in_the_extractors_state():
+    from synthetic import grid_image
+
+    from tbz_drake.targets import GRID_MARKERS_T
+    from tbz_drake.vision.grid import GRID_ANCHORS, GridMarkerDetector
+
+    dut = MarkerFeatureExtractor(detector=GridMarkerDetector(plane_layout(GRID_MARKERS_T)),
+                                 rate_hz=30.0, offset=1e-5)
+    hidden = grid_image((GRID_ANCHORS[0][0], GRID_ANCHORS[1][0]))
+    full = grid_image()
+
+    def frames(images):
+        simulator = Simulator(dut)
+        context = simulator.get_mutable_context()
+        for k, rgba in enumerate(images):
+            image = ImageRgba8U(rgba.shape[1], rgba.shape[0])
+            image.mutable_data[:] = rgba
+            dut.get_input_port().FixValue(context, AbstractValue.Make(image))
+            simulator.AdvanceTo(k / 30.0 + 2e-5)
+        return dut.GetOutputPort("valid").Eval(context)
+
+    assert frames([full, hidden]).sum() == 14  # the fills placed from the last frame
+    assert frames([hidden]).sum() == 2  # a fresh context has no memory: only the anchors

@@ -8,8 +8,8 @@ from synthetic import plane_scene, random_intrinsics
 from tbz_drake.control.baselines import IbvsLaw, LawController
 from tbz_drake.control.depth import (
     DepthParams,
-    caution_factor,
     camera_twist_from_poses,
+    caution_factor,
     depth_measurement,
     depth_update,
     initial_estimate,

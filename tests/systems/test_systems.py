@@ -5,10 +5,10 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 
-from tbz_drake.scene import FLANGE, VP_DIRECTIONS, body_poses_at, make_control_plant
 from tbz_drake.control import TbzController, rotation_error, rotation_law, translation_law
 from tbz_drake.control.joints import damped_least_squares
 from tbz_drake.geometry import look_at, pose, rotation_from_vector
+from tbz_drake.scene import FLANGE, VP_DIRECTIONS, body_poses_at, make_control_plant
 from tbz_drake.signals import STATUS
 from tbz_drake.systems import (
     DesiredImageRecorder,

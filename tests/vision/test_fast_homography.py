@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from synthetic import plane_scene
+
 from tbz_drake.control import TbzController
 from tbz_drake.vision.homography import estimate_homography, fast_homography
 

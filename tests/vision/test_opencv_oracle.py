@@ -3,9 +3,10 @@
 import cv2
 import numpy as np
 import pytest
-
 from synthetic import plane_scene
-from tbz_drake.vision.homography import decompose_homography, estimate_homography
+
+from tbz_drake.vision.decomposition import decompose_homography
+from tbz_drake.vision.homography import estimate_homography
 
 
 def reprojection_rms(G, p_from, p_to):
