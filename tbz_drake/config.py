@@ -85,3 +85,25 @@ def check_joints(values, name, count=7):
         raise ValueError(f"{name}: needs {count} joint angles")
     if not np.all(np.isfinite(np.asarray(values, dtype=float))):
         raise ValueError(f"{name}: contains a non-finite value")
+
+
+class Registered:
+    """A base whose subclasses register themselves with the nearest base that declares its own
+    ``_registry`` list: the config types of one choice (controllers, camera models).
+
+    ``order`` sorts them (the default first), then their names.
+    """
+
+    order = 100
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for base in cls.__mro__[1:]:
+            if "_registry" in vars(base):
+                base._registry.append(cls)
+                break
+
+    @classmethod
+    def registered(cls):
+        """The registered subclasses of ``cls``'s registry, by ``order`` then name."""
+        return tuple(sorted(cls._registry, key=lambda t: (t.order, t.__name__)))

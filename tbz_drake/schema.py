@@ -228,23 +228,6 @@ def _check_choice(value, members, current, name):
     return Tagged(cls.__name__, _check_dataclass(body, cls, sub, f"{name}"))
 
 
-def emit(data):
-    """Flow-style YAML text of checked data (tags kept), for ``yaml_load_typed``."""
-    if isinstance(data, Tagged):
-        return f"!{data.tag} {emit(data.value)}"
-    if isinstance(data, dict):
-        return "{" + ", ".join(f"{json.dumps(k)}: {emit(v)}" for k, v in data.items()) + "}"
-    if isinstance(data, list):
-        return "[" + ", ".join(emit(v) for v in data) + "]"
-    if data is None:
-        return "null"
-    if isinstance(data, bool):
-        return "true" if data else "false"
-    if isinstance(data, float):
-        return repr(float(data))  # a numpy float too, exactly
-    return json.dumps(data)
-
-
 def merge(config, data, source="scenario_text"):
     """``config`` with ``data`` applied over it, deeply (module docstring): a new object of the
     same type; ``config`` is not changed.
@@ -258,7 +241,7 @@ def merge(config, data, source="scenario_text"):
     if not checked:
         return dataclasses.replace(config)
     try:
-        return yaml_load_typed(schema=schema, data=emit(checked), defaults=config)
+        return yaml_load_typed(schema=schema, data=flow(checked), defaults=config)
     except (RuntimeError, ValueError, TypeError, AssertionError) as error:
         raise ValueError(f"{source}: {' '.join(str(error).split())}") from None
 

@@ -168,3 +168,16 @@ def grid_image(hidden=()):
     keep = [k for k in range(16) if k not in hidden]
     return disc_image(GRID_A, GRID_X_WC, GRID_MARKERS_W[keep], [0.0, 0.0, 1.0],
                       GRID_DISC_RADIUS, [GRID_COLORS[k] for k in keep])
+
+
+def same_up_to_scale(G, G_true):
+    """The distance between two homographies up to their scale and sign."""
+    G = G / np.linalg.norm(G)
+    G_true = G_true / np.linalg.norm(G_true)
+    return min(np.linalg.norm(G - G_true), np.linalg.norm(G + G_true))
+
+
+def solutions_contain(solutions, R, x_h, n, tol):
+    """Whether one of the decompositions ``solutions`` is ``(R, x_h, n)`` within ``tol``."""
+    return any(np.allclose(s.R, R, atol=tol) and np.allclose(s.x_h, x_h, atol=tol)
+               and np.allclose(s.n, n, atol=tol) for s in solutions)

@@ -27,8 +27,28 @@ def imported_modules(path):
 
 def test_the_library_is_most_of_the_package():
     names = {p.relative_to(PACKAGE).as_posix() for p in LIBRARY}
-    assert {"builder.py", "controllers.py", "scene.py", "scenario.py",
+    assert {"builder.py", "controllers/socket.py", "scene.py", "scenario.py", "schema.py",
             "control/controller.py", "systems/meshcat_overlay.py"} <= names
+
+
+SYSTEMS = sorted((PACKAGE / "systems").glob("*.py"))
+
+
+@pytest.mark.parametrize("path", SYSTEMS, ids=lambda p: p.name)
+def test_systems_hold_only_parameters(path):
+    """No method of a system but its constructor assigns to an attribute: whatever changes
+    while simulating is state in the Context (docs/design.md section 14)."""
+    assigned = []
+    for cls in (n for n in ast.parse(path.read_text()).body if isinstance(n, ast.ClassDef)):
+        for method in (n for n in cls.body
+                       if isinstance(n, ast.FunctionDef) and n.name != "__init__"):
+            for node in ast.walk(method):
+                targets = (node.targets if isinstance(node, ast.Assign)
+                           else [node.target] if isinstance(node, ast.AugAssign) else [])
+                assigned += [f"{cls.name}.{method.name}: self.{t.attr}" for t in targets
+                             if isinstance(t, ast.Attribute) and isinstance(t.value, ast.Name)
+                             and t.value.id == "self"]
+    assert not assigned, assigned
 
 
 @pytest.mark.parametrize("path", LIBRARY, ids=lambda p: p.relative_to(PACKAGE).as_posix())

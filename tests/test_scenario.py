@@ -175,31 +175,51 @@ def test_every_choice_has_its_default_first_and_the_names_come_from_the_types():
     assert Zooming().label == "teach by zooming"
 
 
-def test_a_new_controller_module_joins_the_choice_and_the_names():
-    """A controller defined in a new module of the package is found: the union, the tags the
-    loader accepts and the sweep's names all come from the registered types (in a fresh
-    interpreter, with the module in the package for the while)."""
+NEW_MODULES = {
+    "controllers": ("hold_still_for_test",
+                    "from dataclasses import dataclass\n\n"
+                    "from tbz_drake.controllers.base import ControllerConfig\n\n\n"
+                    "@dataclass\nclass HoldStill(ControllerConfig):\n"
+                    "    \"\"\"Never moves.\"\"\"\n\n    order = 50\n",
+                    "from tbz_drake.controllers import CONTROLLER_TYPES, controller_variants\n"
+                    "from tbz_drake.scenario import load_scenario\n"
+                    "s = load_scenario(text='{controller: !HoldStill {}}')\n"
+                    "print([t.__name__ for t in CONTROLLER_TYPES], 'holdstill' in "
+                    "controller_variants(), type(s.controller).__name__)\n",
+                    "['Tbz', 'Ibvs', 'Pbvs', 'Hbvs', 'HoldStill'] True HoldStill"),
+    "cameras": ("pinhole_for_test",
+                "from dataclasses import dataclass\n\n"
+                "from tbz_drake.cameras.ideal import Ideal\n\n\n"
+                "@dataclass\nclass Pinhole(Ideal):\n"
+                "    \"\"\"The ideal camera under another name.\"\"\"\n\n    order = 50\n",
+                "from tbz_drake.builder import build_diagram\n"
+                "from tbz_drake.cameras import CAMERA_TYPES\n"
+                "from tbz_drake.scenario import load_scenario\n"
+                "s = load_scenario(text='{camera: !Pinhole {noise_px: 0.1}}')\n"
+                "build_diagram(s)\n"
+                "print([t.__name__ for t in CAMERA_TYPES], type(s.camera).__name__, "
+                "s.camera.noise_px)\n",
+                "['Ideal', 'Rendered', 'Pinhole'] Pinhole 0.1"),
+}
+
+
+@pytest.mark.parametrize("package", sorted(NEW_MODULES))
+def test_a_new_module_in_the_package_joins_the_choice_and_the_names(package):
+    """A controller or camera model defined in a new module of its package is found: the
+    union, the tags the loader accepts and the names all come from the registered types (in a
+    fresh interpreter, with the module in the package for the while)."""
+    import importlib
     import subprocess
     import sys
     from pathlib import Path
 
-    import tbz_drake.controllers as package
-
-    module = Path(package.__file__).parent / "hold_still_for_test.py"
-    module.write_text(
-        "from dataclasses import dataclass\n\n"
-        "from tbz_drake.controllers.base import ControllerConfig\n\n\n"
-        "@dataclass\nclass HoldStill(ControllerConfig):\n"
-        "    \"\"\"Never moves.\"\"\"\n\n    order = 50\n")
-    probe = ("from tbz_drake.controllers import CONTROLLER_TYPES, controller_variants\n"
-             "from tbz_drake.scenario import load_scenario\n"
-             "print([t.__name__ for t in CONTROLLER_TYPES], 'holdstill' in controller_variants(),"
-             " type(load_scenario(text='{controller: !HoldStill {}}').controller).__name__)")
+    name, source, probe, expected = NEW_MODULES[package]
+    module = Path(importlib.import_module(f"tbz_drake.{package}").__file__).parent / f"{name}.py"
+    module.write_text(source)
     try:
         done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                               check=False)
     finally:
         module.unlink()
     assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.split("\n")[0] == \
-        "['Tbz', 'Ibvs', 'Pbvs', 'Hbvs', 'HoldStill'] True HoldStill"
+    assert done.stdout.strip().split("\n")[-1] == expected

@@ -2,6 +2,8 @@
 
 from dataclasses import dataclass
 
+from tbz_drake.config import Registered
+
 
 @dataclass
 class CameraPorts:
@@ -20,25 +22,15 @@ class CameraPorts:
     once the image is held (a rendered fixed camera), else None."""
 
 
-class CameraModel:
-    """Base of the camera model config types; subclasses register themselves.
-
-    ``order`` sorts the types in :data:`~tbz_drake.cameras.CAMERA_TYPES` (the default first).
+class CameraModel(Registered):
+    """Base of the camera model config types; subclasses register themselves
+    (:class:`~tbz_drake.config.Registered`), and ``order`` sorts them in
+    :data:`~tbz_drake.cameras.CAMERA_TYPES` (the default first).
     """
 
-    order = 100
     #: Whether the camera renders images (so the run can draw what it saw).
     renders = False
     _registry = []
-
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        CameraModel._registry.append(cls)
-
-    @classmethod
-    def registered(cls):
-        """The registered types, by ``order`` then name."""
-        return tuple(sorted(cls._registry, key=lambda t: (t.order, t.__name__)))
 
     def check(self, scenario, name="camera"):
         """Raise ``ValueError`` naming the first invalid field (of this type, or of the

@@ -5,6 +5,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from tbz_drake.config import Registered
 from tbz_drake.schema import Tagged, to_data
 
 
@@ -42,25 +43,16 @@ class Calibration(NamedTuple):
                    s.X_EC_hat.matrix(), float(s.Z1_star_hat), float(s.camera_rate_hz))
 
 
-class ControllerConfig:
-    """Base of the controller config types; subclasses register themselves.
+class ControllerConfig(Registered):
+    """Base of the controller config types; subclasses register themselves
+    (:class:`~tbz_drake.config.Registered`).
 
     A controller type checks its own fields (:meth:`check`), builds its systems as one
     Diagram with the socket's ports (:meth:`build`), and names its sweep variants
     (:meth:`variants`). ``order`` sorts the types (the default first).
     """
 
-    order = 100
     _registry = []
-
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        ControllerConfig._registry.append(cls)
-
-    @classmethod
-    def registered(cls):
-        """The registered types, by ``order`` then name."""
-        return tuple(sorted(cls._registry, key=lambda t: (t.order, t.__name__)))
 
     @classmethod
     def variants(cls):

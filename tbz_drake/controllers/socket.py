@@ -63,6 +63,12 @@ class ControllerSocket:
             if missing or unknown:
                 raise ValueError(f"controller {self.diagram.get_name()}: the socket's {kind} "
                                  f"ports do not fit (missing {missing}, unknown {unknown})")
+        d = self.diagram
+        exported = ({d.get_input_port(k).get_name() for k in range(d.num_input_ports())},
+                    {d.get_output_port(k).get_name() for k in range(d.num_output_ports())})
+        if exported != (set(self.inputs), set(self.outputs)):
+            raise ValueError(f"controller {d.get_name()}: its Diagram exports {exported}, not "
+                             f"the declared {self.inputs} and {self.outputs}")
 
     def input(self, name):
         """The diagram's exported input port ``name``."""
@@ -102,8 +108,12 @@ def export_socket(builder, *, inputs, outputs, name="controller"):
         builder.ExportOutput(port, port_name)
     diagram = builder.Build()
     diagram.set_name(name)
-    order = lambda names, spec: tuple(n for n in (*spec[0], *spec[1]) if n in names)  # noqa: E731
-    return ControllerSocket(diagram,
-                            order(inputs, (SOCKET.inputs, SOCKET.optional_inputs)),
-                            order(outputs, (SOCKET.outputs, SOCKET.optional_outputs)))
+    for names, known in ((inputs, (*SOCKET.inputs, *SOCKET.optional_inputs)),
+                         (outputs, (*SOCKET.outputs, *SOCKET.optional_outputs))):
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise ValueError(f"controller {name}: {unknown} are not ports of the socket")
+    return ControllerSocket(
+        diagram, tuple(n for n in (*SOCKET.inputs, *SOCKET.optional_inputs) if n in inputs),
+        tuple(n for n in (*SOCKET.outputs, *SOCKET.optional_outputs) if n in outputs))
 

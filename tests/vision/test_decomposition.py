@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from synthetic import perturbed_intrinsics, plane_scene, random_rotation
+from synthetic import perturbed_intrinsics, plane_scene, random_rotation, same_up_to_scale
+from synthetic import solutions_contain as contains
 
 from tbz_drake.geometry import rotation_angle
 from tbz_drake.vision.camera import pixels_to_normalized, project_directions
@@ -21,18 +22,6 @@ from tbz_drake.vision.decomposition import (
     select_decomposition,
 )
 from tbz_drake.vision.homography import estimate_homography
-
-
-def same_up_to_scale(G, G_true):
-    G = G / np.linalg.norm(G)
-    G_true = G_true / np.linalg.norm(G_true)
-    return min(np.linalg.norm(G - G_true), np.linalg.norm(G + G_true))
-
-
-def contains(solutions, R, x_h, n, tol):
-    return any(np.allclose(s.R, R, atol=tol) and np.allclose(s.x_h, x_h, atol=tol)
-               and np.allclose(s.n, n, atol=tol) for s in solutions)
-
 
 
 @pytest.mark.parametrize("seed", range(20))

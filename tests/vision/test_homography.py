@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from synthetic import plane_scene
+from synthetic import plane_scene, same_up_to_scale
 
 from tbz_drake.vision.decomposition import (
     depth_ratios,
@@ -15,17 +15,6 @@ from tbz_drake.vision.decomposition import (
     normalize_homography,
 )
 from tbz_drake.vision.homography import estimate_homography
-
-
-def same_up_to_scale(G, G_true):
-    G = G / np.linalg.norm(G)
-    G_true = G_true / np.linalg.norm(G_true)
-    return min(np.linalg.norm(G - G_true), np.linalg.norm(G + G_true))
-
-
-def contains(solutions, R, x_h, n, tol):
-    return any(np.allclose(s.R, R, atol=tol) and np.allclose(s.x_h, x_h, atol=tol)
-               and np.allclose(s.n, n, atol=tol) for s in solutions)
 
 
 @pytest.mark.parametrize("n_points", [4, 5, 12])
