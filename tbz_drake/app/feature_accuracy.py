@@ -13,6 +13,7 @@ fewer poses.
 """
 
 import argparse
+import typing
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
@@ -22,15 +23,16 @@ from tbz_drake.scenario import Scenario
 from tbz_drake.scene import add_scene
 from tbz_drake.systems import add_renderer
 from tbz_drake.systems.rendered_camera import render_image
-from tbz_drake.targets import Discs, Grid
+from tbz_drake.targets import TargetChoice
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
 
 #: The arm folded back behind its base, out of every view of the target.
 ARM_AWAY = [np.pi, 0.0, 0.0, -0.3, 0.0, 0.0, 0.0]
 
 
-#: ``--target`` names -> the target plates with a model to render.
-TARGETS = {"discs": Discs, "grid": Grid}
+#: ``--target`` names -> the target plates with discs of their own to render.
+TARGETS = {cls.__name__.lower(): cls for cls in typing.get_args(TargetChoice)
+           if cls().detector() is not None}
 
 
 def target_scenario(target):

@@ -64,7 +64,7 @@ def add_renderer(scene_graph, backend=""):
         engine = MakeRenderEngineVtk(RenderEngineVtkParams(backend=backend))
     except RuntimeError as error:
         raise RendererUnavailable(
-            f"camera: rendered: Drake's VTK renderer could not start ({_first_line(error)}); "
+            f"camera: !Rendered: Drake's VTK renderer could not start ({_first_line(error)}); "
             "use camera: !Ideal {}") from None
     if not scene_graph.HasRenderer(RENDERER):
         scene_graph.AddRenderer(RENDERER, engine)
