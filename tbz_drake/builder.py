@@ -100,7 +100,7 @@ def build_diagram(scenario, meshcat=None):
     rig = scene.rig
     recorder = builder.AddNamedSystem("desired_image", DesiredImageRecorder(
         num_markers=len(s.target.markers_T), record_time=teacher.record_time, rate_hz=rate,
-        offset=phase_offset(Phase.RECORD, rate),
+        offset=phase_offset(Phase.RECORD, rate), frames=teacher.frames,
         num_directions=0 if rig is None else len(rig.directions_B)))
     builder.Connect(teacher.pixels, recorder.GetInputPort("pixels"))
     builder.Connect(teacher.valid, recorder.GetInputPort("valid"))

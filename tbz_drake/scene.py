@@ -18,6 +18,7 @@ from pydrake.solvers import Solve
 from tbz_drake.config import Pose
 from tbz_drake.geometry import rotation_from_axis_angle
 from tbz_drake.vision.camera import project_points
+from tbz_drake.vision.realizability import best_camera_pose
 
 
 def _models_dir():
@@ -206,6 +207,17 @@ def desired_pixels(scenario):
     """``(N, 2)`` noise-free desired image: the teaching camera's projection of the markers."""
     view = scenario.teacher.teach_view(scenario)
     return project_points(marker_positions(scenario), view.X_WC, view.A)[0]
+
+
+def teach_floor(scenario, recorded, X_WC_init):
+    """``(floor [px RMS], X_WC)``: the pose that best fits the ``recorded`` desired image (N, 2),
+    from ``X_WC_init``, and its noise-free image error against the exact desired image -- what
+    a perfect controller would reach with that desired image."""
+    p_WM = marker_positions(scenario)
+    A = scenario.A.matrix()
+    X_WC, _ = best_camera_pose(p_WM, A, np.asarray(recorded, dtype=float), X_WC_init)
+    error = project_points(p_WM, X_WC, A)[0] - desired_pixels(scenario)
+    return float(np.sqrt(np.mean(np.sum(error * error, axis=1)))), X_WC
 
 
 def true_image_errors(scenario, q_series, desired=None):

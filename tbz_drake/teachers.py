@@ -56,6 +56,8 @@ class TeacherPorts:
     valid: object
     record_time: float
     """When the recorder may first hold the image [s]."""
+    frames: int = 1
+    """How many frames the desired image averages."""
     vanishing_points: object = None
     """The rig's vanishing points, when the scene has the rig."""
     recorded: object = None
@@ -79,6 +81,9 @@ class Zooming:
     """When the fixed camera starts zooming from ``A_f`` towards ``A_star`` [s]."""
     zoom_end: float = 1.0
     """When the zoom ends and the desired image is recorded [s]."""
+    teach_frames: int = 1
+    """How many frames of the still, zoomed camera the desired image averages (from
+    ``zoom_end`` on): ``K`` frames divide its pixel noise by about ``sqrt(K)``."""
 
     label = "teach by zooming"
     diagram_name = "teach_by_zooming"
@@ -96,6 +101,7 @@ class Zooming:
                 raise ValueError(f"{name}.{part}: must be a finite number >= 0, got {value}")
         if self.zoom_end < self.zoom_start:
             raise ValueError(f"{name}.zoom_end: must not be before zoom_start")
+        check_teach_frames(self.teach_frames, f"{name}.teach_frames")
 
     def schedule(self):
         """The fixed camera's intrinsics over time."""
@@ -123,7 +129,7 @@ class Zooming:
     def add_to(self, builder, scene):
         """The zooming fixed camera of ``scene.scenario.camera``'s model (:class:`TeacherPorts`)."""
         ports = scene.scenario.camera.add_zooming(builder, scene, self)
-        return TeacherPorts(ports.pixels, ports.valid, self.zoom_end,
+        return TeacherPorts(ports.pixels, ports.valid, self.zoom_end, self.teach_frames,
                             recorded=ports.recorded)
 
     def overlay_camera(self):
@@ -139,6 +145,9 @@ class Showing:
     q_teach: list[float] = field(
         default_factory=lambda: [0.135, 0.419, -0.294, -1.157, 0.173, 1.593, 1.347])
     """The joint angles where the desired image is taken [rad]."""
+    teach_frames: int = 1
+    """How many frames of the camera at the teach pose the desired image averages: ``K``
+    frames divide its pixel noise by about ``sqrt(K)``."""
 
     label = "teach by showing"
     diagram_name = "teach_by_showing"
@@ -148,6 +157,7 @@ class Showing:
     def check(self, scenario, name="teacher"):
         """Raise ``ValueError`` naming the first invalid field."""
         check_joints(self.q_teach, f"{name}.q_teach")
+        check_teach_frames(self.teach_frames, f"{name}.teach_frames")
 
     def arm_poses(self):
         """The arm poses this teacher uses, by field: the teach pose."""
@@ -169,7 +179,7 @@ class Showing:
     def add_to(self, builder, scene):
         """The on-board camera's model at ``q_teach`` (:class:`TeacherPorts`)."""
         ports = scene.scenario.camera.add_at_pose(builder, scene, self.q_teach)
-        return TeacherPorts(ports.pixels, ports.valid, 0.0,
+        return TeacherPorts(ports.pixels, ports.valid, 0.0, self.teach_frames,
                             vanishing_points=ports.vanishing_points)
 
     def overlay_camera(self):
@@ -179,4 +189,14 @@ class Showing:
 
 #: The ``teacher`` choice.
 TeacherChoice = Union[Zooming, Showing]
+
+#: The most frames a desired image may average.
+MAX_TEACH_FRAMES = 1000
+
+
+def check_teach_frames(value, name):
+    """Raise ``ValueError`` naming ``name`` unless ``value`` is a count of frames to average."""
+    if not isinstance(value, int) or not 1 <= value <= MAX_TEACH_FRAMES:
+        raise ValueError(f"{name}: must be an integer from 1 to {MAX_TEACH_FRAMES}, got "
+                         f"{value!r}")
 

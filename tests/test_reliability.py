@@ -403,3 +403,51 @@ def test_fuzzed_point_sets_give_a_finite_twist_or_a_value_error(points, desired)
     except ValueError:
         return
     assert np.all(np.isfinite(H))
+
+
+# ---------------------------------------------------------------------------------------------
+# 9. The noise-aware verdict and the teach floor.
+
+def test_noisy_runs_that_settle_read_converged_and_report_their_teach_floor():
+    s = load_scenario(text="{camera: !Ideal {noise_px: 2.0}, duration: 20}")
+    results = run(scenario=s)
+    final, truth = results["final"], results["truth"]
+    assert final["converged"], final["verdict"]
+    assert "noise explains" in final["verdict"]
+    # The best pose for the recorded image is what a perfect controller would reach.
+    assert truth["teach_floor_px"] > truth["realizability_residual_px"]
+    assert 0.5 * truth["teach_floor_predicted_px"] < truth["teach_floor_px"] < 3.0 * \
+        truth["teach_floor_predicted_px"]
+    assert np.asarray(truth["teach_spread_px"]).shape == (4, 2)
+
+
+def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_not_converged():
+    from tbz_drake.app.run import verdict
+
+    s = load_scenario(text="{camera: !Ideal {noise_px: 1.0}}")
+    plant = make_control_plant()
+    limits = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    t = np.arange(0.0, 3.0, 1.0 / 30.0)
+    n = len(t)
+    rng = np.random.default_rng(0)
+    p_star = np.tile([100.0, 100.0, 200.0, 100.0, 200.0, 200.0, 100.0, 200.0], (n, 1))
+    q = np.tile([0.2, 0.3, -0.3, -0.9, 0.1, 1.9, 1.6], (n, 1))
+    series = {"status": np.zeros((n, 1)), "stage": np.ones((n, 1)),
+              "pixels": p_star + rng.normal(scale=1.0, size=p_star.shape), "p_star": p_star,
+              "w_E": rng.normal(scale=0.01, size=(n, 3)),
+              "v_E": rng.normal(scale=0.01, size=(n, 3)),
+              "state": np.hstack([q, np.zeros_like(q)])}
+    truths = {"teach_fit_px": 0.5}
+    assert verdict(s, t, series, truths, limits)[0]  # settled within its noise band
+    moving = dict(series, pixels=series["pixels"] + 10.0)
+    assert not verdict(s, t, moving, truths, limits)[0]  # far from its image: still moving
+    drifting = dict(series, w_E=series["w_E"] + 0.2)
+    assert not verdict(s, t, drifting, truths, limits)[0]
+    at_limit = dict(series, state=np.hstack([q + [0, 0, 0, 0, 0, 0.19, 0], np.zeros_like(q)]))
+    converged, detail = verdict(s, t, at_limit, truths, limits)
+    assert not converged and detail == "joint 6 at its limit"
+
+
+def test_teach_frames_are_checked():
+    with pytest.raises(ValueError, match="teacher.teach_frames: must be an integer from 1"):
+        load_scenario(text="{teacher: !Showing {teach_frames: 0}}")

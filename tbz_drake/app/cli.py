@@ -99,6 +99,13 @@ def summary(results, scenario, wall):
         rows.append(("image error", f"{rms:.3f} px RMS against the recorded desired image; "
                                     f"{exact:.3f} against the exact one{ratio}"))
     rows.append(("realizability residual", f"{best:.3f} px RMS (the best any pose can do)"))
+    floor = truth.get("teach_floor_px")
+    if floor is not None and floor > best + 1e-3:  # a noisy desired image
+        expected = truth.get("teach_floor_predicted_px")
+        rows.append(("teach floor", f"{floor:.3f} px RMS (the best with the recorded desired "
+                                    "image" + (f"; {expected:.3f} expected for its noise"
+                                               if expected else "") + ")"))
+        rows.append(("image error / teach floor", f"{exact / floor:.3f}"))
     if "stage" in results:
         stage = np.asarray(results["stage"])
         image = stage == STAGES.index("image")

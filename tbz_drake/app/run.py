@@ -10,15 +10,24 @@ from pydrake.systems.analysis import Simulator
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import beta0
 from tbz_drake.control.refine import STAGES
-from tbz_drake.scene import FLANGE, camera_pose, marker_positions
+from tbz_drake.scene import FLANGE, camera_pose, marker_positions, teach_floor
 from tbz_drake.signals import STATUS, status_name
 from tbz_drake.vision.camera import project_points
+from tbz_drake.vision.realizability import predicted_teach_floor
 
 #: The verdict looks at the last this many seconds of the run, not its last sample.
 VERDICT_WINDOW = 1.0
+#: With pixel noise, a settled run's image error against the recorded desired image stays
+#: within this factor of what the noise explains, ``sqrt(fit^2 + 2 sigma^2)`` (``fit`` the best
+#: pose's error against the recorded image; the current image adds ``sigma`` per coordinate,
+#: and so does the pose's jitter about its equilibrium).
+NOISE_BAND = 1.5
+#: ... and its twist, averaged over the window, stays below this times ``sigma`` [rad/s and
+#: m/s per px]: the noise-driven jitter of a settled loop averages out to less.
+NOISY_SETTLED_PER_PX = 0.05
 
 
-def verdict(scenario, t, series):
+def verdict(scenario, t, series, truths=None, limits=None):
     """``(converged, detail)`` over the last :data:`VERDICT_WINDOW` seconds (docs/design.md
     section 10.4), for every controller, so that the noise of one sample cannot flip it.
 
@@ -31,11 +40,22 @@ def verdict(scenario, t, series):
       ``settled_bound()`` -- it has died out, so the law's own equilibrium (for the precision
       stage, the least image error over all the features) is reached; the precision stage must
       also be in its image stage throughout.
+
+    With pixel noise of known size ``sigma`` (an ideal camera's ``noise_px``; ``truths`` with
+    ``teach_fit_px`` and the arm's joint ``limits`` given) every controller is judged the
+    same way instead, by what its noise explains: no joint at a limit; its image error against
+    the recorded desired image, averaged over the window, within :data:`NOISE_BAND` of
+    ``sqrt(fit^2 + 2 sigma^2)``; its mean twist under :data:`NOISY_SETTLED_PER_PX` times
+    ``sigma`` (unless ``converged_twist`` sets the bound); the precision stage in its image
+    stage. A loop still on its way, or stuck at a limit, reads not converged.
     """
     t = np.asarray(t)
     window = t >= t[-1] - VERDICT_WINDOW - 1e-9
     if not np.all(series["status"][window, 0] == STATUS["ok"]):
         return False, "status not ok throughout the last second"
+    sigma = scenario.camera.pixel_noise_px() or 0.0
+    if sigma > 0.0 and truths is not None and "teach_fit_px" in truths and limits is not None:
+        return _noisy_verdict(scenario, series, window, truths, limits, sigma)
     if scenario.controller.verdict_by_errors:
         bound_w, bound_v = scenario.convergence_thresholds()
         e_w = float(np.linalg.norm(series["e_w"][window], axis=1).mean())
@@ -47,6 +67,27 @@ def verdict(scenario, t, series):
     w = float(np.linalg.norm(series["w_E"][window].mean(axis=0)))
     v = float(np.linalg.norm(series["v_E"][window].mean(axis=0)))
     return w < bound and v < bound, f"mean twist |w_E| {w:.2e} rad/s, |v_E| {v:.2e} m/s"
+
+
+def _noisy_verdict(scenario, series, window, truths, limits, sigma):
+    """The verdict of a run with pixel noise ``sigma`` (:func:`verdict`)."""
+    lower, upper = limits
+    q = series["state"][-1, :len(lower)]
+    at_limit = np.flatnonzero((q <= lower + AT_LIMIT) | (q >= upper - AT_LIMIT))
+    if at_limit.size:
+        return False, f"joint {', '.join(str(k + 1) for k in at_limit)} at its limit"
+    if "stage" in series and not np.all(series["stage"][window, 0] == STAGES.index("image")):
+        return False, "the precision stage is not in its image stage"
+    e = (series["pixels"][window] - series["p_star"][window]).reshape(window.sum(), -1, 2)
+    measured = float(np.sqrt(np.mean(np.sum(e * e, axis=2), axis=1)).mean())
+    band = NOISE_BAND * float(np.sqrt(truths["teach_fit_px"] ** 2 + 2.0 * sigma ** 2))
+    bound = (scenario.converged_twist if scenario.converged_twist is not None
+             else NOISY_SETTLED_PER_PX * sigma)
+    w = float(np.linalg.norm(series["w_E"][window].mean(axis=0)))
+    v = float(np.linalg.norm(series["v_E"][window].mean(axis=0)))
+    detail = (f"image error {measured:.2f} px against the recorded image (noise explains "
+              f"{band:.2f}), mean twist |w_E| {w:.2e} rad/s, |v_E| {v:.2e} m/s")
+    return measured <= band and w < bound and v < bound, detail
 
 
 def truth(scenario, plant, arm):
@@ -71,6 +112,30 @@ def truth(scenario, plant, arm):
     # The depth Z1_star_hat estimates (eq. 59): point 1's at that pose.
     out["Z1_star"] = float(np.linalg.solve(out["X_WC_desired"], np.r_[p_WM[0], 1.0])[2])
     return out
+
+
+def add_teach_floor(scenario, built, context, truths, recorded, status):
+    """Add to ``truths`` what the recorded desired image allows: ``teach_floor_px`` (the
+    noise-free image error of the pose that best fits it, :func:`tbz_drake.scene.teach_floor`),
+    ``teach_fit_px`` (that pose's error against the recorded image itself), ``teach_spread_px``
+    (N, 2: each coordinate's standard deviation over the frames averaged) and, where the camera
+    knows its noise, ``teach_floor_predicted_px``
+    (:func:`tbz_drake.vision.realizability.predicted_teach_floor`). Nothing is added when the
+    image was never recorded."""
+    if np.all(np.asarray(status)[:, 0] == STATUS["waiting_for_desired_image"]):
+        return
+    s = scenario
+    floor, X_fit = teach_floor(s, recorded, np.asarray(truths["X_WC_desired"]))
+    fit = project_points(marker_positions(s), X_fit, s.A.matrix())[0] - recorded
+    truths["teach_floor_px"] = floor
+    truths["teach_fit_px"] = float(np.sqrt(np.mean(np.sum(fit * fit, axis=1))))
+    recorder = built.diagram.GetSubsystemByName("desired_image")
+    spread = recorder.GetOutputPort("p_star_spread").Eval(recorder.GetMyContextFromRoot(context))
+    truths["teach_spread_px"] = np.asarray(spread).reshape(-1, 2)
+    sigma = s.camera.pixel_noise_px()
+    if sigma is not None:
+        truths["teach_floor_predicted_px"] = predicted_teach_floor(
+            truths["realizability_residual_px"], sigma, len(recorded), s.teacher.teach_frames)
 
 
 def _jsonable(value):
@@ -195,6 +260,8 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
         built.visualizer.PublishRecording()
 
     t, series = built.logs(context)
+    add_teach_floor(scenario, built, context, truths, series["p_star"][-1].reshape(-1, 2),
+                    series["status"])
     nq = built.plant.num_positions(built.arm)
     pixels, p_star = series["pixels"].copy(), series["p_star"]
     if len(pixels) > 1:
@@ -209,7 +276,9 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     pixel_error = np.linalg.norm(final_pixels - p_star[-1].reshape(-1, 2), axis=1)
     e_w, e_v = series["e_w"][-1], series["e_v"][-1]
     status_code = series["status"][-1][0]
-    converged, detail = verdict(scenario, t, series)
+    converged, detail = verdict(scenario, t, series, truths,
+                                (built.plant.GetPositionLowerLimits()[:nq],
+                                 built.plant.GetPositionUpperLimits()[:nq]))
     converged = bool(converged)
     status = status_name(status_code)
     intervals = status_intervals(t, series["status"])

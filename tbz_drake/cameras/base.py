@@ -48,6 +48,11 @@ class CameraModel(Registered):
     def add_at_pose(self, builder, scene, q):
         raise NotImplementedError
 
+    def pixel_noise_px(self):
+        """The standard deviation of the pixel noise this camera adds [px], where it is known
+        (None where it is not, as for a renderer's pixelisation)."""
+        return None
+
     def error_bounds(self):
         """``(e_w [rad], e_v)``: below these a run of the paper's laws has converged."""
         raise NotImplementedError

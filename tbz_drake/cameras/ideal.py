@@ -132,6 +132,9 @@ class Ideal(CameraModel):
         builder.Connect(poses.get_output_port(), camera.get_input_port())
         return self._ports(camera)
 
+    def pixel_noise_px(self):
+        return float(self.noise_px)
+
     def error_bounds(self):
         return CONVERGED_E_W, CONVERGED_E_V
 

@@ -96,6 +96,29 @@ class RefineParams:
     """Where the image Jacobian is evaluated: ``current`` (the current pixels and depths),
     ``desired`` (the desired image, depths from its own layout homography and ``Z1_star_hat``)
     or ``mean`` (the average of the two)."""
+    noise_floor_px: float = 0.1
+    """The image law acts on a filtered image error (docs/design.md section 10.7): each frame
+    predicts the error from the last frame's and the motion it commanded (``J_hat`` times the
+    camera twist), then moves the prediction a fraction ``k`` of the way to the measured error.
+    The pixel noise ``s`` is estimated from the misses of those predictions, less what the
+    motion explains (``model_miss`` of the predicted step); while it is below this [px], ``k``
+    is 1 (the measured error alone)."""
+    model_error_px: float = 0.1
+    """Above the floor, ``k = 1 / (1 + (s^2 - floor^2) / model_error_px^2)``: the expected miss
+    of one frame's prediction [px] weighed against the noise. The current image's noise is
+    averaged down by about ``sqrt(k / (2 - k))``, at no change of the equilibrium."""
+    filter_gain_min: float = 0.05
+    """The least ``k``: the filtered error never trails the measured one by more than about
+    ``1 / k`` frames, which bounds what a wrong ``J_hat`` can make its predictions drift."""
+    noise_window_s: float = 1.0
+    """The time constant of the noise estimate [s]."""
+    model_miss: float = 0.3
+    """The fraction of a frame's predicted change of the image error that the prediction may
+    miss with no noise at all (the calibration error and the arm's lag); that much of a miss
+    does not count as noise."""
+    noise_after_s: float = 1.0
+    """The noise is estimated only after this long in the image stage [s], once the hand-over's
+    transient (the arm still moving as the paper's laws drove it) has passed."""
 
     def check(self, prefix="refinement"):
         for name in ("switch_px", "release_px", "gain", "gain_near", "near_px"):
@@ -112,6 +135,17 @@ class RefineParams:
         if self.gain_near > self.gain:
             raise ValueError(f"{prefix}.gain_near: must not exceed gain ({self.gain:g}), got "
                              f"{self.gain_near:g}")
+        for name in ("model_error_px", "noise_window_s", "model_miss", "noise_after_s"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{prefix}.{name}: must be a positive finite number, got "
+                                 f"{value}")
+        if not (np.isfinite(self.filter_gain_min) and 0.0 < self.filter_gain_min <= 1.0):
+            raise ValueError(f"{prefix}.filter_gain_min: must be in (0, 1], got "
+                             f"{self.filter_gain_min}")
+        if not np.isfinite(self.noise_floor_px) or self.noise_floor_px < 0:
+            raise ValueError(f"{prefix}.noise_floor_px: must be a finite number >= 0, got "
+                             f"{self.noise_floor_px}")
         return self
 
 
@@ -123,6 +157,13 @@ class RefineTick(NamedTuple):
     status: str
     """``"ok"``, or ``"degenerate"`` when the image law has no defined twist."""
     message: str = ""
+    prediction: object = None
+    """The image error (N, 2) predicted for the next frame from this frame's filtered error and
+    the motion commanded, for the next call's ``prediction``; None out of the image stage."""
+    noise_var: float = 0.0
+    """The estimate of the pixel noise's variance [px^2] after this frame, for the next call."""
+    step_ms: float = 0.0
+    """The mean square of the predicted change from this frame to the next [px^2]."""
 
 
 class PrecisionStage:
@@ -143,8 +184,10 @@ class PrecisionStage:
     the end effector: ``w_E = R_EC_hat w_C``, ``v_E = R_EC_hat v_C - w_E x p_EC_hat``.
     """
 
-    def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None):
+    def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None,
+                 period=1.0 / 30.0):
         self.A_hat = check_intrinsics(A_hat, "A_hat")
+        self.period = positive_scalar(period, "period")
         self.R_EC_hat = rotation_matrix(R_EC_hat, "R_EC_hat")
         self.p_EC_hat = finite_array(p_EC_hat, "p_EC_hat", shape=(3,))
         self.layout = finite_array(layout, "layout", shape=(None, 2))
@@ -178,14 +221,27 @@ class PrecisionStage:
             return "tbz"
         return stage
 
-    def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None):
+    def filter_gain(self, noise_var):
+        """The filter's ``k`` for an estimated noise variance [px^2] (:class:`RefineParams`)."""
+        q = self.params
+        excess = noise_var - q.noise_floor_px ** 2
+        if excess <= 0.0:
+            return 1.0
+        return max(q.filter_gain_min, 1.0 / (1.0 + excess / q.model_error_px ** 2))
+
+    def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None,
+             prediction=None, noise_var=0.0, step_ms=0.0, frames_in_stage=0):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57), from the
         stage of the last frame ``stage`` (:data:`STAGES`; ``"tbz"`` at the start). The tick's
         ``stage`` is the stage of this frame, for the next call: this object keeps no state.
         ``Z1_star_hat`` overrides the constant given at construction for this frame (the
         adaptive estimate, docs/design.md section 12). ``rows`` are the features' indices when
-        ``p`` is a subset of them (the visible ones), to pick their layout.
+        ``p`` is a subset of them (the visible ones), to pick their layout. ``prediction`` is
+        the last tick's ``prediction``, or None to start the filter afresh from the measured
+        error; ``noise_var`` the last tick's estimate of the noise variance (0 at first) and
+        ``step_ms`` its predicted change's mean square; ``frames_in_stage`` how many frames the
+        stage has been in its image stage before this one.
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -206,6 +262,17 @@ class PrecisionStage:
         Z1_star = self.Z1_star_hat if Z1_star_hat is None else float(Z1_star_hat)
         if not (np.isfinite(Z1_star) and Z1_star > 0.0):
             return zero, zero, RefineTick("image", error, "degenerate", "no depth for this frame")
+        e_f = e
+        settled = frames_in_stage * self.period >= q.noise_after_s
+        if settled and prediction is not None and np.shape(prediction) == e.shape:
+            miss = e - prediction
+            a = min(1.0, self.period / q.noise_window_s)
+            unexplained = float(np.mean(miss * miss)) - q.model_miss ** 2 * step_ms
+            noise_var = (1.0 - a) * noise_var + a * max(0.0, unexplained)
+            k = self.filter_gain(noise_var)
+            if k < 1.0:
+                e_f = prediction + k * miss
+        filtered = float(np.sqrt(np.mean(np.sum(e_f * e_f, axis=1))))
         try:
             how = q.interaction
             layout_h = self._layout_h if rows is None else self._layout_h[rows]
@@ -219,13 +286,16 @@ class PrecisionStage:
                 J = J_d if how == "desired" else 0.5 * (J + J_d)
         except ValueError as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_))
-        twist = -self.gain(error) * np.linalg.lstsq(J, e.ravel(), rcond=None)[0]
+        twist = -self.gain(filtered) * np.linalg.lstsq(J, e_f.ravel(), rcond=None)[0]
+        step = self.period * (J @ twist).reshape(e_f.shape)
+        ahead = e_f + step
         w_E = self.R_EC_hat @ twist[3:]
         (a, b, c), (x, y, z) = w_E, self.p_EC_hat
         v_E = self.R_EC_hat @ twist[:3] - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
         if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
             return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite")
-        return w_E, v_E, RefineTick("image", error, "ok")
+        return w_E, v_E, RefineTick("image", error, "ok", "", ahead, noise_var,
+                                    float(np.mean(step * step)))
 
 
 class RefinedTbzController:

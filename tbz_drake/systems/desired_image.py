@@ -1,4 +1,5 @@
-"""The teach step: hold one camera's features as the desired image."""
+"""The teach step: hold one camera's features, averaged over a few frames, as the desired
+image."""
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
@@ -8,8 +9,8 @@ from tbz_drake.signals import YES, is_yes, yes_flags
 
 
 class DesiredImageRecorder(LeafSystem):
-    """Records the desired pixels ``p*`` once, at the first frame at or after ``record_time``
-    where every marker is valid, and holds them.
+    """Records the desired pixels ``p*`` once: the mean of the first ``frames`` frames at or
+    after ``record_time`` where every marker is valid, and holds them.
 
     .. pydrake_system::
 
@@ -21,29 +22,43 @@ class DesiredImageRecorder(LeafSystem):
         output_ports:
         - p_star
         - recorded
+        - p_star_spread
         - q_star (only with num_directions > 0)
 
     In teach by zooming the input is the fixed camera, and ``record_time`` the end of its zoom.
-    In teach by showing it is the on-board camera at the teach pose. ``recorded`` is yes once the
-    image is held. With ``num_directions`` the vanishing points of that frame are held too.
+    In teach by showing it is the on-board camera at the teach pose. The teaching camera is
+    still while it records, so averaging ``frames`` frames divides the pixel noise of the
+    desired image by about ``sqrt(frames)``. ``recorded`` is yes once the image is held;
+    ``p_star_spread`` (2N) is then the standard deviation of each coordinate over the frames
+    averaged [px] (0 for one frame). With ``num_directions`` the vanishing points are averaged
+    and held too (``q_star``). The sums are this system's state.
     """
 
     def __init__(self, *, num_markers, record_time=0.0, rate_hz=30.0, offset=0.0,
-                 num_directions=0):
+                 num_directions=0, frames=1):
         super().__init__()
         n = int(num_markers)
         self._record_time = float(record_time)
+        self._frames = int(frames)
+        if self._frames < 1:
+            raise ValueError(f"frames: must be at least 1, got {frames}")
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star = self.DeclareDiscreteState(2 * n)
         self._recorded = self.DeclareDiscreteState(1)
+        self._spread = self.DeclareDiscreteState(2 * n)
+        m = 3 * int(num_directions)
+        # The frames so far: [count, sum of pixels (2N), sum of squares (2N), sum of q (3M)].
+        self._sums = self.DeclareDiscreteState(1 + 4 * n + m)
         self.DeclareStateOutputPort("p_star", self._p_star)
         self.DeclareStateOutputPort("recorded", self._recorded)
+        self.DeclareStateOutputPort("p_star_spread", self._spread)
         self._q_in = None
         if num_directions:
-            self._q_in = self.DeclareVectorInputPort("vanishing_points", 3 * num_directions)
-            self._q_star = self.DeclareDiscreteState(3 * num_directions)
+            self._q_in = self.DeclareVectorInputPort("vanishing_points", m)
+            self._q_star = self.DeclareDiscreteState(m)
             self.DeclareStateOutputPort("q_star", self._q_star)
+        self._n, self._m = n, m
         # Give an offset after the camera's update, so that frame is already in the input.
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
                                                 offset, self._update)
@@ -53,11 +68,26 @@ class DesiredImageRecorder(LeafSystem):
             return
         if context.get_time() + 1e-9 < self._record_time:
             return
-        valid = self._valid_in.Eval(context)
-        if np.all(yes_flags(valid)):
-            discrete_state.get_mutable_vector(self._p_star).SetFromVector(
-                self._pixels_in.Eval(context))
-            discrete_state.get_mutable_vector(self._recorded).SetFromVector([YES])
-            if self._q_in is not None:
-                discrete_state.get_mutable_vector(self._q_star).SetFromVector(
-                    self._q_in.Eval(context))
+        if not np.all(yes_flags(self._valid_in.Eval(context))):
+            return
+        pixels = self._pixels_in.Eval(context)
+        q = self._q_in.Eval(context) if self._q_in is not None else np.zeros(0)
+        n2 = 2 * self._n
+        sums = context.get_discrete_state(self._sums).get_value().copy()
+        sums[0] += 1.0
+        sums[1:1 + n2] += pixels
+        sums[1 + n2:1 + 2 * n2] += pixels * pixels
+        sums[1 + 2 * n2:] += q
+        discrete_state.get_mutable_vector(self._sums).SetFromVector(sums)
+        count = int(sums[0])
+        if count < self._frames:
+            return
+        mean = sums[1:1 + n2] / count
+        spread = np.sqrt(np.maximum(sums[1 + n2:1 + 2 * n2] / count - mean * mean, 0.0))
+        discrete_state.get_mutable_vector(self._p_star).SetFromVector(mean)
+        discrete_state.get_mutable_vector(self._spread).SetFromVector(
+            spread if count > 1 else np.zeros(n2))
+        discrete_state.get_mutable_vector(self._recorded).SetFromVector([YES])
+        if self._q_in is not None:
+            discrete_state.get_mutable_vector(self._q_star).SetFromVector(
+                sums[1 + 2 * n2:] / count)

@@ -6,7 +6,7 @@ from pydrake.systems.framework import LeafSystem
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control.refine import STAGES, PrecisionStage
 from tbz_drake.control.visibility import select_visible
-from tbz_drake.signals import STATUS, yes_flags
+from tbz_drake.signals import STATUS, YES, is_yes, yes_flags
 
 
 class PrecisionStageSystem(LeafSystem):
@@ -51,7 +51,8 @@ class PrecisionStageSystem(LeafSystem):
         if len(layout) != n:
             raise ValueError(f"layout: {len(layout)} points for {n} markers")
         self._stage = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
-                                     layout=layout, Z1_star_hat=Z1_star_hat, params=params)
+                                     layout=layout, Z1_star_hat=Z1_star_hat, params=params,
+                                     period=1.0 / positive_scalar(rate_hz, "rate_hz"))
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
@@ -64,6 +65,12 @@ class PrecisionStageSystem(LeafSystem):
         self._w = self.DeclareDiscreteState(3)
         self._v = self.DeclareDiscreteState(3)
         self._stage_state = self.DeclareDiscreteState(1)
+        # The filter's prediction of the next frame's image error (2N), and YES when it holds
+        # one (every feature visible in the image stage).
+        self._prediction = self.DeclareDiscreteState(2 * n + 1)
+        # The noise estimate [px^2], the last predicted step's mean square [px^2], and how many
+        # frames the image stage has run.
+        self._noise_var = self.DeclareDiscreteState(3)
         self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
         for name, index in (("w_E", self._w), ("v_E", self._v), ("stage", self._stage_state),
                             ("status", self._status)):
@@ -75,6 +82,9 @@ class PrecisionStageSystem(LeafSystem):
         status = self._status_in.Eval(context)[0]
         w_E = v_E = np.zeros(3)
         stage = STAGES[int(context.get_discrete_state(self._stage_state).get_value()[0])]
+        held = context.get_discrete_state(self._prediction).get_value()
+        prediction, ahead = None, None
+        noise_var, step_ms, frames = context.get_discrete_state(self._noise_var).get_value()
         if status == STATUS["ok"]:
             p = self._pixels_in.Eval(context).reshape(-1, 2)
             p_star = self._p_star_in.Eval(context).reshape(-1, 2)
@@ -84,12 +94,24 @@ class PrecisionStageSystem(LeafSystem):
                 # The estimator ran (status ok), so at least 4 are visible and they fix a
                 # homography: the same selection succeeds here.
                 rows, p, p_star = select_visible(p, p_star, valid)
+            elif is_yes(held[-1]):
+                prediction = held[:-1].reshape(-1, 2)
             w_E, v_E, tick = self._stage.step(
                 p, p_star, self._w_in.Eval(context), self._v_in.Eval(context),
                 self._alpha_in.Eval(context)[0], stage=stage,
                 Z1_star_hat=None if self._depth_in is None else self._depth_in.Eval(context)[0],
-                rows=rows)
+                rows=rows, prediction=prediction, noise_var=noise_var, step_ms=step_ms,
+                frames_in_stage=int(frames))
+            if tick.status == "ok":
+                noise_var, step_ms = tick.noise_var, tick.step_ms
             status, stage = STATUS[tick.status], tick.stage
+            if rows is None and tick.prediction is not None:
+                ahead = np.asarray(tick.prediction).ravel()
+        frames = frames + 1 if stage == "image" else 0
+        discrete_state.get_mutable_vector(self._noise_var).SetFromVector(
+            [noise_var, step_ms, frames])
+        discrete_state.get_mutable_vector(self._prediction).SetFromVector(
+            np.r_[ahead, YES] if ahead is not None else np.zeros(len(held)))
         for index, value in ((self._w, w_E), (self._v, v_E),
                              (self._stage_state, [float(STAGES.index(stage))]),
                              (self._status, [status])):

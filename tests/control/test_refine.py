@@ -255,3 +255,42 @@ def test_the_precision_stage_can_be_added_for_any_arm():
         index = controller.GetInputPort(port).get_index()
         fed = {system.get_name() for system, _ in controller.GetInputPortLocators(index)}
         assert fed == {"homography_estimator", "precision_stage"}, port
+
+
+def test_the_filter_starts_off_and_weighs_noise_against_the_model_once_settled():
+    dut = stage(noise_floor_px=0.1, model_error_px=0.1, filter_gain_min=0.05)
+    assert dut.filter_gain(0.0) == dut.filter_gain(0.01) == 1.0  # at or below the floor
+    assert dut.filter_gain(0.01 + 0.01) == pytest.approx(0.5)
+    assert dut.filter_gain(100.0) == 0.05  # never below the least gain
+    rng = np.random.default_rng(6)
+    A = Scenario().A.matrix()
+    p, _, _, _ = plate_view(rng, A)
+    p_star = p + 3.0
+    prediction = (p - p_star) + 1.0  # one pixel off the measured error
+    args = (p, p_star, np.zeros(3), np.zeros(3), 1.0)
+    plain = dut.step(*args, stage="image")
+    # Before the stage has settled, the noise is not estimated and the error is used as it is.
+    early = dut.step(*args, stage="image", prediction=prediction, noise_var=1.0,
+                     frames_in_stage=0)
+    np.testing.assert_array_equal(early[0], plain[0])
+    assert early[2].noise_var == 1.0
+    # Settled, a noise well above the floor: the law acts on the prediction, moved a little.
+    late = dut.step(*args, stage="image", prediction=prediction, noise_var=0.5,
+                    frames_in_stage=60)
+    assert 0.5 < late[2].noise_var < 1.0  # the estimate moves towards the misses' 1 px^2
+    moved = dut.step(p_star + prediction + 0.05 * (p - p_star - prediction), p_star,
+                     np.zeros(3), np.zeros(3), 1.0, stage="image")
+    np.testing.assert_allclose(late[0], moved[0], rtol=0.05)
+    assert not np.allclose(late[0], plain[0], rtol=0.05)
+    # And the prediction it hands on is its filtered error plus the commanded step.
+    assert late[2].prediction.shape == p.shape and late[2].step_ms > 0.0
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("filter_gain_min", 0.0, "filter_gain_min: must be in"),
+    ("model_error_px", -1.0, "model_error_px: must be a positive"),
+    ("noise_floor_px", -0.1, "noise_floor_px: must be a finite number >= 0"),
+])
+def test_bad_filter_parameters_are_named(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        RefineParams(**{field: value}).check()

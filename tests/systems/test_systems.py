@@ -96,6 +96,23 @@ def test_desired_image_recorder_holds_the_first_valid_frame_after_record_time():
     np.testing.assert_array_equal(dut.GetOutputPort("p_star").Eval(context), np.arange(8.0))
 
 
+def test_desired_image_recorder_averages_its_frames_and_records_their_spread():
+    dut = DesiredImageRecorder(num_markers=4, frames=3)
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("valid").FixValue(context, np.ones(4))
+    frames = [np.arange(8.0), np.arange(8.0) + 1.0, np.arange(8.0) + 5.0]
+    for k, frame in enumerate(frames):
+        assert dut.GetOutputPort("recorded").Eval(context)[0] == 0.0, k
+        dut.GetInputPort("pixels").FixValue(context, frame)
+        discrete_update(dut, context)
+    assert dut.GetOutputPort("recorded").Eval(context)[0] == 1.0
+    np.testing.assert_allclose(dut.GetOutputPort("p_star").Eval(context), np.mean(frames, axis=0))
+    np.testing.assert_allclose(dut.GetOutputPort("p_star_spread").Eval(context),
+                               np.std(frames, axis=0))
+    with pytest.raises(ValueError, match="frames: must be at least 1"):
+        DesiredImageRecorder(num_markers=4, frames=0)
+
+
 def scene_pixels():
     X_WD = look_at([0.02, 0.01, 0.5], [0.0, 0.0, 0.0], up_W=(0.0, 1.0, 0.0))
     X_WC = X_WD @ pose(rotation_from_vector([0.1, -0.1, 0.2]), [0.03, -0.02, -0.05])
