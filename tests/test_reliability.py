@@ -273,17 +273,34 @@ def test_with_pixel_noise_the_image_error_settles_within_a_multiple_of_sigma(sig
     assert rms < 0.2 * np.sqrt((start ** 2).mean())  # it did converge, to a noise band
 
 
+# Over seeds 3-8 at 0.5 px the default ends at 0.86-1.18x its teach floor, IBVS at 0.82-1.67x
+# (benchmarks/noise_seeds.py; docs/reliability.md). Seed 4 is the default's worst in TBZ, seed 5
+# its worst against IBVS in TBS.
 @pytest.mark.parametrize("teacher", ["Showing", "Zooming"])
-def test_under_noise_the_default_controller_settles_no_worse_than_ibvs(teacher):
-    text = (f"{{teacher: !{teacher} {{}}, camera: !Ideal {{noise_px: 0.5, seed: 3}}, "
-            "duration: 15, controller: %s}")
-    default, _ = steady_error(text % "!Tbz {}")
-    ibvs, _ = steady_error(text % "!Ibvs {}")
-    assert default <= ibvs, (default, ibvs)
+@pytest.mark.parametrize("seed", [4, 5])
+def test_under_noise_the_default_controller_lands_near_its_teach_floor(teacher, seed):
+    s = load_scenario(text=f"{{teacher: !{teacher} {{}}, camera: !Ideal {{noise_px: 0.5, "
+                           f"seed: {seed}}}, duration: 15}}")
+    results = run(scenario=s)
+    assert results["final"]["status"] == "ok"
+    t = np.asarray(results["t"])
+    errors = true_image_errors(s, np.asarray(results["q"])[t >= t[-1] - 5.0])
+    steady = float(np.sqrt((errors ** 2).mean()))
+    floor = results["truth"]["teach_floor_px"]
+    assert 0.1 < floor < 1.5  # a 4-point image at 0.5 px
+    assert steady < 1.3 * floor, (steady, floor)
 
 
 # ---------------------------------------------------------------------------------------------
 # 7. Determinism.
+
+def without_command(path):
+    """A results.json's text with ``provenance.command`` taken out (what differs between two
+    invocations of the same run)."""
+    results = json.loads(path.read_text())
+    results["provenance"].pop("command")
+    return json.dumps(results)
+
 
 def test_the_same_scenario_and_seed_give_identical_results_json(tmp_path):
     text = "{teacher: !Showing {}, camera: !Ideal {noise_px: 0.5, seed: 7}, duration: 3}"
@@ -294,8 +311,8 @@ def test_the_same_scenario_and_seed_give_identical_results_json(tmp_path):
                            "--no-replay", "--no-figures"]))
         paths.append(tmp_path / name / "results.json")
     assert codes[0] == codes[1] and set(codes) <= {0, 1}
-    a, b, c = (p.read_bytes() for p in paths)
-    assert a == b
+    a, b, c = (without_command(p) for p in paths)
+    assert a == b  # to the byte, but the command line that ran it (its --out differs)
     assert a != c
     assert "wall_time_s" not in json.loads(a)
     assert json.loads((tmp_path / "a" / "timing.json").read_text())["wall_time_s"] > 0

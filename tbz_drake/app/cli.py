@@ -30,6 +30,7 @@ cannot run the scenario (one line on stderr naming the problem).
 import argparse
 import json
 import logging
+import signal
 import sys
 import time
 import warnings
@@ -40,12 +41,15 @@ from pydrake.geometry import StartMeshcat
 
 from tbz_drake import schema
 from tbz_drake.app.figures import write_figures
+from tbz_drake.app.interrupt import Interrupted, interruptible
 from tbz_drake.app.pictures import render_camera_views, write_diagram_picture
 from tbz_drake.app.progress import SimulationProgress, SweepProgress
+from tbz_drake.app.provenance import provenance
 from tbz_drake.app.replay import write_replay
 from tbz_drake.app.run import CalibrationWarning, run
 from tbz_drake.app.sweep.execution import execute
 from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
+from tbz_drake.app.sweep.store import SweepStore, done_keys
 from tbz_drake.app.sweep.summary import format_table, summarize
 from tbz_drake.app.sweep.summary import write_outputs as write_sweep_outputs
 from tbz_drake.builder import build_diagram
@@ -54,7 +58,7 @@ from tbz_drake.control.refine import STAGES
 from tbz_drake.controllers import controller_variants
 from tbz_drake.geometry import pose_error
 from tbz_drake.legacy import old_keys, upgrade
-from tbz_drake.scenario import load_scenario, merge_scenario
+from tbz_drake.scenario import dump_scenario, load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
 from tbz_drake.systems import RendererUnavailable
 
@@ -68,7 +72,16 @@ def _first_line(error):
 
 def _load(args):
     try:
-        scenario = load_scenario(args.scenario, args.scenario_text)
+        if args.scenario is not None and str(args.scenario).endswith(".json"):
+            # A results.json: its provenance holds the resolved scenario it ran.
+            recorded = json.loads(Path(args.scenario).read_text()).get("provenance", {})
+            if "scenario_yaml" not in recorded:
+                raise ValueError(f"{args.scenario}: no provenance.scenario_yaml to run again")
+            scenario = load_scenario(text=recorded["scenario_yaml"])
+            if args.scenario_text:
+                scenario = merge_scenario(scenario, args.scenario_text)
+        else:
+            scenario = load_scenario(args.scenario, args.scenario_text)
         if getattr(args, "camera", None):
             tag = CAMERA_NAMES[args.camera].__name__
             scenario = merge_scenario(scenario, {"camera": schema.Tagged(tag, {})}, "--camera")
@@ -80,7 +93,8 @@ def _load(args):
 def summary(results, scenario, wall):
     """The end-of-run table, as text."""
     final, truth = results["final"], results["truth"]
-    rows = [("converged", f"{'yes' if final['converged'] else 'no'} ({final['reason']})"),
+    rows = [("teacher", scenario.teacher.label), ("controller", scenario.controller.label),
+            ("converged", f"{'yes' if final['converged'] else 'no'} ({final['reason']})"),
             ("final status", final["status"]),
             ("|e_w| at the end", f"{np.linalg.norm(final['e_w']):.2e} rad"),
             ("|e_v| at the end", f"{np.linalg.norm(final['e_v']):.2e}")]
@@ -152,7 +166,7 @@ def _run(args):
             warnings.simplefilter("always", CalibrationWarning)
             results = run(scenario=scenario, meshcat=meshcat, record=not args.no_replay,
                           realtime_rate=1.0 if args.meshcat else 0.0, monitor=progress,
-                          built=built)
+                          built=built, command=args.command_line)
     except ValueError as error:  # the scenario cannot start (tbz_drake.builder.check_geometry)
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
     except (RendererUnavailable, ImportError) as error:
@@ -164,6 +178,11 @@ def _run(args):
         print(f"tbz-drake: warning: {_first_line(warning.message)}", file=sys.stderr)
     written = write_outputs(results, scenario, out, meshcat=None if args.no_replay else meshcat,
                             figures=not args.no_figures, diagram=built.diagram)
+    stopped = results["final"].get("interrupted")
+    if stopped:
+        print(f"tbz-drake: interrupted by {stopped} at {results['t'][-1]:.2f} of "
+              f"{scenario.duration:g} s; wrote what ran into {out}/", file=sys.stderr)
+        return 128 + int(signal.Signals[stopped])
     print(summary(results, scenario, results["wall_time_s"]))
     print(f"wrote into {out}/: " + ", ".join(p.name for p in written))
     if args.meshcat and sys.stdin.isatty():
@@ -182,8 +201,12 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=No
     out.mkdir(parents=True, exist_ok=True)
     results = dict(results)
     wall = results.pop("wall_time_s")
-    written = [out / "results.json", out / "timing.json"]
+    written = [out / "results.json", out / "timing.json", out / "scenario.yaml"]
     written[0].write_text(json.dumps(results))
+    if "provenance" in results:
+        written[2].write_text(results["provenance"]["scenario_yaml"])
+    else:
+        written.pop()
     written[1].write_text(json.dumps({"wall_time_s": wall,
                                       "real_time_factor": scenario.duration / wall}))
     if figures:
@@ -218,6 +241,10 @@ def _diagram(args):
 
 
 def _sweep(args):
+    if args.resume:
+        return _resume(args)
+    if args.scenario is None:
+        raise SystemExit("tbz-drake: sweep needs a scenario file (or --resume DIR)")
     scenario = _load(args)  # a clear one-line error for a bad file, before any worker starts
     variants = controller_variants()
     controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
@@ -235,26 +262,77 @@ def _sweep(args):
                          principal=args.principal, skew=args.skew, rotation=args.rotation,
                          start=args.start, seed=args.seed, tilt=args.tilt, depth=args.depth,
                          duration=args.duration, timeout_s=args.timeout)
+    store = SweepStore(args.out)
+    try:
+        store.start(config, dump_scenario(scenario), provenance(scenario, args.command_line))
+    except ValueError as error:
+        raise SystemExit(f"tbz-drake: {_first_line(error)}") from None
+    return _run_sweep(args, store, scenario, config, [])
+
+
+#: What ``sweep --resume`` may be given: how to run the rest, never what to run.
+RESUME_OPTIONS = ("--resume", "--workers", "--executor")
+
+
+def _resume(args):
+    given = [a.split("=")[0] for a in args.command_line[2:] if a.startswith("--")]
+    extra = [a for a in given if a not in RESUME_OPTIONS]
+    if args.scenario is not None or extra:
+        raise SystemExit(f"tbz-drake: --resume: {extra[0] if extra else args.scenario} cannot "
+                         f"be given with it (the sweep keeps its own); only --workers and "
+                         f"--executor can")
+    store = SweepStore(args.resume)
+    try:
+        config, scenario_yaml, _ = store.load()
+        scenario = load_scenario(text=scenario_yaml)
+    except (ValueError, OSError) as error:
+        raise SystemExit(f"tbz-drake: --resume: {_first_line(error)}") from None
+    args.out = args.resume
+    return _run_sweep(args, store, scenario, config, store.rows())
+
+
+def _run_sweep(args, store, scenario, config, finished):
+    """Run the tasks of ``config`` that ``finished`` lacks, each row appended to ``store`` as it
+    lands, then write the tables of every row."""
+    start = time.perf_counter()
     try:
         tasks = make_tasks(scenario, config)
     except ValueError as error:
         raise SystemExit(f"tbz-drake: bad sweep: {_first_line(error)}") from None
-    start = time.perf_counter()
-
-    progress = SweepProgress(len(tasks))
+    done = done_keys(finished)
+    pending = [t for t in tasks if (t["controller"], t["trial"]) not in done]
+    progress = SweepProgress(len(pending))
+    stopped = None
     try:
-        rows = execute(tasks, workers=args.workers, executor=args.executor, progress=progress)
+        execute(pending, workers=args.workers, executor=args.executor, progress=progress,
+                on_row=lambda k, row: store.append(row))
+    except Interrupted as error:
+        stopped = error
     finally:
         progress.finish()
-    summary = summarize(rows, controllers)
-    written = write_sweep_outputs(rows, summary, args.out)
+    order = {(t["controller"], t["trial"]): k for k, t in enumerate(tasks)}
+    rows = sorted(store.rows(), key=lambda r: order[(r["controller"], int(r["trial"]))])
+    if not rows:
+        if stopped is not None:
+            print(f"tbz-drake: interrupted by {stopped.name} before any run finished",
+                  file=sys.stderr)
+            return stopped.exit_code
+        raise SystemExit("tbz-drake: the sweep has no rows")
+    summary = summarize(rows, config.controllers)
+    written = write_sweep_outputs(rows, summary, store.out)
+    if stopped is not None:
+        print(f"tbz-drake: interrupted by {stopped.name}; {len(rows)} of {len(tasks)} runs are in "
+              f"{store.rows_path} (tbz-drake sweep --resume {store.out} runs the rest)",
+              file=sys.stderr)
+        return stopped.exit_code
     print(format_table(summary))
     failed = [r for r in rows if r.get("outcome") != "ok"]
     for row in failed[:10]:
         print(f"  failed: {row['controller']} trial {row['trial']}: {row['reason']}")
-    print(f"{len(rows)} runs in {time.perf_counter() - start:.1f} s on "
-          f"{args.executor or f'{args.workers} local worker(s)'}; wrote into {args.out}/: "
-          + ", ".join(p.name for p in written))
+    resumed = f" ({len(finished)} from before)" if finished else ""
+    print(f"{len(rows)} runs{resumed}, {len(pending)} in {time.perf_counter() - start:.1f} s on "
+          f"{args.executor or f'{args.workers} local worker(s)'}; wrote into {store.out}/: "
+          + ", ".join(p.name for p in [store.manifest_path, store.rows_path, *written]))
     return 0
 
 
@@ -302,13 +380,18 @@ def main(argv=None):
     diagram_parser.add_argument("--out", help="SVG path (default: beside the YAML)")
     diagram_parser.set_defaults(scenario_text=None, camera=None)
     sweep_parser = sub.add_parser("sweep", help="Monte-Carlo runs under calibration errors")
-    sweep_parser.add_argument("scenario", help="scenario YAML")
+    sweep_parser.add_argument("scenario", nargs="?", help="scenario YAML")
+    sweep_parser.add_argument("--resume", metavar="DIR",
+                              help="finish an interrupted sweep in DIR: run only its missing "
+                                   "trials, with its own settings, then write its tables")
     sweep_parser.add_argument("--scenario_text", help="inline YAML overriding the file")
     sweep_parser.add_argument("--runs", type=int, default=20, help="trials (default 20)")
     sweep_parser.add_argument("--controllers", default="tbz,ibvs,pbvs")
     sweep_parser.add_argument("--workers", type=int, default=2)
     sweep_parser.add_argument("--executor", help="dask://HOST:PORT of a Dask scheduler")
-    sweep_parser.add_argument("--out", default="out/sweep")
+    sweep_parser.add_argument("--out", default="out/sweep",
+                              help="the sweep's folder (default: out/sweep); it must not hold "
+                                   "another sweep's rows")
     sweep_parser.add_argument("--focal", type=float, default=0.2,
                               help="relative focal error bound (default 0.2)")
     sweep_parser.add_argument("--principal", type=float, default=20.0,
@@ -333,12 +416,17 @@ def main(argv=None):
         "upgrade", help="print an old flat scenario file in the new typed form")
     upgrade_parser.add_argument("scenario", help="scenario YAML of the old form")
     args = parser.parse_args(argv)
+    args.command_line = ["tbz-drake", *(sys.argv[1:] if argv is None else argv)]
     if args.scenario is not None and not Path(args.scenario).is_file():
         print(f"tbz-drake: no scenario file {args.scenario}", file=sys.stderr)
         return 2
     try:
-        return {"run": _run, "diagram": _diagram, "sweep": _sweep,
-                "upgrade": _upgrade}[args.command](args)
+        with interruptible():
+            return {"run": _run, "diagram": _diagram, "sweep": _sweep,
+                    "upgrade": _upgrade}[args.command](args)
+    except Interrupted as stopped:
+        print(f"tbz-drake: interrupted by {stopped.name}", file=sys.stderr)
+        return stopped.exit_code
     except SystemExit as exit_:
         if isinstance(exit_.code, str):
             print(exit_.code, file=sys.stderr)

@@ -31,6 +31,13 @@ COMPONENTS = ("x", "y", "z")
 MARKER_COLORS = ("tab:red", "tab:green", "tab:blue", "goldenrod")
 
 
+def _save(fig, path):
+    """Write ``fig`` as a PNG whose ``Title`` text chunk holds its titles, so that a reader (or a
+    test) can tell which run a picture came from without looking at it."""
+    titles = [fig.get_suptitle()] + [ax.get_title() for ax in fig.axes]
+    fig.savefig(path, dpi=110, metadata={"Title": " | ".join(t for t in titles if t)})
+
+
 def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=None,
                image_stage=None, depth=None):
     series = np.asarray(series, dtype=float)
@@ -72,7 +79,7 @@ def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -102,7 +109,7 @@ def write_figures(results, scenario, out_dir):
         paths.append(out / name)
         return out / name
 
-    mode = scenario.teacher.label
+    mode = f"{scenario.teacher.label}, {scenario.controller.label}"
     # Shade the teach phase: until the desired image is held the controllers output zero.
     waiting = results.get("intervals", {}).get("waiting_for_desired_image", [])
     teach = waiting[0][1] if waiting and waiting[0][0] == 0.0 and waiting[0][1] > 0.1 else None
@@ -120,13 +127,13 @@ def write_figures(results, scenario, out_dir):
                f"Fig. 4: translation error e_v ({mode})", "e_v [-]",
                [f"e_v{c}" for c in COMPONENTS], depth=depth, **marks)
     _time_plot(add("fig5_angular_velocity.png"), t, results["w_E"],
-               "Fig. 5: angular velocity of the end effector, w_E", "w_E [rad/s]",
+               f"Fig. 5: angular velocity of the end effector, w_E ({mode})", "w_E [rad/s]",
                [f"w{c}" for c in COMPONENTS], log_norm=False, **marks)
     _time_plot(add("fig6_linear_velocity.png"), t, results["v_E"],
-               "Fig. 6: linear velocity of the end effector, v_E", "v_E [m/s]",
+               f"Fig. 6: linear velocity of the end effector, v_E ({mode})", "v_E [m/s]",
                [f"v{c}" for c in COMPONENTS], log_norm=False, **marks)
     _time_plot(add("fig7_image_error.png"), t, results["e_p"],
-               "Fig. 7: image error of point 1, p1 - p1* (recorded desired image)", "e_p [px]",
+               f"Fig. 7: image error of point 1, p1 - p1* ({mode})", "e_p [px]",
                ["u", "v"], **marks)
 
     q = np.asarray(results["q"], dtype=float)
@@ -140,14 +147,16 @@ def write_figures(results, scenario, out_dir):
                                   else ["k"] * len(current)):
             ax.plot(*current[k], "o", mfc="none", color=color, ms=9)
             ax.plot(*desired[k], "+", color=color, ms=11, mew=1.5)
+    fig.suptitle(f"Fig. 2 ({mode})")
     fig.tight_layout()
-    fig.savefig(add("fig2_features.png"), dpi=110)
+    _save(fig, add("fig2_features.png"))
     plt.close(fig)
 
     every = max(1, len(q) // 200)
     tracks = np.array([_features_at(results, scenario, qk) for qk in q[::every]])
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
-    _image_axes(ax, width, height, "Image-plane trajectories: start (o), end (x), desired (+)")
+    _image_axes(ax, width, height,
+                f"Image-plane trajectories ({mode}): start (o), end (x), desired (+)")
     for k in range(tracks.shape[1]):
         color = MARKER_COLORS[k] if tracks.shape[1] <= 4 else "k"
         ax.plot(tracks[:, k, 0], tracks[:, k, 1], color=color, lw=1.2,
@@ -157,7 +166,7 @@ def write_figures(results, scenario, out_dir):
         ax.plot(*desired[k], "+", color="k", ms=12, mew=1.5)
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    fig.savefig(add("image_trajectories.png"), dpi=110)
+    _save(fig, add("image_trajectories.png"))
     plt.close(fig)
 
     positions = np.array([onboard_camera_pose(scenario, qk)[:3, 3] for qk in q[::every]])
@@ -182,9 +191,10 @@ def write_figures(results, scenario, out_dir):
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    ax.set_title("Camera path (arrows: optical axes at the end and the goal)", fontsize=10)
+    ax.set_title(f"Camera path ({mode}; arrows: optical axes at the end and the goal)",
+                 fontsize=10)
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
-    fig.savefig(add("camera_path_3d.png"), dpi=110)
+    _save(fig, add("camera_path_3d.png"))
     plt.close(fig)
     return paths

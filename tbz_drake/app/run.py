@@ -7,6 +7,8 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
+from tbz_drake.app.interrupt import Interrupted
+from tbz_drake.app.provenance import provenance
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import beta0
 from tbz_drake.control.refine import STAGES
@@ -141,6 +143,8 @@ def add_teach_floor(scenario, built, context, truths, recorded, status):
 def _jsonable(value):
     if isinstance(value, dict):
         return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)) and any(isinstance(v, str) for v in value):
+        return [_jsonable(v) for v in value]
     if isinstance(value, (np.ndarray, list, tuple)):
         return np.asarray(value, dtype=float).tolist()
     if isinstance(value, (np.floating, np.integer)):
@@ -210,7 +214,8 @@ def diagnose(scenario, plant, arm, q, converged, status, intervals=None):
     return "not converged within the duration"
 
 
-def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None, built=None):
+def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None, built=None,
+        command=None):
     """Build and simulate ``scenario``; return the ``results.json`` dictionary plus
     ``wall_time_s`` (which the CLI writes to ``timing.json``, so that ``results.json`` is the
     same for the same scenario and seed).
@@ -227,6 +232,8 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     is also recorded and the recording published, ready for
     :func:`tbz_drake.app.replay.write_replay`. ``realtime_rate`` > 0 paces the simulation (1.0 to
     watch it live).
+
+    ``command`` is the command line recorded in ``provenance`` (default ``sys.argv``).
 
     ``built`` is an already built :class:`~tbz_drake.builder.TbzDiagram` of ``scenario`` (with
     the same ``meshcat``), to simulate in place of building one; it is used once.
@@ -253,7 +260,11 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
         built.visualizer.StartRecording(set_transforms_while_recording=realtime_rate > 0)
     simulator.Initialize()
     start = time.perf_counter()
-    simulator.AdvanceTo(scenario.duration)
+    interrupted = None
+    try:
+        simulator.AdvanceTo(scenario.duration)
+    except Interrupted as error:  # SIGINT or SIGTERM under tbz_drake.app.interrupt
+        interrupted = error
     wall = time.perf_counter() - start
     if recording:
         built.visualizer.StopRecording()
@@ -279,6 +290,8 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     converged, detail = verdict(scenario, t, series, truths,
                                 (built.plant.GetPositionLowerLimits()[:nq],
                                  built.plant.GetPositionUpperLimits()[:nq]))
+    if interrupted is not None:
+        converged, detail = False, f"interrupted by {interrupted.name} at {t[-1]:.2f} s"
     converged = bool(converged)
     status = status_name(status_code)
     intervals = status_intervals(t, series["status"])
@@ -292,9 +305,12 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
                                                   "features_in_use") if name in series},
         "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
                   "converged": converged, "verdict": detail, "status": status,
-                  "reason": diagnose(scenario, built.plant, built.arm, q_final, converged,
-                                     status, intervals)},
+                  "reason": (detail if interrupted is not None else
+                             diagnose(scenario, built.plant, built.arm, q_final, converged,
+                                      status, intervals)),
+                  "interrupted": None if interrupted is None else interrupted.name},
         "truth": truths,
+        "provenance": provenance(scenario, command),
         "wall_time_s": wall,
     }
     return _jsonable(results)

@@ -69,6 +69,11 @@ class ControllerConfig(Registered):
         socket's ports (a :class:`~tbz_drake.controllers.socket.ControllerSocket`)."""
         raise NotImplementedError
 
+    @property
+    def label(self):
+        """A short name for titles and summaries."""
+        return type(self).__name__.upper()
+
     def vanishing_point_rig(self):
         """Where the scene needs the vanishing-point rig (a ``Pose``), or None."""
         return None

@@ -30,6 +30,10 @@ class Ibvs(ControllerConfig):
     def variants(cls):
         return {"ibvs": cls(), "ibvs_layout": cls(depths="layout")}
 
+    @property
+    def label(self):
+        return "IBVS" + (" with the layout depths" if self.depths == "layout" else "")
+
     def check(self, scenario, name="controller"):
         check_positive(self.gain, f"{name}.gain")
         if self.interaction not in INTERACTIONS:

@@ -147,6 +147,16 @@ class Tbz(ControllerConfig):
         if isinstance(self.depth, AdaptiveDepth):
             self.depth.check(f"{name}.depth")
 
+    @property
+    def label(self):
+        name = ("TBZ, the paper's laws alone" if isinstance(self.refine, NoRefine)
+                else "TBZ with the precision stage")
+        if isinstance(self.depth, AdaptiveDepth):
+            name += ", adaptive depth"
+        if isinstance(self.rotation, VanishingPoints):
+            name += ", vanishing points"
+        return name
+
     def vanishing_point_rig(self):
         return self.rotation.X_WV if isinstance(self.rotation, VanishingPoints) else None
 

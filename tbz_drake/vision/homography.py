@@ -208,8 +208,8 @@ def fast_homography(p_from, p_to, iterations=10, compiled_kernel=True):
     spends calls: the DLT's 9x9 normal matrix from one product, solved with ``G[2, 2] = 1`` in
     the normalised frames, instead of the SVD of the ``2N x 9`` system; 8 parameters and one
     ``solve`` a step instead of 9 and ``lstsq`` with damping; a stop once the step's predicted
-    decrease is below a relative 1e-9 of the cost (a step that raises the cost is refused, and
-    ends it too).
+    decrease is below a relative 1e-9 of the cost (a step that raises the cost, or puts a point
+    behind the plane, is refused, and ends it too).
 
     Unlike :func:`estimate_homography` it does not refuse duplicate points: with
     N > 4 the others still fix the homography, and a configuration they do not fix is caught by
@@ -296,7 +296,7 @@ def fast_homography(p_from, p_to, iterations=10, compiled_kernel=True):
         proj_new = (q[:, :2] / qw_new).T.ravel()
         r_new = proj_new - target
         cost_new = r_new @ r_new
-        if not cost_new < cost:
+        if not (qw_new.min() > 0.0 and cost_new < cost):  # a point behind the plane ends it
             break
         h, r, qw, proj, cost = h_new, r_new, qw_new, proj_new, cost_new
     if (a3 @ h[6:9]).min() <= 0.0:

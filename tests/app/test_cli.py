@@ -17,7 +17,8 @@ FIGURES = ("fig2_features.png", "fig3_rotation_error.png", "fig4_translation_err
            "image_trajectories.png", "camera_path_3d.png")
 SERIES = ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "qdot", "stage",  # the precision stage
           "features_in_use")
-FINAL = ("X_WC", "pixel_error", "e_w", "e_v", "converged", "verdict", "status", "reason")
+FINAL = ("X_WC", "pixel_error", "e_w", "e_v", "converged", "verdict", "status", "reason",
+         "interrupted")
 TRUTH = ("A", "A_hat", "X_EC", "X_EC_hat", "X_W_teacher", "A_teacher", "p_W_markers",
          "X_WC_initial", "X_WC_desired", "Z1_star_hat", "beta0",
          "realizability_residual_px", "Z1_star")
@@ -54,7 +55,10 @@ def test_run_writes_every_output(tbz_run):
 def test_results_json_has_every_key_of_the_contract(tbz_run):
     _, out = tbz_run
     results = json.loads((out / "results.json").read_text())
-    assert set(results) == set(SERIES) | {"desired_pixels", "intervals", "final", "truth"}
+    assert set(results) == set(SERIES) | {"desired_pixels", "intervals", "final", "truth",
+                                          "provenance"}
+    assert set(results["provenance"]) == {"scenario_yaml", "command", "version", "git_commit",
+                                          "git_dirty", "drake", "numpy", "seed"}
     n = len(results["t"])
     for key in SERIES:
         assert len(results[key]) == n, key
@@ -70,6 +74,7 @@ def test_the_run_prints_progress_and_a_summary_table(capsys, tmp_path):
           "--no-replay", "--no-figures"])
     captured = capsys.readouterr()
     assert "simulated 1.00 / 1.00 s" in captured.err
+    assert "teach by showing" in captured.out and "TBZ with the precision stage" in captured.out
     for row in ("converged", "|e_w| at the end", "|e_v| at the end", "pixel error, marker 4",
                 "realizability residual", "beta0", "wall time", "real-time factor"):
         assert row in captured.out, row
@@ -179,3 +184,77 @@ def test_upgrade_prints_an_old_scenario_in_the_new_form(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.out == printed and "already in the new form" in captured.err
 
+
+
+def test_a_run_again_from_its_scenario_yaml_gives_the_same_results_json(tmp_path):
+    first, again = tmp_path / "first", tmp_path / "again"
+    text = "{teacher: !Showing {}, camera: !Ideal {noise_px: 0.5, seed: 4}, duration: 2.5}"
+    assert main(["run", "--scenario_text", text, "--out", str(first), "--no-replay",
+                 "--no-figures"]) in (0, 1)
+    results = json.loads((first / "results.json").read_text())
+    provenance = results["provenance"]
+    assert provenance["scenario_yaml"] == (first / "scenario.yaml").read_text()
+    assert provenance["drake"] and provenance["numpy"] and provenance["version"]
+    assert provenance["seed"] == 4 and "--scenario_text" in provenance["command"]
+    main(["run", str(first / "scenario.yaml"), "--out", str(again), "--no-replay",
+          "--no-figures"])
+    rerun = json.loads((again / "results.json").read_text())
+    assert rerun["provenance"].pop("command") != results["provenance"].pop("command")
+    assert json.dumps(rerun) == json.dumps(results)  # to the byte, but the command line
+    # A results.json runs again too: its provenance holds the scenario.
+    from_results = tmp_path / "from_results"
+    main(["run", str(first / "results.json"), "--out", str(from_results), "--no-replay",
+          "--no-figures"])
+    assert (from_results / "scenario.yaml").read_text() == provenance["scenario_yaml"]
+
+
+def interrupt_after(args, seconds, signum, tmp_path, until=None):
+    """Run ``tbz-drake args`` in a process of its own and send it ``signum`` after ``seconds``
+    (or once ``until()`` is true); its return code and stderr."""
+    import sys
+    import time
+
+    process = subprocess.Popen([sys.executable, "-m", "tbz_drake.app.cli", *args],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    start = time.time()
+    while time.time() < deadline:
+        if until is not None and until():
+            break
+        if until is None and time.time() - start > seconds:
+            break
+        if process.poll() is not None:
+            break
+        time.sleep(0.2)
+    process.send_signal(signum)
+    _, err = process.communicate(timeout=120)
+    return process.returncode, [line for line in err.splitlines()
+                                if not line.strip().startswith(("simulated", "runs"))]
+
+
+@pytest.mark.parametrize("name, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_on_a_run_writes_what_ran_and_exits_in_one_line(tmp_path, name, code):
+    import signal as signals
+
+    out = tmp_path / "run"
+    returned, err = interrupt_after(["run", "--scenario_text", "{duration: 200}", "--out",
+                                     str(out), "--no-replay", "--no-figures"], 8.0,
+                                    getattr(signals, name), tmp_path)
+    assert returned == code, err
+    assert len(err) == 1 and err[0].startswith(f"tbz-drake: interrupted by {name} at "), err
+    results = json.loads((out / "results.json").read_text())
+    assert results["final"]["interrupted"] == name and not results["final"]["converged"]
+    assert 0.0 < results["t"][-1] < 200.0
+
+
+def test_every_figure_title_names_the_teacher_and_the_controller(tmp_path):
+    from PIL import Image
+
+    main(["run", "--scenario_text", "{controller: !Ibvs {}, duration: 1.0}", "--out",
+          str(tmp_path), "--no-replay"])
+    pictures = sorted(tmp_path.glob("*.png"))
+    assert len(pictures) >= 8
+    for picture in pictures:
+        with Image.open(picture) as image:
+            title = image.text.get("Title", "")
+        assert "teach by zooming, IBVS" in title, (picture.name, title)

@@ -44,7 +44,7 @@ def test_failed_crashed_and_hung_runs_are_recorded_and_the_rest_go_on():
     tasks = make_tasks(load_scenario(text=TBS), config, faults)
     rows = execute(tasks, workers=2)
     by = {(r["controller"], r["trial"]): r for r in rows}
-    assert by[("tbz", 0)]["reason"] == "worker process died"
+    assert by[("tbz", 0)]["reason"] == "worker process died (2 times)"  # tried once more
     assert by[("ibvs", 0)]["reason"].startswith("hung")
     assert by[("tbz", 1)]["reason"] == "RuntimeError: injected failure"
     assert all(by[k]["outcome"] == "failed" for k in faults)
@@ -53,15 +53,93 @@ def test_failed_crashed_and_hung_runs_are_recorded_and_the_rest_go_on():
     assert summary["tbz"]["failed"] == 2 and summary["ibvs"]["failed"] == 1
 
 
-def test_a_small_sweep_on_a_dask_local_cluster():
+def killing(tasks, tmp_path):
+    """``tasks`` with the first trial's worker killed (SIGKILL) mid-trial the first time, and
+    the second trial's every time."""
+    tasks = [dict(t) for t in tasks]
+    tasks[0].update(fault="kill_once", marker=str(tmp_path / "killed_once"))
+    tasks[1].update(fault="kill")
+    return tasks
+
+
+def test_a_worker_killed_mid_trial_on_the_local_pool_is_retried_once():
+    import tempfile
+    from pathlib import Path
+
+    config = SweepConfig(runs=3, controllers=("tbz",), duration=2.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        tasks = killing(make_tasks(load_scenario(text=TBS), config), Path(tmp))
+        rows = execute(tasks, workers=2)
+    assert rows[0]["outcome"] == "ok"  # killed once, then it ran
+    assert rows[1]["outcome"] == "failed"
+    assert rows[1]["reason"] == "worker process died (2 times)"
+    assert rows[2]["outcome"] == "ok"  # in flight beside a killed one, it still ran
+
+
+def test_a_small_sweep_on_a_dask_local_cluster_survives_a_killed_worker(tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
-        config = SweepConfig(runs=2, controllers=("tbz",))
-        rows = execute(make_tasks(load_scenario(text=TBS), config),
-                       executor=f"dask://{cluster.scheduler_address}")
-    assert [r["outcome"] for r in rows] == ["ok", "ok"]
-    assert all(r["image_error_px"] < 50.0 for r in rows)
+        config = SweepConfig(runs=3, controllers=("tbz",), duration=2.0)
+        tasks = killing(make_tasks(load_scenario(text=TBS), config), tmp_path)
+        rows = execute(tasks, executor=f"dask://{cluster.scheduler_address}")
+    assert [r["outcome"] for r in rows] == ["ok", "failed", "ok"]
+    assert rows[1]["reason"].startswith("worker lost 2 times")
+    assert all(r["image_error_px"] < 50.0 for r in rows if r["outcome"] == "ok")
+
+
+def test_an_interrupted_sweep_keeps_every_finished_row_and_resume_completes_it(tmp_path):
+    import signal as signals
+    import subprocess
+    import sys
+    import time
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(TBS)
+    args = [str(scenario), "--runs", "8", "--controllers", "tbz", "--workers", "2",
+            "--duration", "2"]
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    assert main(["sweep", *args, "--out", str(whole)]) == 0
+    process = subprocess.Popen([sys.executable, "-m", "tbz_drake.app.cli", "sweep", *args,
+                                "--out", str(part)], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+    rows = part / "rows.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and process.poll() is None:
+        if rows.exists() and len(rows.read_text().splitlines()) >= 4:  # about half
+            break
+        time.sleep(0.1)
+    process.send_signal(signals.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130
+    lines = [line for line in err.splitlines() if not line.strip().startswith("runs ")]
+    assert len(lines) == 1 and "interrupted by SIGINT" in lines[0], lines
+    kept = len(rows.read_text().splitlines())
+    assert 4 <= kept < 8
+    assert main(["sweep", "--resume", str(part), "--workers", "2"]) == 0
+    assert (part / "summary.csv").read_text() == (whole / "summary.csv").read_text()
+
+    def without_wall(path):
+        with open(path) as f:
+            return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)]
+
+    assert without_wall(part / "runs.csv") == without_wall(whole / "runs.csv")
+    assert main(["sweep", *args, "--out", str(whole)]) == 2  # the folder holds a sweep
+
+
+def test_a_sweep_folder_records_what_it_ran(tmp_path):
+    import json
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(TBS)
+    out = tmp_path / "out"
+    assert main(["sweep", str(scenario), "--runs", "1", "--controllers", "tbz", "--workers",
+                 "1", "--duration", "1", "--seed", "5", "--out", str(out)]) == 0
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["config"]["seed"] == 5 and manifest["config"]["controllers"] == ["tbz"]
+    assert load_scenario(text=manifest["scenario_yaml"]) == load_scenario(text=TBS)
+    assert manifest["provenance"]["command"][:2] == ["tbz-drake", "sweep"]
+    assert manifest["provenance"]["drake"]
 
 
 def test_the_sweep_cli_writes_its_table_csv_and_plots(tmp_path, capsys):
@@ -172,3 +250,14 @@ def test_run_and_sweep_resolve_the_same_scenario_from_a_file_and_an_override(tmp
     args = argparse.Namespace(scenario=str(path), scenario_text=text, camera=None)
     assert _load(args) == resolved
     assert load_scenario(text=tasks[0]["scenario_yaml"]) == resolved
+
+
+def test_resume_refuses_a_setting_or_a_scenario_and_an_empty_folder(tmp_path, capsys):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(TBS)
+    for args, named in ((["--runs", "3"], "--runs cannot be given with it"),
+                        ([str(scenario)], "s.yaml cannot be given with it"),
+                        (["--workers", "1"], "holds no sweep to resume")):
+        assert main(["sweep", "--resume", str(tmp_path), *args]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and named in err[0], err

@@ -5,7 +5,7 @@ input."""
 import cv2
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from synthetic import plane_scene
 
@@ -65,6 +65,7 @@ def test_exact_correspondences_give_the_true_homography(seed, n_points):
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10_000), n_points=st.integers(5, 80),
        sigma=st.sampled_from([0.0, 0.3, 2.0]))
+@example(seed=1700, n_points=5, sigma=2.0)  # a step that put a point behind the plane
 def test_the_compiled_kernel_is_the_numpy_code_compiled(seed, n_points, sigma):
     _, p_D, p_C = noisy_scene(seed, n_points, sigma=sigma)
     compiled = fast_homography(p_D, p_C)

@@ -5,6 +5,8 @@ fails only its own row."""
 import concurrent.futures
 import multiprocessing
 import os
+import signal
+import sys
 import time
 import warnings
 
@@ -34,14 +36,20 @@ def trial_scenario(task):
 
 def run_trial(task):
     """Run one ``task`` (:func:`~tbz_drake.app.sweep.sampling.make_tasks`) in this process;
-    returns a row of :data:`~tbz_drake.app.sweep.summary.COLUMNS`. ``fault`` (``"raise"``,
-    ``"crash"``, ``"hang"``) exercises the harness."""
+    returns a row of :data:`~tbz_drake.app.sweep.summary.COLUMNS`. ``fault`` exercises the
+    harness: ``"raise"``, ``"crash"`` (the process exits), ``"hang"``, ``"kill"`` (SIGKILL of
+    its own process) and ``"kill_once"`` (SIGKILL the first time, when the file ``marker`` does
+    not exist yet)."""
     start = time.perf_counter()
     row = {"controller": task["controller"], "trial": task["trial"],
            "reachable": task.get("reachable", True)}
     fault = task.get("fault")
     if fault == "crash":
         os._exit(3)
+    if fault == "kill" or (fault == "kill_once" and not os.path.exists(task["marker"])):
+        if fault == "kill_once":
+            open(task["marker"], "w").close()
+        os.kill(os.getpid(), signal.SIGKILL)
     if fault == "hang":
         time.sleep(3600)
     try:
@@ -93,9 +101,15 @@ def run_trial(task):
     return row
 
 
+def _ignore_interrupts():
+    """A worker leaves Ctrl-C to the sweep's own process, which stops the sweep in order."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _local_executor(workers):
     return concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+        initializer=_ignore_interrupts)
 
 
 def _failed(task, reason):
@@ -103,46 +117,82 @@ def _failed(task, reason):
             "reason": reason}
 
 
-def _report(progress, rows):
-    if progress:
-        done = [r for r in rows if r is not None]
-        progress(len(done), len(rows), sum(r.get("outcome") != "ok" for r in done))
+class _Landing:
+    """Where finished rows go: into ``rows``, to ``on_row`` (the sweep's store) and to the
+    progress display."""
+
+    def __init__(self, rows, progress, on_row):
+        self.rows, self.progress, self.on_row = rows, progress, on_row
+
+    def __call__(self, k, row):
+        self.rows[k] = row
+        if self.on_row is not None:
+            self.on_row(k, row)
+        if self.progress:
+            done = [r for r in self.rows if r is not None]
+            self.progress(len(done), len(self.rows),
+                          sum(r.get("outcome") != "ok" for r in done))
 
 
-def execute(tasks, workers=1, executor=None, progress=None):
+#: A trial whose worker dies (killed, out of memory) runs once more, then is recorded failed.
+ATTEMPTS = 2
+
+
+def execute(tasks, workers=1, executor=None, progress=None, on_row=None):
     """Run ``tasks``; returns rows in task order.
 
     ``executor`` ``None`` runs a local ``ProcessPoolExecutor`` (spawn); ``"dask://HOST:PORT"``
-    submits to that Dask scheduler's ``concurrent.futures`` executor. A worker that dies
-    fails only the task it held (the pool is restarted for the rest); a task past its
-    ``timeout_s`` (plus a margin) is recorded as hung. ``progress(done, total, failed)`` is
-    called after each run (e.g. :class:`tbz_drake.app.progress.SweepProgress`).
+    submits to that Dask scheduler's ``concurrent.futures`` executor. A trial whose worker dies
+    runs once more, alone, and is recorded as failed with the reason if it dies again; a task
+    past its ``timeout_s`` (plus a margin) is recorded as hung. ``on_row(k, row)`` is called
+    as each row lands (the sweep's store appends it), and ``progress(done, total, failed)``
+    after it (e.g. :class:`tbz_drake.app.progress.SweepProgress`).
     """
     rows = [None] * len(tasks)
+    land = _Landing(rows, progress, on_row)
     if executor is not None and str(executor).startswith("dask://"):
-        from distributed import Client  # the optional 'dask' extra
-
-        with Client(str(executor)[len("dask://"):]) as client:
-            pool = client.get_executor(pure=False)
-            futures = {pool.submit(run_trial, task): k for k, task in enumerate(tasks)}
-            for future in concurrent.futures.as_completed(futures):
-                k = futures[future]
-                try:
-                    rows[k] = future.result()
-                except Exception as error:  # noqa: BLE001 - a lost worker fails one task
-                    rows[k] = _failed(tasks[k], f"worker lost: {type(error).__name__}")
-                _report(progress, rows)
+        _run_dask(tasks, str(executor)[len("dask://"):], land)
         return rows
     if executor is not None:
         raise ValueError(f"executor must be empty or dask://HOST:PORT, got {executor!r}")
-    _run_local(tasks, rows, list(range(len(tasks))), workers, progress)
+    _run_local(tasks, list(range(len(tasks))), workers, land, {})
     return rows
-def _run_local(tasks, rows, pending, workers, progress):
-    """Fill ``rows[k]`` for ``k`` in ``pending`` on local spawn-started processes.
+
+
+def _run_dask(tasks, address, land):
+    """All ``tasks`` on the scheduler at once; then each that was lost, once more and alone.
+
+    A worker that dies takes with it the finished results it had not yet sent, so a killed
+    worker can fail its neighbours too (Dask recomputes them, and gives up after its
+    ``allowed-failures``). Run again one at a time, only the task that kills its worker fails
+    again."""
+    from distributed import Client  # the optional 'dask' extra
+
+    with Client(address) as client:
+        pool = client.get_executor(pure=False)
+        futures = {pool.submit(run_trial, task): k for k, task in enumerate(tasks)}
+        lost = []
+        for future in concurrent.futures.as_completed(futures):
+            k = futures[future]
+            try:
+                land(k, future.result())
+            except Exception:  # noqa: BLE001 - a lost worker: run it again, alone
+                lost.append(k)
+        for k in sorted(lost):
+            try:
+                land(k, pool.submit(run_trial, tasks[k]).result())
+            except Exception as error:  # noqa: BLE001 - lost again: this task's own
+                land(k, _failed(tasks[k], f"worker lost {ATTEMPTS} times: "
+                                          f"{type(error).__name__}"))
+
+
+def _run_local(tasks, pending, workers, land, deaths):
+    """Fill the rows of ``pending`` on local spawn-started processes.
 
     When a worker dies or hangs the pool is torn down. The tasks that were in flight with it
-    are suspects: they run again one at a time, so the one that kills its worker is the only
-    one recorded as failed."""
+    are suspects: they run again one at a time, so a death counts against the task that was
+    alone with it (``deaths``), which runs once more and is then recorded as failed."""
+    rows = land.rows
     suspects = []
     pool = _local_executor(workers)
     futures = {}
@@ -158,18 +208,16 @@ def _run_local(tasks, rows, pending, workers, progress):
             for future in done:
                 k, _ = futures.pop(future)
                 try:
-                    rows[k] = future.result()
+                    land(k, future.result())
                 except concurrent.futures.process.BrokenProcessPool:
                     suspects.append(k)
                     broken = True
-                if rows[k] is not None:
-                    _report(progress, rows)
             now = time.perf_counter()
             for future, (k, started) in list(futures.items()):
                 limit = float(tasks[k].get("timeout_s", 300.0))
                 if now - started > limit + 5.0 + 0.1 * limit:  # its own monitor had time
                     if workers == 1:
-                        rows[k] = _failed(tasks[k], "hung: no result within its time limit")
+                        land(k, _failed(tasks[k], "hung: no result within its time limit"))
                     else:
                         suspects.append(k)
                     futures.pop(future)
@@ -179,22 +227,23 @@ def _run_local(tasks, rows, pending, workers, progress):
                 queue = [k for k in queue if k not in suspects]
                 break
     finally:
-        if broken:
-            processes = getattr(pool, "_processes", None) or {}  # a hung worker must go
+        stop = broken or sys.exc_info()[0] is not None  # a dead or hung worker, or interrupted
+        if stop:
+            processes = getattr(pool, "_processes", None) or {}
             for process in list(processes.values()):
                 process.terminate()
-        pool.shutdown(wait=not broken, cancel_futures=True)
+        pool.shutdown(wait=not stop, cancel_futures=True)
     if not broken:
         return
-    for k in dict.fromkeys(suspects):  # one at a time: a crash now is this task's own
+    for k in dict.fromkeys(suspects):  # one at a time: a death now is this task's own
         if rows[k] is not None:
             continue
         if workers == 1:
-            rows[k] = _failed(tasks[k], "worker process died")
-            continue
-        _run_local(tasks, rows, [k], 1, progress)
+            deaths[k] = deaths.get(k, 0) + 1
+            if deaths[k] >= ATTEMPTS:
+                land(k, _failed(tasks[k], f"worker process died ({deaths[k]} times)"))
+                continue
+        _run_local(tasks, [k], 1, land, deaths)
     rest = [k for k in pending if rows[k] is None]
     if rest:
-        _run_local(tasks, rows, rest, workers, progress)
-
-
+        _run_local(tasks, rest, workers, land, deaths)
