@@ -319,12 +319,13 @@ def _run_sweep(args, store, scenario, config, finished):
             return stopped.exit_code
         raise SystemExit("tbz-drake: the sweep has no rows")
     summary = summarize(rows, config.controllers)
-    written = write_sweep_outputs(rows, summary, store.out)
+    written = write_sweep_outputs(rows, summary, store.out, teacher=scenario.teacher.label)
     if stopped is not None:
         print(f"tbz-drake: interrupted by {stopped.name}; {len(rows)} of {len(tasks)} runs are in "
               f"{store.rows_path} (tbz-drake sweep --resume {store.out} runs the rest)",
               file=sys.stderr)
         return stopped.exit_code
+    print(f"{scenario.teacher.label}, {config.runs} trials per controller")
     print(format_table(summary))
     failed = [r for r in rows if r.get("outcome") != "ok"]
     for row in failed[:10]:

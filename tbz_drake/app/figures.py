@@ -31,7 +31,7 @@ COMPONENTS = ("x", "y", "z")
 MARKER_COLORS = ("tab:red", "tab:green", "tab:blue", "goldenrod")
 
 
-def _save(fig, path):
+def save_figure(fig, path):
     """Write ``fig`` as a PNG whose ``Title`` text chunk holds its titles, so that a reader (or a
     test) can tell which run a picture came from without looking at it."""
     titles = [fig.get_suptitle()] + [ax.get_title() for ax in fig.axes]
@@ -79,7 +79,7 @@ def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -149,7 +149,7 @@ def write_figures(results, scenario, out_dir):
             ax.plot(*desired[k], "+", color=color, ms=11, mew=1.5)
     fig.suptitle(f"Fig. 2 ({mode})")
     fig.tight_layout()
-    _save(fig, add("fig2_features.png"))
+    save_figure(fig, add("fig2_features.png"))
     plt.close(fig)
 
     every = max(1, len(q) // 200)
@@ -166,7 +166,7 @@ def write_figures(results, scenario, out_dir):
         ax.plot(*desired[k], "+", color="k", ms=12, mew=1.5)
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    _save(fig, add("image_trajectories.png"))
+    save_figure(fig, add("image_trajectories.png"))
     plt.close(fig)
 
     positions = np.array([onboard_camera_pose(scenario, qk)[:3, 3] for qk in q[::every]])
@@ -195,6 +195,6 @@ def write_figures(results, scenario, out_dir):
                  fontsize=10)
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
-    _save(fig, add("camera_path_3d.png"))
+    save_figure(fig, add("camera_path_3d.png"))
     plt.close(fig)
     return paths

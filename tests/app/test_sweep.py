@@ -155,6 +155,12 @@ def test_the_sweep_cli_writes_its_table_csv_and_plots(tmp_path, capsys):
     assert len(rows) == 4 and {r["controller"] for r in rows} == {"tbz", "pbvs"}
     for name in ("summary.csv", "image_error.png", "beta0_vs_success.png"):
         assert (out / name).stat().st_size > 0
+    assert "teach by showing, 2 trials per controller" in printed
+    from PIL import Image
+
+    for name in ("image_error.png", "beta0_vs_success.png"):
+        with Image.open(out / name) as image:
+            assert "(teach by showing)" in image.text["Title"], name
     assert main(["sweep", str(scenario), "--controllers", "tbz,lqr"]) == 2
     assert "unknown controller 'lqr'" in capsys.readouterr().err
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tbz_drake.app.figures import plt
+from tbz_drake.app.figures import plt, save_figure
 
 #: Columns of ``runs.csv``.
 COLUMNS = ("controller", "trial", "outcome", "reachable", "converged", "status", "reason",
@@ -72,8 +72,10 @@ def format_table(summary):
     return "\n".join(lines)
 
 
-def write_outputs(rows, summary, out):
-    """``runs.csv``, ``summary.csv`` and two plots in ``out``; returns the paths."""
+def write_outputs(rows, summary, out, teacher=None):
+    """``runs.csv``, ``summary.csv`` and two plots in ``out``, their titles naming ``teacher``
+    (its label) and the controllers; returns the paths."""
+    of = f" ({teacher})" if teacher else ""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "runs.csv", out / "summary.csv"]
@@ -94,9 +96,9 @@ def write_outputs(rows, summary, out):
     ax.boxplot(data, tick_labels=controllers)
     ax.set_yscale("log")
     ax.set_ylabel("final image error RMS [px]")
-    ax.set_title("Final image error per controller")
+    ax.set_title(f"Final image error per controller{of}")
     fig.tight_layout()
-    fig.savefig(out / "image_error.png", dpi=110)
+    save_figure(fig, out / "image_error.png")
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 4))
     for k, c in enumerate(controllers):
@@ -106,8 +108,9 @@ def write_outputs(rows, summary, out):
                    c=["tab:green" if r["converged"] else "tab:red" for r in mine])
     ax.set_yticks(range(len(controllers)), controllers)
     ax.set_xlabel("beta0 (eq. 48)")
-    ax.set_title("Converged (green, upper) or not (red, lower) against beta0")
+    ax.set_title(f"Converged (green, upper) or not (red, lower) against beta0{of}",
+                 fontsize=10)
     fig.tight_layout()
-    fig.savefig(out / "beta0_vs_success.png", dpi=110)
+    save_figure(fig, out / "beta0_vs_success.png")
     plt.close(fig)
     return paths + [out / "image_error.png", out / "beta0_vs_success.png"]
