@@ -1,5 +1,6 @@
 """Pictures of a run besides the figures: the wired Diagram and the rendered camera views."""
 
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -11,15 +12,41 @@ from tbz_drake.app.figures import MARKER_COLORS, plt
 from tbz_drake.scene import add_scene, onboard_camera_pose
 from tbz_drake.systems.rendered_camera import render_image
 
+_EDGE = re.compile(r"^\S+ -> \S+")
+
+
+def _natural(line):
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", line)]
+
+
+def canonical_dot(source):
+    """``source`` (a ``GetGraphvizString``) with each run of edge lines in a fixed order.
+
+    Drake lists a diagram's connections in the order of their ports' addresses in memory, which
+    changes from one process to the next; sorting them makes the same Diagram give the same
+    DOT, and so the same SVG, every time.
+    """
+    lines, out, edges = source.splitlines(), [], []
+    for line in lines:
+        if _EDGE.match(line):
+            edges.append(line)
+            continue
+        out += sorted(edges, key=_natural)
+        edges = []
+        out.append(line)
+    out += sorted(edges, key=_natural)
+    return "\n".join(out) + ("\n" if source.endswith("\n") else "")
+
 
 def write_diagram_picture(diagram, path, max_depth=1):
     """Write ``diagram``'s ``GetGraphvizString`` as SVG with Graphviz ``dot``.
 
     ``path`` names the ``.svg``. Without ``dot`` on the PATH the DOT source is written beside
-    it (``.dot``) instead. Returns ``(written path, message or None)``.
+    it (``.dot``) instead. Returns ``(written path, message or None)``. The same Diagram gives
+    the same bytes (:func:`canonical_dot`).
     """
     path = Path(path)
-    source = diagram.GetGraphvizString(max_depth=max_depth)
+    source = canonical_dot(diagram.GetGraphvizString(max_depth=max_depth))
     dot = shutil.which("dot")
     if dot is None:
         fallback = path.with_suffix(".dot")

@@ -101,13 +101,30 @@ def test_diagram_writes_svg_beside_the_scenario_or_dot_without_graphviz(tmp_path
     assert "install graphviz" in capsys.readouterr().err
 
 
-def test_the_committed_diagram_pictures_are_current():
+def test_the_committed_diagram_pictures_are_current_and_drawn_the_same_every_time(tmp_path):
+    """``tbz-drake diagram`` on a shipped scenario writes the committed SVG byte for byte, in
+    fresh processes with different hash seeds (so running it leaves git status clean)."""
+    import os
+    import sys
     from pathlib import Path
 
-    diagrams = Path(__file__).resolve().parents[2] / "diagrams"
-    for yaml_path in sorted(diagrams.glob("*.yaml")):
-        svg = yaml_path.with_suffix(".svg")
-        assert svg.is_file(), f"run: tbz-drake diagram {yaml_path.name}"
+    root = Path(__file__).resolve().parents[2]
+    scenarios = sorted((root / "diagrams").glob("*.yaml"))
+    assert len(scenarios) >= 5
+    jobs = []
+    for k, yaml_path in enumerate(scenarios):
+        assert yaml_path.with_suffix(".svg").is_file(), f"run: tbz-drake diagram {yaml_path}"
+        out = tmp_path / yaml_path.with_suffix(".svg").name
+        env = {**os.environ, "PYTHONHASHSEED": str(k + 1)}
+        jobs.append((yaml_path, out, subprocess.Popen(
+            [sys.executable, "-m", "tbz_drake.app.cli", "diagram", str(yaml_path), "--out",
+             str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
+    for yaml_path, out, job in jobs:
+        _, err = job.communicate(timeout=300)
+        assert job.returncode == 0, err.decode()[-2000:]
+        assert out.read_bytes() == yaml_path.with_suffix(".svg").read_bytes(), (
+            f"{yaml_path.name}: the committed SVG is stale or the picture is not deterministic;"
+            f" run: tbz-drake diagram diagrams/{yaml_path.name}")
 
 
 PROBE = """<script>
@@ -258,3 +275,28 @@ def test_every_figure_title_names_the_teacher_and_the_controller(tmp_path):
         with Image.open(picture) as image:
             title = image.text.get("Title", "")
         assert "teach by zooming, IBVS" in title, (picture.name, title)
+
+
+def test_the_help_is_plain_text_and_every_option_says_what_it_takes(capsys):
+    import argparse
+
+    from tbz_drake.app.cli import build_parser
+    from tbz_drake.controllers import controller_variants
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    top = capsys.readouterr().out
+    for markup in ("``", ":mod:", ":class:", ":func:"):
+        assert markup not in top, markup
+    assert all(command in top for command in ("run", "diagram", "sweep", "upgrade"))
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    sweep = " ".join(capsys.readouterr().out.split())
+    for name in controller_variants():
+        assert f" {name}," in sweep or f" {name} " in sweep, name
+    parser = build_parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for command, sub in commands.choices.items():
+        assert sub.description, command
+        for action in sub._actions:
+            assert action.help, f"tbz-drake {command} {action.option_strings or action.dest}"
