@@ -38,7 +38,7 @@ def site(tmp_path_factory):
 def test_the_site_builds_with_no_warnings(site):
     for page in ("index", "getting-started", "scenarios", "cli", "cameras", "controllers",
                  "sweeps", "reliability", "benchmarks", "reproduction", "design", "project",
-                 "api/library", "api/systems", "api/application"):
+                 "api/library", "api/systems", "api/application", "tutorials/first_hour"):
         assert (site / f"{page}.html").stat().st_size > 1000, page
 
 
@@ -139,10 +139,12 @@ def test_every_link_from_the_readme_and_the_pages_resolves():
     checked = 0
     for source in [ROOT / "README.md", *DOCS.glob("*.md")]:
         text = re.sub(r"```.*?```", "", source.read_text(), flags=re.S)
-        for link in re.findall(r"\]\(([^)\s]+)\)", text):
+        for label, link in re.findall(r"\[([^]]*)\]\(([^)\s]+)\)", text):
             url = urlparse(link)
             if url.scheme:
                 continue
+            if re.search(r"section \d", label):  # "design.md section 10" opens section 10
+                assert url.fragment, f"{source.name}: [{label}]({link}) needs its #anchor"
             target = source if not url.path else (source.parent / url.path).resolve()
             assert target.exists(), f"{source.name}: {link}"
             if url.fragment:
@@ -156,3 +158,82 @@ def test_every_link_from_the_readme_and_the_pages_resolves():
                  "reliability", "benchmarks", "reproduction", "design", "project"):
         assert f"(docs/{page}.md)" in readme, page
     assert checked > 20
+
+
+def test_the_tutorial_notebook_ran_on_the_site_and_its_text_holds(site):
+    """The site build executes docs/tutorials/first_hour.ipynb (myst-nb, through nbclient); its
+    page has every output, no error, and the comparison its text describes."""
+    import json
+
+    notebook = json.loads((DOCS / "tutorials" / "first_hour.ipynb").read_text())
+    cells = [c for c in notebook["cells"] if c["cell_type"] == "code"]
+    assert cells and all(not c["outputs"] for c in cells), "commit the notebook without outputs"
+    page = (site / "tutorials" / "first_hour.html").read_text()
+    text = html.unescape(re.sub(r"<[^>]+>", "", page))
+    assert "Traceback" not in text and "Error" not in text
+    assert page.count('src="../_images/') >= 4  # two diagram pictures and two plots
+    for path in re.findall(r'src="\.\./(_images/[^"]+)"', page):
+        assert (site / path).stat().st_size > 5000, path
+    assert "converged: True (converged)" in text
+    rows = {m.group(1): (m.group(2), float(m.group(3)), float(m.group(4)), float(m.group(5)))
+            for m in re.finditer(r"^(TBZ \(default\)|IBVS|PBVS)\s+(True|False)\s+(\S+)\s+(\S+)"
+                                 r"\s+(\S+) s$", text, flags=re.M)}
+    assert set(rows) == {"TBZ (default)", "IBVS", "PBVS"}, rows
+    tbz, ibvs, pbvs = rows["TBZ (default)"], rows["IBVS"], rows["PBVS"]
+    # "all three reach the goal ... TBZ gets there first ... IBVS lands nearly as precisely ...
+    # PBVS stops further from the best image"
+    assert all(r[0] == "True" for r in rows.values())
+    assert tbz[3] < min(ibvs[3], pbvs[3])
+    assert abs(ibvs[2] / tbz[2] - 1.0) < 0.05 and pbvs[2] > 1.1 * max(tbz[2], ibvs[2])
+
+
+WIDTH_PROBE = """<script>
+window.addEventListener('load', function () { setTimeout(function () {
+  var article = document.querySelector('article').getBoundingClientRect();
+  var out = {viewport: document.documentElement.clientWidth, article: article.right, wide: []};
+  document.querySelectorAll(SELECTOR).forEach(function (el) {
+    var box = el.getBoundingClientRect(), wrapper = el.parentElement;
+    // wider than the text column, past the window's edge, or scrolling sideways (itself or
+    // in its wrapper, which is where a clipped table's columns go)
+    if (box.width > article.width + 1 || box.right > out.viewport
+        || el.scrollWidth > el.clientWidth + 1 || wrapper.scrollWidth > wrapper.clientWidth + 1) {
+      out.wide.push({tag: el.tagName, right: box.right, scroll: el.scrollWidth,
+                     client: el.clientWidth, text: el.textContent.trim().slice(0, 60)});
+    }
+  });
+  var pre = document.createElement('pre');
+  pre.id = 'tbz-width-probe';
+  pre.textContent = JSON.stringify(out);
+  document.body.appendChild(pre);
+}, 300); });
+</script>"""
+
+
+def overflowing(site, page, selector, width=1280):
+    """What of ``page`` (elements matching ``selector``) is wider than the text column, or
+    scrolls sideways, in headless Chromium with a ``width`` px window."""
+    import json
+    import shutil
+
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert browser, "chromium not found: apt-get install chromium (.ci/run installs it)"
+    source = site / page
+    probe = source.with_name(f"_width_probe_{source.name}")
+    text = source.read_text()
+    head = text.index("<head>") + len("<head>")
+    probe.write_text(text[:head] + WIDTH_PROBE.replace("SELECTOR", repr(selector)) + text[head:])
+    try:
+        done = subprocess.run([browser, "--headless=new", "--no-sandbox", "--disable-gpu",
+                               f"--window-size={width},900", "--virtual-time-budget=3000",
+                               "--dump-dom", probe.as_uri()],
+                              capture_output=True, text=True, timeout=120)
+    finally:
+        probe.unlink()
+    start = done.stdout.index('<pre id="tbz-width-probe">') + len('<pre id="tbz-width-probe">')
+    out = json.loads(html.unescape(done.stdout[start:done.stdout.index("</pre>", start)]))
+    assert out["viewport"] >= width - 20 and out["article"] > 0.5 * width, out
+    return out["wide"]
+
+
+def test_the_scenario_reference_fits_a_1280_px_window(site):
+    assert overflowing(site, "scenarios.html", "table") == []

@@ -15,13 +15,16 @@
   pose, docs/design.md section 5).
 """
 
+import os
 from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
+if not os.environ.get("MPLBACKEND"):  # a notebook's inline backend (or the user's) is kept
+    matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
 
 from tbz_drake.control.refine import STAGES  # noqa: E402
 from tbz_drake.scene import marker_positions, onboard_camera_pose  # noqa: E402
@@ -36,6 +39,20 @@ def save_figure(fig, path):
     test) can tell which run a picture came from without looking at it."""
     titles = [fig.get_suptitle()] + [ax.get_title() for ax in fig.axes]
     fig.savefig(path, dpi=110, metadata={"Title": " | ".join(t for t in titles if t)})
+
+
+def _log_ticks(ax, values):
+    """Label enough ticks of a log axis to read it: every decade over a wide range, and 2x, 5x
+    or every multiple over a narrow one."""
+    values = values[np.isfinite(values) & (values > 0)]
+    if values.size == 0:
+        return
+    decades = np.log10(values.max() / values.min())
+    subs = ((1.0,) if decades > 5 else (1.0, 2.0, 5.0) if decades > 1.5
+            else (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0))
+    ax.yaxis.set_major_locator(LogLocator(base=10.0, subs=subs))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:.3g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=None,
@@ -68,6 +85,14 @@ def _time_plot(path, t, series, title, ylabel, labels, log_norm=True, teach_end=
         ax.semilogy(np.asarray(t)[positive], norm[positive], color="k", lw=1.2)
         ax.set_ylabel(f"|{ylabel.split(' ')[0]}| (log)")
         ax.grid(alpha=0.3, which="both")
+        _log_ticks(ax, norm[positive])
+        if image_stage is not None and positive.any():
+            # The precision stage lands at the best image, where this error is not zero.
+            level = norm[-1]
+            ax.axhline(level, color="tab:purple", lw=0.8, ls=":")
+            ax.text(0.99, level, f"held at {level:.2g}: the best image, not zero error ",
+                    transform=ax.get_yaxis_transform(), ha="right", va="bottom", fontsize=8,
+                    color="tab:purple")
     if depth is not None:  # the adaptive estimate of Z1* (depth_estimate: adaptive)
         estimate, truth = depth
         ax = axes[-1, 0]

@@ -1,6 +1,7 @@
 """The Python examples of the README and the documentation pages run as written, and do what
 the text says."""
 
+import json
 import re
 from pathlib import Path
 
@@ -58,3 +59,131 @@ def test_every_python_block_is_covered():
     assert all(sum(m in b for m in markers) == 1 for _, b in BLOCKS)
     assert {m for m in markers for _, b in BLOCKS if m in b} == set(markers)
     assert any(s.name == "README.md" for s, _ in BLOCKS)
+
+
+def _summary_blocks(path):
+    return [block for block in re.findall(r"```\n(.*?)```", path.read_text(), flags=re.S)
+            if "realizability residual" in block]
+
+
+def _claim(pattern, *paths):
+    """The numbers that ``pattern`` finds, the same on every page of ``paths``."""
+    found = {tuple(re.search(pattern, " ".join(p.read_text().split())).groups()) for p in paths}
+    assert len(found) == 1, found
+    return [float(x) for x in found.pop()]
+
+
+def test_what_the_pages_say_of_the_demo_is_what_the_demo_does(tmp_path, capsys):
+    from tbz_drake.app.cli import main
+
+    pages = (ROOT / "README.md", ROOT / "docs" / "getting-started.md")
+    assert main(["run", "--out", str(tmp_path / "demo"), "--no-replay", "--no-figures"]) == 0
+    printed = capsys.readouterr().out
+    blocks = [b for p in pages for b in _summary_blocks(p)]
+    assert len(blocks) == 2
+    for block in blocks:  # every line of the quoted summary, but the machine's speed
+        for line in block.splitlines():
+            if not re.match(r"\s*(wall time|real-time factor)|wrote into", line):
+                assert line in printed, line
+    # "by 3 s they level off (dotted) at 3.3e-2 rad and 3.7e-3" (Figs. 3 and 4)
+    results = json.loads((tmp_path / "demo" / "results.json").read_text())
+    t = np.asarray(results["t"])
+    level = _claim(r"by 3 s they level off \(dotted\) at (\S+) rad and (\S+?):", *pages)
+    for key, claimed in zip(("e_w", "e_v"), level):
+        norm = np.linalg.norm(np.asarray(results[key]), axis=1)
+        assert f"{norm[-1]:.1e}" == f"{claimed:.1e}", key
+        assert abs(norm[np.searchsorted(t, 3.0)] / norm[-1] - 1.0) < 0.05, key
+        assert norm[np.searchsorted(t, 1.1)] > 3.0 * norm[-1], key
+    # "With the paper's laws alone both keep falling, to 4e-10 and 1.4e-10 at 20 s, |e_w| in a
+    # straight line on the log scale"
+    assert main(["run", "--out", str(tmp_path / "paper"), "--no-replay", "--no-figures",
+                 "--scenario_text", "{controller: !Tbz {refine: !NoRefine {}}}"]) == 0
+    paper = json.loads((tmp_path / "paper" / "results.json").read_text())
+    claimed = _claim(r"both keep falling, to (\S+) and (\S+) at 20 s", *pages)
+    for key, value in zip(("e_w", "e_v"), claimed):
+        norm = np.linalg.norm(np.asarray(paper[key]), axis=1)
+        assert abs(np.log(norm[-1] / value)) < np.log(1.15), (key, norm[-1])
+    norm, t = np.linalg.norm(np.asarray(paper["e_w"]), axis=1), np.asarray(paper["t"])
+    span = (t > 1.1) & (t < t[-1] - 0.1)
+    fit = np.polyfit(t[span], np.log(norm[span]), 1)
+    assert np.abs(np.log(norm[span]) - np.polyval(fit, t[span])).max() < 0.05
+
+
+PROGRAM = re.compile(r"^(tbz-drake |\.venv/bin/|pip3? |python3? |make |apt-get |source |git )")
+PLACEHOLDER = re.compile(r"^[A-Z][A-Z0-9_]*(\.[a-z]+)?$")  # SCENARIO.yaml, DIR, N, OLD.yaml
+
+
+def shown_commands():
+    """``(page, line, command)`` of every command the pages show: the ``$ `` lines and the
+    command lines of plain code blocks, and inline code that starts with a program."""
+    import json
+
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+    texts = [(p, p.read_text()) for p in pages if "_build" not in p.parts]
+    for notebook in sorted((ROOT / "docs" / "tutorials").glob("*.ipynb")):
+        cells = json.loads(notebook.read_text())["cells"]
+        texts.append((notebook, "\n".join("".join(c["source"]) for c in cells
+                                          if c["cell_type"] == "markdown")))
+    for page, text in texts:
+        in_block, language = False, ""
+        for number, line in enumerate(text.splitlines(), 1):
+            if line.startswith("```"):
+                in_block, language = not in_block, line[3:].strip()
+                continue
+            if in_block:
+                command = line[2:] if line.startswith("$ ") else line
+                if language == "" and PROGRAM.match(command):
+                    yield page, number, command.split("  #")[0].strip()
+                continue
+            for span in re.findall(r"`([^`]+)`", line):
+                if PROGRAM.match(span):
+                    yield page, number, span.strip()
+
+
+def test_every_command_the_pages_show_runs_as_written_from_a_fresh_clone():
+    """After `make demo` or `make test` (which create .venv), each command runs as written from
+    the clone's folder: no bare `tbz-drake` or `python`, and the files, modules, extras, make
+    targets and options it names exist."""
+    import importlib.util
+    import shlex
+
+    from tbz_drake.app.cli import build_parser
+
+    makefile = (ROOT / "Makefile").read_text()
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    section = pyproject.split("[project.optional-dependencies]")[1].split("\n[")[0]
+    extras = set(re.findall(r"^(\w+) = \[", section, flags=re.M))
+    assert {"klt", "dask", "fast", "docs", "test"} <= extras
+    checked = 0
+    for page, number, command in shown_commands():
+        where = f"{page.relative_to(ROOT)}:{number}: {command}"
+        assert not re.match(r"(tbz-drake|pip3?|python3?) ", command), (
+            f"{where}: write .venv/bin/{command.split()[0]} (nothing activates .venv)")
+        words = shlex.split(command)
+        synopsis = any(w == "..." or "..." in w or w.startswith("[") or "|" in w
+                       or PLACEHOLDER.match(w) for w in words)
+        if len(words) == 1 or (len(words) == 2 and words[1] in ("diagram", "sweep", "upgrade")):
+            continue  # the program's or a command's name in a sentence
+        if words[0] == "make":
+            assert re.search(rf"^{words[1]}:", makefile, flags=re.M), where
+        elif words[0] == ".venv/bin/tbz-drake" and not synopsis:
+            try:
+                args = build_parser().parse_args(words[1:])
+            except SystemExit as stop:
+                if stop.code == 0 and "--help" in words:
+                    continue
+                raise AssertionError(f"{where}: the options do not parse") from None
+            scenario = getattr(args, "scenario", None)
+            if scenario and not scenario.startswith("out/"):  # out/ is what a run wrote
+                assert (ROOT / scenario).is_file(), where
+        elif words[0] == ".venv/bin/python" and not synopsis:
+            if words[1] == "-m":
+                assert importlib.util.find_spec(words[2].split()[0]) is not None, where
+            else:
+                assert (ROOT / words[1]).is_file(), where
+        elif words[0] == ".venv/bin/pip":
+            extra = re.search(r"\.\[(\w+)\]", command)
+            assert extra and extra.group(1) in extras and "-e" in words, (
+                f"{where}: the project is not on PyPI; install an extra with -e '.[name]'")
+        checked += 1
+    assert checked > 40
