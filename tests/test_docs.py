@@ -209,31 +209,61 @@ window.addEventListener('load', function () { setTimeout(function () {
 </script>"""
 
 
-def overflowing(site, page, selector, width=1280):
-    """What of ``page`` (elements matching ``selector``) is wider than the text column, or
-    scrolls sideways, in headless Chromium with a ``width`` px window."""
+def overflowing(site, pages, selector, width=1280):
+    """``{page: [element, ...]}``: what of each page (elements matching ``selector``) is wider
+    than the text column, or scrolls sideways, in headless Chromium with a ``width`` px window
+    (one browser per page, all at once)."""
     import json
     import shutil
 
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     assert browser, "chromium not found: apt-get install chromium (.ci/run installs it)"
-    source = site / page
-    probe = source.with_name(f"_width_probe_{source.name}")
-    text = source.read_text()
-    head = text.index("<head>") + len("<head>")
-    probe.write_text(text[:head] + WIDTH_PROBE.replace("SELECTOR", repr(selector)) + text[head:])
-    try:
-        done = subprocess.run([browser, "--headless=new", "--no-sandbox", "--disable-gpu",
-                               f"--window-size={width},900", "--virtual-time-budget=3000",
-                               "--dump-dom", probe.as_uri()],
-                              capture_output=True, text=True, timeout=120)
-    finally:
+    jobs = {}
+    for page in pages:
+        source = site / page
+        probe = source.with_name(f"_width_probe_{source.name}")
+        text = source.read_text()
+        head = text.index("<head>") + len("<head>")
+        probe.write_text(text[:head] + WIDTH_PROBE.replace("SELECTOR", repr(selector))
+                         + text[head:])
+        jobs[page] = (probe, subprocess.Popen(
+            [browser, "--headless=new", "--no-sandbox", "--disable-gpu",
+             f"--window-size={width},900", "--virtual-time-budget=3000", "--dump-dom",
+             probe.as_uri()], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True))
+    found = {}
+    for page, (probe, job) in jobs.items():
+        dom, _ = job.communicate(timeout=180)
         probe.unlink()
-    start = done.stdout.index('<pre id="tbz-width-probe">') + len('<pre id="tbz-width-probe">')
-    out = json.loads(html.unescape(done.stdout[start:done.stdout.index("</pre>", start)]))
-    assert out["viewport"] >= width - 20 and out["article"] > 0.5 * width, out
-    return out["wide"]
+        start = dom.index('<pre id="tbz-width-probe">') + len('<pre id="tbz-width-probe">')
+        out = json.loads(html.unescape(dom[start:dom.index("</pre>", start)]))
+        assert out["viewport"] >= width - 20 and out["article"] > 0.5 * width, (page, out)
+        found[page] = out["wide"]
+    return found
 
 
-def test_the_scenario_reference_fits_a_1280_px_window(site):
-    assert overflowing(site, "scenarios.html", "table") == []
+def test_the_scenario_reference_and_every_block_fit_a_1280_px_window(site):
+    """Nothing on the site scrolls sideways at 1280 px: the scenario reference's tables, and
+    every table and code or result block of every page."""
+    assert overflowing(site, ["scenarios.html"], "table") == {"scenarios.html": []}
+    pages = sorted(str(p.relative_to(site)) for p in site.rglob("*.html")
+                   if p.name not in ("genindex.html", "search.html", "py-modindex.html")
+                   and "_static" not in p.parts)
+    assert len(pages) >= 18
+    wide = {page: found for page, found in overflowing(site, pages, "pre, table").items()
+            if found}
+    assert wide == {}, wide
+
+
+def test_the_sweep_tables_on_the_pages_are_their_summary_csv():
+    """Each Markdown table under a ``<!-- summary.csv: PATH -->`` marker is that sweep's
+    ``summary.csv`` as :func:`~tbz_drake.app.sweep.summary.markdown_table` writes it."""
+    from tbz_drake.app.sweep.summary import markdown_table, read_summary
+
+    checked = 0
+    for page in DOCS.glob("*.md"):
+        text = page.read_text()
+        for path, table in re.findall(r"<!-- summary.csv: (\S+) -->\n((?:\|.*\|\n)+)", text):
+            expected = markdown_table(read_summary(ROOT / path))
+            assert table.strip() == expected, f"{page.name}: {path}; the table is:\n{expected}"
+            checked += 1
+    assert checked >= 6

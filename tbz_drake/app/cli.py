@@ -110,8 +110,8 @@ def summary(results, scenario, wall):
     if abs(exact - rms) < 5e-4:
         rows.append(("image error", f"{rms:.3f} px RMS{ratio}"))
     else:
-        rows.append(("image error", f"{rms:.3f} px RMS against the recorded desired image; "
-                                    f"{exact:.3f} against the exact one{ratio}"))
+        rows.append(("image error", f"{rms:.3f} px RMS against the recorded desired image"))
+        rows.append(("exact image error", f"{exact:.3f} px RMS against the exact one{ratio}"))
     rows.append(("realizability residual", f"{best:.3f} px RMS (the best any pose can do)"))
     floor = truth.get("teach_floor_px")
     if floor is not None and floor > best + 1e-3:  # a noisy desired image

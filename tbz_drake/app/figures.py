@@ -181,7 +181,7 @@ def write_figures(results, scenario, out_dir):
     tracks = np.array([_features_at(results, scenario, qk) for qk in q[::every]])
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
     _image_axes(ax, width, height,
-                f"Image-plane trajectories ({mode}): start (o), end (x), desired (+)")
+                f"Image-plane trajectories ({mode}):\nstart (o), end (x), desired (+)")
     for k in range(tracks.shape[1]):
         color = MARKER_COLORS[k] if tracks.shape[1] <= 4 else "k"
         ax.plot(tracks[:, k, 0], tracks[:, k, 1], color=color, lw=1.2,

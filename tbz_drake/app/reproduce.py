@@ -58,8 +58,8 @@ def main(argv=None):
           f"k_n2 = {s.controller.gains.k_n2:g} 1/s")
     print(f"converged: {final['converged']} ({final['reason']}); |e_w| = "
           f"{np.linalg.norm(final['e_w']):.2e} rad, |e_v| = {np.linalg.norm(final['e_v']):.2e}"
-          f" at {t[-1]:.0f} s; pixel errors "
-          + " / ".join(f"{e:.3f}" for e in final["pixel_error"]) + " px")
+          f" at {t[-1]:.0f} s")
+    print("pixel errors " + " / ".join(f"{e:.3f}" for e in final["pixel_error"]) + " px")
     print(f"beta0 = {truth['beta0']:.4f}; Property 1 guarantees |e_w| decays at >= "
           f"{bound:.3f} 1/s; measured {rate_w:.3f} 1/s")
     print(f"|e_v| decays at {rate_v:.3f} 1/s (measured)")

@@ -126,6 +126,7 @@ def shown_commands():
                                           if c["cell_type"] == "markdown")))
     for page, text in texts:
         in_block, language = False, ""
+        text = re.sub(r" \\\n\s*", " ", text)  # a shell line continued with a backslash
         for number, line in enumerate(text.splitlines(), 1):
             if line.startswith("```"):
                 in_block, language = not in_block, line[3:].strip()

@@ -267,3 +267,22 @@ def test_resume_refuses_a_setting_or_a_scenario_and_an_empty_folder(tmp_path, ca
         assert main(["sweep", "--resume", str(tmp_path), *args]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and named in err[0], err
+
+
+def test_the_table_prints_a_dash_where_a_value_does_not_exist_and_says_why():
+    from tbz_drake.app.sweep.summary import TABLE_COLUMNS, format_table, markdown_table
+
+    nan = float("nan")
+    row = {key: 0.5 for _, key, _, _ in TABLE_COLUMNS}
+    row.update(controller="ibvs_layout", runs=3, unreachable=0, failed=0,
+               image_ratio_median=nan, image_ratio_p95=nan, time_e_v_median=nan)
+    text = format_table([row, dict(row, controller="tbz", time_e_v_median=2.5)])
+    lines = text.splitlines()
+    assert "nan" not in text and lines[1].split()[8:10] == ["-", "-"]
+    assert lines[2].split()[13] == "2.50" and lines[1].split()[13] == "-"
+    assert lines[3].startswith("  x best -: no best") and lines[4].startswith("  t_ev -:")
+    assert len(lines) == 5
+    assert format_table([dict(row, image_ratio_median=1.0, image_ratio_p95=1.0,
+                              time_e_v_median=1.0)]).count("\n") == 1  # no legend
+    table = markdown_table([row])
+    assert table.splitlines()[2].count("| - |") >= 1 and "nan" not in table

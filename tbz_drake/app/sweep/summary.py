@@ -53,22 +53,105 @@ def summarize(rows, controllers):
     return out
 
 
+#: The columns of :func:`format_table`: header, summary key, width, format.
+TABLE_COLUMNS = (("runs", "runs", 5, "d"), ("unreach", "unreachable", 8, "d"),
+           ("failed", "failed", 7, "d"), ("converged", "converged", 10, ".1%"),
+           ("(beta0>0)", "converged_beta0_positive", 10, ".1%"),
+           ("image px med", "image_error_median", 13, ".3f"), ("p95", "image_error_p95", 8, ".2f"),
+           ("x best med", "image_ratio_median", 11, ".3f"), ("p95", "image_ratio_p95", 7, ".2f"),
+           ("pose mm med", "pose_error_mm_median", 12, ".2f"),
+           ("p95", "pose_error_mm_p95", 7, ".1f"),
+           ("t_conv s", "time_to_converge_median", 9, ".2f"),
+           ("t_ev s", "time_e_v_median", 7, ".2f"), ("peak v", "peak_v_median", 7, ".3f"),
+           ("peak w", "peak_w_median", 7, ".3f"), ("Z1* err", "depth_error_median", 8, ".1%"))
+
+#: What a "-" (no value) means in a column, printed under the table when one shows.
+NO_VALUE = {
+    "image_ratio_median": "x best -: no best to divide by (teach by showing: the teach pose "
+                          "reaches 0 px)",
+    "time_e_v_median": "t_ev -: |e_v| never fell below 1e-3 (in teach by zooming the best image "
+                       "is not where e_v = 0, and a controller that lands there may stay above "
+                       "it)",
+}
+
+
 def format_table(summary):
-    header = (f"{'controller':<19}{'runs':>5}{'unreach':>8}{'failed':>7}{'converged':>10}"
-              f"{'(beta0>0)':>10}{'image px med':>13}{'p95':>8}{'x best med':>11}{'p95':>7}"
-              f"{'pose mm med':>12}{'p95':>7}{'t_conv s':>9}{'t_ev s':>7}{'peak v':>7}{'peak w':>7}"
-              f"{'Z1* err':>8}")
-    lines = [header]
+    """The summary as the text table ``tbz-drake sweep`` prints: one row per controller, "-"
+    where a value does not exist, and a line under the table for each column with a "-"."""
+    name = max([len("controller"), *(len(s["controller"]) for s in summary)]) + 2
+    lines = ["controller".ljust(name) + "".join(f"{h:>{w}}" for h, _, w, _ in TABLE_COLUMNS)]
+    missing = []
     for s in summary:
-        lines.append(
-            f"{s['controller']:<19}{s['runs']:>5}{s['unreachable']:>8}{s['failed']:>7}"
-            f"{s['converged']:>10.1%}"
-            f"{s['converged_beta0_positive']:>10.1%}{s['image_error_median']:>13.3f}"
-            f"{s['image_error_p95']:>8.2f}{s['image_ratio_median']:>11.3f}"
-            f"{s['image_ratio_p95']:>7.2f}{s['pose_error_mm_median']:>12.2f}"
-            f"{s['pose_error_mm_p95']:>7.1f}{s['time_to_converge_median']:>9.2f}"
-            f"{s['time_e_v_median']:>7.2f}{s['peak_v_median']:>7.3f}{s['peak_w_median']:>7.3f}"
-            f"{s['depth_error_median']:>8.1%}")
+        cells = []
+        for _, key, width, spec in TABLE_COLUMNS:
+            value = s[key]
+            if isinstance(value, float) and not np.isfinite(value):
+                cells.append(f"{'-':>{width}}")
+                if key in NO_VALUE and key not in missing:
+                    missing.append(key)
+            else:
+                cells.append(f"{value:>{width}{spec}}")
+        lines.append(s["controller"].ljust(name) + "".join(cells))
+    lines += [f"  {NO_VALUE[key]}" for key in missing]
+    return "\n".join(lines)
+
+
+def read_summary(path):
+    """The rows of a ``summary.csv``, numbers as numbers (``nan`` where a value does not
+    exist); a column that an older sweep did not write is absent from its rows."""
+    with open(path, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    out = []
+    for row in rows:
+        parsed = {}
+        for key, text in row.items():
+            try:
+                number = float(text)
+            except ValueError:
+                parsed[key] = text
+                continue
+            parsed[key] = int(number) if number.is_integer() and key in _COUNTS else number
+        out.append(parsed)
+    return out
+
+
+_COUNTS = ("runs", "unreachable", "failed", "beta0_positive_runs")
+
+
+#: The columns of :func:`markdown_table`: header, and the summary keys of the value and of the
+#: one in brackets after it (the 95th percentile, the failures, ...).
+MARKDOWN_COLUMNS = (
+    ("runs (unreach, failed)", ("runs", "unreachable", "failed")),
+    ("converged (beta0>0)", ("converged", "converged_beta0_positive")),
+    ("image px, median (p95)", ("image_error_median", "image_error_p95")),
+    ("x best, median (p95)", ("image_ratio_median", "image_ratio_p95")),
+    ("pose mm, median (p95)", ("pose_error_mm_median", "pose_error_mm_p95")),
+    ("t_conv s", ("time_to_converge_median",)), ("t_ev s", ("time_e_v_median",)),
+    ("peak v", ("peak_v_median",)), ("peak w", ("peak_w_median",)),
+    ("Z1* err", ("depth_error_median",)))
+
+
+def markdown_table(summary):
+    """The summary as a Markdown table: the values of :func:`format_table`, two or three to a
+    cell, of the columns it has. The docs show a sweep this way, generated from its
+    ``summary.csv`` (a table wraps where a text block would scroll)."""
+    specs = {key: spec for _, key, _, spec in TABLE_COLUMNS}
+
+    def cell(s, key):
+        value = s[key]
+        if isinstance(value, float) and not np.isfinite(value):
+            return "-"
+        return f"{value:{specs[key]}}"
+
+    columns = [(h, keys) for h, keys in MARKDOWN_COLUMNS if keys[0] in summary[0]]
+    lines = ["| controller | " + " | ".join(h for h, _ in columns) + " |",
+             "|---|" + "---:|" * len(columns)]
+    for s in summary:
+        cells = []
+        for _, keys in columns:
+            rest = [cell(s, k) for k in keys[1:] if k in s]
+            cells.append(cell(s, keys[0]) + (f" ({', '.join(rest)})" if rest else ""))
+        lines.append(f"| {s['controller']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
