@@ -300,3 +300,20 @@ def test_the_help_is_plain_text_and_every_option_says_what_it_takes(capsys):
         assert sub.description, command
         for action in sub._actions:
             assert action.help, f"tbz-drake {command} {action.option_strings or action.dest}"
+
+
+def test_the_command_line_page_covers_every_command_and_option():
+    import argparse
+    from pathlib import Path
+
+    from tbz_drake.app.cli import build_parser
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "cli.md").read_text()
+    commands = next(a for a in build_parser()._actions
+                    if isinstance(a, argparse._SubParsersAction))
+    for command, sub in commands.choices.items():
+        assert f".venv/bin/tbz-drake {command}" in page, command
+        for action in sub._actions:
+            for option in action.option_strings:
+                if option not in ("-h", "--help"):
+                    assert f"`{option}" in page or f"[{option}" in page, f"{command} {option}"
