@@ -154,7 +154,7 @@ def test_every_command_the_pages_show_runs_as_written_from_a_fresh_clone():
     pyproject = (ROOT / "pyproject.toml").read_text()
     section = pyproject.split("[project.optional-dependencies]")[1].split("\n[")[0]
     extras = set(re.findall(r"^(\w+) = \[", section, flags=re.M))
-    assert {"klt", "dask", "fast", "docs", "test"} <= extras
+    assert {"klt", "dask", "fast", "docs", "notebook", "test"} <= extras
     checked = 0
     for page, number, command in shown_commands():
         where = f"{page.relative_to(ROOT)}:{number}: {command}"
