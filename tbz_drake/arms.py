@@ -9,6 +9,7 @@ pixels to torques, for any arm.
 """
 
 from dataclasses import dataclass, field
+from typing import Union
 
 import numpy as np
 from pydrake.systems.controllers import InverseDynamicsController
@@ -18,6 +19,7 @@ from tbz_drake.controllers.base import Calibration
 from tbz_drake.controllers.tbz import Tbz
 from tbz_drake.scene import FLANGE, make_control_plant
 from tbz_drake.systems import EndEffectorTwistToJointVelocity, JointVelocityIntegrator
+from tbz_drake.systems.twist_to_joint_velocity import SOLVERS, JointVelocityQp
 
 #: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
 KP, KI, KD = 400.0, 0.0, 40.0
@@ -45,15 +47,51 @@ class ArmPorts:
         builder.Connect(self.actuation, actuation_input)
 
 
+@dataclass
+class Dls:
+    """The hand-written mapper (the default): damped least squares with joint centering in the
+    null space, then a hard stop for a joint near its limit and a uniform scaling to the
+    velocity limits."""
+
+
+@dataclass
+class Qp:
+    """The mapper as one QP per control tick on Drake's solvers (docs/design.md section 15):
+    the damped-least-squares objective, with the joint position limits over the next step, the
+    velocity limits and the acceleration limits as bounds. Where nothing binds it gives the
+    same joint velocities as ``!Dls``."""
+
+    max_acceleration: float = 10.0
+    """Each joint's acceleration limit [rad/s^2], from the measured joint velocity over one
+    control period."""
+    solver: str = "clarabel"
+    """``clarabel`` (interior point, the default) or ``osqp``."""
+
+    def check(self, name):
+        """Raise ``ValueError`` naming the first invalid field."""
+        if not np.isfinite(self.max_acceleration) or self.max_acceleration <= 0:
+            raise ValueError(f"{name}.max_acceleration: must be a positive finite number, got "
+                             f"{self.max_acceleration}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"{name}.solver: must be one of {', '.join(SOLVERS)}, got "
+                             f"{self.solver!r}")
+
+
 def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_rate_hz=30.0,
-                     time_step=2e-3, kp=KP, kd=KD):
+                     time_step=2e-3, kp=KP, kd=KD, mapper=None):
     """From an end-effector twist (output ports ``w_E``, ``v_E``) to arm torques:
-    :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity` ->
-    :class:`~tbz_drake.systems.JointVelocityIntegrator` -> ``InverseDynamicsController``
-    (gains ``kp``, ``kd``), for the arm-only plant ``control_plant`` whose frame ``frame_E``
-    the twist moves, starting at ``q0``. Returns :class:`ArmPorts`."""
+    :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity` (``mapper``: a :class:`Dls`,
+    the default, or a :class:`Qp`) -> :class:`~tbz_drake.systems.JointVelocityIntegrator` ->
+    ``InverseDynamicsController`` (gains ``kp``, ``kd``), for the arm-only plant
+    ``control_plant`` whose frame ``frame_E`` the twist moves, starting at ``q0``. Returns
+    :class:`ArmPorts`."""
+    qp = None
+    if isinstance(mapper, Qp):
+        qp = JointVelocityQp(max_acceleration=mapper.max_acceleration,
+                             control_period=1.0 / control_rate_hz, margin=0.02, damping=0.02,
+                             solver=mapper.solver)
     mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
-        plant=control_plant, frame_E=frame_E))
+        plant=control_plant, frame_E=frame_E, qp=qp))
     builder.Connect(w_E, mapper.GetInputPort("w_E"))
     builder.Connect(v_E, mapper.GetInputPort("v_E"))
     integrator = builder.AddNamedSystem("joint_velocity_integrator", JointVelocityIntegrator(
@@ -85,6 +123,9 @@ class Simulated:
     """The multibody plant's discrete time step [s]."""
     control_rate_hz: float = 30.0
     """Rate of the joint-velocity integrator that feeds the arm's controller [Hz]."""
+    mapper: Union[Dls, Qp] = field(default_factory=Dls)
+    """From the twist to joint velocities: ``!Dls {}`` (damped least squares with a hard stop
+    at the limits, the default) or ``!Qp {...}`` (one QP per tick with the limits as bounds)."""
 
     def check(self, scenario, name="arm"):
         """Raise ``ValueError`` naming the first invalid field."""
@@ -97,6 +138,8 @@ class Simulated:
             if not low <= value <= high:
                 raise ValueError(f"{name}.{part}: must be between {low:g} and {high:g}{unit}, "
                                  f"got {value:g}")
+        if isinstance(self.mapper, Qp):
+            self.mapper.check(f"{name}.mapper")
         if self.time_step > 1.0 / scenario.camera_rate_hz:
             raise ValueError(f"{name}.time_step: must not exceed the camera period "
                              f"{1.0 / scenario.camera_rate_hz:g} s, got {self.time_step:g}")
@@ -108,7 +151,7 @@ class Simulated:
         ports = add_twist_to_arm(
             builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
             w_E=w_E, v_E=v_E, q0=self.q0, control_rate_hz=self.control_rate_hz,
-            time_step=self.time_step)
+            time_step=self.time_step, mapper=self.mapper)
         ports.connect_arm(builder, scene.plant.get_state_output_port(scene.arm),
                           scene.plant.get_actuation_input_port(scene.arm))
         return ports

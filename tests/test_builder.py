@@ -42,7 +42,7 @@ def test_the_builder_wires_and_logs_exactly_the_ports_the_controller_exports(tex
     built = build_diagram(scenario_of(text))
     socket = built.controller
     assert socket.outputs == (*SOCKET.outputs, *optional)
-    assert set(built.log_slices) == {*socket.outputs, "pixels", "p_star", "state"}
+    assert set(built.log_slices) == {*socket.outputs, "pixels", "p_star", "state", "mapper_bound"}
     connected = {(system.get_name(), int(index))
                  for system, index in built.diagram.connection_map()}
     for name in socket.inputs:  # every input the controller exports is wired

@@ -11,6 +11,7 @@ from tbz_drake.app.interrupt import Interrupted
 from tbz_drake.app.provenance import provenance
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import beta0
+from tbz_drake.control.joint_qp import CONSTRAINTS
 from tbz_drake.control.refine import STAGES
 from tbz_drake.scene import FLANGE, camera_pose, marker_positions, teach_floor
 from tbz_drake.signals import STATUS, status_name
@@ -300,6 +301,10 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
         "w_E": series["w_E"], "v_E": series["v_E"], "q": series["state"][:, :nq],
         "qdot": series["state"][:, nq:],
         "desired_pixels": p_star[-1].reshape(-1, 2),
+        # Which limits held the mapper's joint velocities, frame by frame, and how often.
+        "mapper_bound": series["mapper_bound"],
+        "mapper_bound_frames": {name: int(series["mapper_bound"][:, k].sum())
+                                for k, name in enumerate(CONSTRAINTS)},
         "intervals": intervals,
         **{name: series[name][:, 0] for name in ("stage", "z1_star_hat", "caution",
                                                   "features_in_use") if name in series},

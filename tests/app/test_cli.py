@@ -16,7 +16,7 @@ FIGURES = ("fig2_features.png", "fig3_rotation_error.png", "fig4_translation_err
            "fig5_angular_velocity.png", "fig6_linear_velocity.png", "fig7_image_error.png",
            "image_trajectories.png", "camera_path_3d.png")
 SERIES = ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "qdot", "stage",  # the precision stage
-          "features_in_use")
+          "features_in_use", "mapper_bound")
 FINAL = ("X_WC", "pixel_error", "e_w", "e_v", "converged", "verdict", "status", "reason",
          "interrupted")
 TRUTH = ("A", "A_hat", "X_EC", "X_EC_hat", "X_W_teacher", "A_teacher", "p_W_markers",
@@ -56,7 +56,8 @@ def test_results_json_has_every_key_of_the_contract(tbz_run):
     _, out = tbz_run
     results = json.loads((out / "results.json").read_text())
     assert set(results) == set(SERIES) | {"desired_pixels", "intervals", "final", "truth",
-                                          "provenance"}
+                                          "provenance", "mapper_bound_frames"}
+    assert set(results["mapper_bound_frames"]) == {"position", "velocity", "acceleration"}
     assert set(results["provenance"]) == {"scenario_yaml", "command", "version", "git_commit",
                                           "git_dirty", "drake", "numpy", "seed"}
     n = len(results["t"])

@@ -1,0 +1,150 @@
+"""The QP mapper (``arm: !Simulated {mapper: !Qp {}}``): each constraint alone on fixed inputs,
+the same joint velocities as damped least squares where nothing binds, the system alone with
+``FixValue``, and the optical-axis turn that the hard stop of ``!Dls`` disturbed."""
+
+import numpy as np
+import pytest
+
+from tbz_drake.control.joint_qp import CONSTRAINTS, joint_bounds
+from tbz_drake.control.joints import (
+    damped_least_squares,
+    joint_centering_velocity,
+    limit_joint_velocity,
+    null_space_projector,
+    redundant_joint_velocity,
+)
+from tbz_drake.systems.twist_to_joint_velocity import JointVelocityQp
+
+N = 7
+LOWER, UPPER = np.full(N, -2.9), np.full(N, 2.9)
+V_MAX = np.full(N, 1.5)
+DAMPING, MARGIN, DT = 0.02, 0.02, 1.0 / 30.0
+
+
+def qp(max_acceleration=1e6, solver="clarabel"):
+    return JointVelocityQp(max_acceleration=max_acceleration, control_period=DT, margin=MARGIN,
+                           damping=DAMPING, solver=solver)
+
+
+def problem(seed):
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(6, N)), rng.uniform(-1.0, 1.0, N)
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+def test_where_nothing_binds_the_qp_gives_the_damped_least_squares_answer(solver):
+    for seed in range(20):
+        J, q = problem(seed)
+        V = 0.05 * np.random.default_rng(100 + seed).normal(size=6)
+        x_null = 0.2 * null_space_projector(J) @ joint_centering_velocity(q, LOWER, UPPER, 0.2)
+        x, flags = qp(solver=solver).solve(J, V, q, np.zeros(N), LOWER, UPPER, V_MAX, x_null)
+        expected = redundant_joint_velocity(J, V, q, LOWER, UPPER, DAMPING, 0.0) + x_null
+        assert np.abs(x - expected).max() < 1e-6 and not flags.any()
+
+
+def test_a_joint_at_its_limit_stops_there_and_the_others_take_up_the_twist():
+    J, q = problem(1)
+    free = damped_least_squares(J, np.r_[0.0, 0.0, 0.3, 0.1, 0.0, 0.0], DAMPING)
+    k = int(np.argmax(np.abs(free)))
+    q[k] = (UPPER[k] - MARGIN) if free[k] > 0 else (LOWER[k] + MARGIN)  # at its limit's margin
+    V = J @ free
+    x, flags = qp().solve(J, V, q, np.zeros(N), LOWER, UPPER, V_MAX, np.zeros(N))
+    assert abs(x[k]) < 1e-7 and flags[CONSTRAINTS.index("position")]
+    assert np.all(np.abs(x) <= V_MAX + 1e-7)
+    # DLS stops the joint and loses its share of the twist; the QP moves the others instead.
+    stopped, _ = limit_joint_velocity(damped_least_squares(J, V, DAMPING), q, LOWER, UPPER,
+                                      V_MAX, MARGIN)
+    assert np.linalg.norm(J @ x - V) < 0.5 * np.linalg.norm(J @ stopped - V)
+
+
+def test_a_joint_near_its_limit_slows_to_reach_the_margin_in_one_step():
+    lb, ub, lb_from, ub_from = joint_bounds(np.r_[2.85, np.zeros(N - 1)], np.zeros(N), LOWER,
+                                            UPPER, V_MAX, 1e6, DT, MARGIN)
+    assert ub[0] == pytest.approx((2.9 - MARGIN - 2.85) / DT) and ub_from[0] == 0
+    assert lb[0] == -V_MAX[0] and lb_from[0] == 1
+    inside = joint_bounds(np.r_[2.89, np.zeros(N - 1)], np.zeros(N), LOWER, UPPER, V_MAX, 1e6,
+                          DT, MARGIN)
+    assert inside[1][0] == 0.0  # inside the margin: no further towards the limit
+
+
+def test_the_velocity_limit_keeps_the_twist_better_than_uniform_scaling():
+    J, q = problem(2)
+    J[:, 3:] *= 0.05  # a nearly singular arm: a modest twist needs fast joints
+    V = np.r_[0.2, -0.1, 0.3, 0.1, 0.05, -0.1]
+    x, flags = qp().solve(J, V, q, np.zeros(N), LOWER, UPPER, V_MAX, np.zeros(N))
+    assert np.all(np.abs(x) <= V_MAX + 1e-7) and flags[CONSTRAINTS.index("velocity")]
+    scaled, limited = limit_joint_velocity(damped_least_squares(J, V, DAMPING), q, LOWER, UPPER,
+                                           V_MAX, MARGIN)
+    assert limited and np.linalg.norm(J @ x - V) < np.linalg.norm(J @ scaled - V)
+
+
+def test_the_acceleration_limit_bounds_the_change_from_the_measured_velocity():
+    J, q = problem(3)
+    v = np.full(N, 0.1)
+    V = J @ np.full(N, 1.0)
+    x, flags = qp(max_acceleration=3.0).solve(J, V, q, v, LOWER, UPPER, V_MAX, np.zeros(N))
+    assert np.all(np.abs(x - v) <= 3.0 * DT + 1e-7) and flags[CONSTRAINTS.index("acceleration")]
+    # a joint too fast to stop before its limit: position comes first
+    lb, ub, _, ub_from = joint_bounds(np.r_[2.87, np.zeros(N - 1)], np.r_[1.4, np.zeros(N - 1)],
+                                      LOWER, UPPER, V_MAX, 3.0, DT, MARGIN)
+    assert lb[0] == ub[0] == pytest.approx(max((2.9 - MARGIN - 2.87) / DT, 0.0))
+
+
+def test_the_system_alone_with_fixed_inputs_maps_through_the_qp_and_flags_the_bound():
+    from tbz_drake.scene import FLANGE, make_control_plant
+    from tbz_drake.systems import EndEffectorTwistToJointVelocity
+
+    plant = make_control_plant()
+    q = np.array([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
+    q[5] = plant.GetPositionUpperLimits()[5] - MARGIN  # joint 6 at its limit's margin
+    for mapper in (None, qp(max_acceleration=10.0)):
+        system = EndEffectorTwistToJointVelocity(plant=plant, frame_E=plant.GetFrameByName(
+            FLANGE), qp=mapper)
+        context = system.CreateDefaultContext()
+        system.GetInputPort("state").FixValue(context, np.r_[q, np.zeros(N)])
+        for w, v in (([0.0, 0.0, 0.0], [0.0, 0.0, 0.01]), ([0.3, -0.2, 0.1], [0.1, 0.1, -0.2])):
+            system.GetInputPort("w_E").FixValue(context, w)
+            system.GetInputPort("v_E").FixValue(context, v)
+            qdot = system.GetOutputPort("qdot").Eval(context)
+            bound = system.GetOutputPort("bound").Eval(context)
+            expected, flags = system.solve(q, np.array(w), np.array(v), np.zeros(N))
+            assert np.allclose(qdot, expected, atol=1e-12) and np.all(bound == flags)
+            assert qdot[5] <= 1e-7  # never further past the margin
+    assert bound.sum() >= 1  # the large twist meets a limit
+
+
+def test_a_bad_mapper_is_refused_with_its_field_named():
+    from tbz_drake.scenario import load_scenario
+
+    s = load_scenario(text="{arm: !Simulated {mapper: !Qp {}}}")
+    assert s.arm.mapper.solver == "clarabel"
+    for text, message in (("{arm: !Simulated {mapper: !Qp {solver: gurobi}}}",
+                           "arm.mapper.solver: must be one of clarabel, osqp"),
+                          ("{arm: !Simulated {mapper: !Qp {max_acceleration: -1}}}",
+                           "arm.mapper.max_acceleration: must be a positive")):
+        with pytest.raises(ValueError, match=message):
+            load_scenario(text=text)
+
+
+def test_in_the_optical_axis_turn_the_qp_keeps_the_image_error_from_rising_after_the_hand_over():
+    """Issue: with !Dls, joint 6 reached its margin at the hand-over to the precision stage, the
+    mapper stopped it, and the RMS image error rose from 38 to 69 px. With !Qp it never rises
+    more than 1 px above its value at the hand-over, and the run converges."""
+    from pathlib import Path
+
+    from tbz_drake.app.run import run
+    from tbz_drake.control.refine import STAGES
+    from tbz_drake.scenario import load_scenario, merge_scenario
+    from tbz_drake.scene import true_image_errors
+
+    path = Path(__file__).resolve().parents[2] / "diagrams" / "optical_axis_rotation.yaml"
+    rises = {}
+    for mapper in ("!Dls {}", "!Qp {}"):
+        s = merge_scenario(load_scenario(path), f"{{arm: !Simulated {{mapper: {mapper}}}}}")
+        results = run(scenario=s)
+        rms = np.sqrt(np.mean(true_image_errors(s, results["q"]) ** 2, axis=1))
+        k = int(np.argmax(np.asarray(results["stage"]) == STAGES.index("image")))
+        rises[mapper] = rms[k:].max() - rms[k]
+        assert results["final"]["converged"], mapper
+        assert results["mapper_bound_frames"]["position"] > 0, mapper
+    assert rises["!Qp {}"] <= 1.0 and rises["!Dls {}"] > 20.0, rises
