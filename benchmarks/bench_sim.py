@@ -3,7 +3,9 @@
 Ideal cameras (default): times a TBZ run (20 s of simulated time), with and without the precision
 stage, and, as a peer measured in the
 same run, the same diagram with the controllers' output held at zero (no desired image is ever
-recorded), so the ratio shows what servoing adds. Target: RTF >= 20.
+recorded), so the ratio shows what servoing adds. Target: RTF >= 20. It also times the default
+run with the arm's QP mapper (``arm: !Simulated {mapper: !Qp {}}``) beside the default DLS
+mapper: target at most 1.10x.
 
 Rendered cameras (``--camera rendered``): times the same TBZ run with Drake's VTK renderer at
 640x480 and 30 Hz (``--supersample`` to anti-alias), against the ideal-camera run as the peer.
@@ -177,13 +179,18 @@ def main():
     if args.camera == "ideal":
         repeats = args.repeats or 5
         paper = merge_scenario(tbz, "{controller: !Tbz {refine: !NoRefine {}}}")
+        qp = merge_scenario(tbz, "{arm: !Simulated {mapper: !Qp {}}}")
         rows = [("TBZ run (default: precision stage), ideal",
                  best(lambda: wall_time(tbz), repeats)),
                 ("TBZ run, refine: !NoRefine (the paper's laws)",
                  best(lambda: wall_time(paper), repeats)),
-                ("same diagram, controllers idle", best(lambda: wall_time(idle), repeats))]
+                ("same diagram, controllers idle", best(lambda: wall_time(idle), repeats)),
+                ("TBZ run, arm mapper !Qp (one QP per tick)",
+                 best(lambda: wall_time(qp), repeats))]
         print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")
+        print(f"the QP mapper against DLS (the default) on the same run: "
+              f"{rows[3][1] / rows[0][1]:.2f}x (target: at most 1.10x)")
         return
     repeats = args.repeats or 2
     rendered = merge_scenario(tbz, f"{{camera: !Rendered {{supersample: {args.supersample}}}}}")

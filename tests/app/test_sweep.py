@@ -153,6 +153,9 @@ def test_the_sweep_cli_writes_its_table_csv_and_plots(tmp_path, capsys):
     with open(out / "runs.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 4 and {r["controller"] for r in rows} == {"tbz", "pbvs"}
+    for row in rows:  # what the mapper's comparison counts: lost features, limit margins
+        assert float(row["features_lost_s"]) == 0.0 and 0.0 < float(row["limit_margin_rad"]) < 3
+        assert int(row["mapper_position_frames"]) >= 0
     for name in ("summary.csv", "image_error.png", "beta0_vs_success.png"):
         assert (out / name).stat().st_size > 0
     assert "teach by showing, 2 trials per controller" in printed

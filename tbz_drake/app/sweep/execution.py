@@ -17,7 +17,19 @@ from tbz_drake.controllers import controller_variants
 from tbz_drake.controllers.base import variant_override
 from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario, merge_scenario
-from tbz_drake.scene import true_image_errors
+from tbz_drake.scene import make_control_plant, true_image_errors
+
+_LIMITS = []
+
+
+def limit_margin(scenario, q):
+    """The closest any joint came to a position limit over the run [rad] (negative: past it)."""
+    if not _LIMITS:
+        plant = make_control_plant()
+        _LIMITS.append((plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()))
+    lower, upper = _LIMITS[0]
+    q = np.asarray(q, dtype=float)
+    return float(np.minimum(q - lower, upper - q).min())
 
 
 def trial_scenario(task):
@@ -97,6 +109,10 @@ def run_trial(task):
         z1_star=float(results["truth"]["Z1_star"]),
         peak_w_rad_s=float(np.linalg.norm(results["w_E"], axis=1).max()),
         peak_v_m_s=float(np.linalg.norm(results["v_E"], axis=1).max()),
+        features_lost_s=float(sum(b - a for a, b in results["intervals"].get("features_lost",
+                                                                              []))),
+        limit_margin_rad=limit_margin(scenario, q),
+        mapper_position_frames=int(results["mapper_bound_frames"]["position"]),
         wall_s=time.perf_counter() - start)
     return row
 

@@ -12,7 +12,8 @@ from tbz_drake.app.figures import plt, save_figure
 COLUMNS = ("controller", "trial", "outcome", "reachable", "converged", "status", "reason",
            "beta0", "image_error_px", "best_px", "image_ratio", "pose_error_mm",
            "pose_error_deg", "time_to_converge_s", "time_e_v_s", "peak_w_rad_s", "peak_v_m_s",
-           "z1_star_hat", "z1_star", "wall_s")
+           "z1_star_hat", "z1_star", "features_lost_s", "limit_margin_rad",
+           "mapper_position_frames", "wall_s")
 
 
 def summarize(rows, controllers):
