@@ -88,8 +88,7 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_r
     qp = None
     if isinstance(mapper, Qp):
         qp = JointVelocityQp(max_acceleration=mapper.max_acceleration,
-                             control_period=1.0 / control_rate_hz, margin=0.02, damping=0.02,
-                             solver=mapper.solver)
+                             control_period=1.0 / control_rate_hz, solver=mapper.solver)
     mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
         plant=control_plant, frame_E=frame_E, qp=qp))
     builder.Connect(w_E, mapper.GetInputPort("w_E"))

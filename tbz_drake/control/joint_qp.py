@@ -9,8 +9,10 @@ The QP over the joint velocity ``x`` (n) is::
 
 with ``J`` the flange Jacobian (rows ``[w; v]``), ``V`` the commanded twist, ``d`` the damping
 and ``x_null = s N z`` the joint-centering motion in the Jacobian's null space
-(:func:`tbz_drake.control.joints.redundant_joint_velocity`). Its unconstrained minimiser is
-exactly that damped least squares (``J N = 0``), so where no bound binds the two mappers agree.
+(:func:`tbz_drake.control.joints.null_space_motion`). Its unconstrained minimiser is
+``J^T (J J^T + d^2 I)^-1 V + x_null``, exactly the damped least squares of
+:func:`tbz_drake.control.joints.redundant_joint_velocity` (``J N = 0``), so where no bound
+binds the two mappers agree.
 The bounds are per joint: the position limits over the next step, the velocity limits and the
 acceleration limits from the measured joint velocity.
 """
@@ -58,15 +60,6 @@ def qp_terms(J, V, damping, x_null):
     H = 2.0 * (J.T @ J + damping**2 * np.eye(n))
     g = -2.0 * (J.T @ np.asarray(V, float) + damping**2 * np.asarray(x_null, float))
     return H, g
-
-
-def unconstrained_minimiser(J, V, damping, x_null):
-    """The QP's minimiser without bounds: ``J^T (J J^T + d^2 I)^-1 V + x_null`` (damped least
-    squares plus the null-space motion, which ``J`` maps to nothing)."""
-    J = np.asarray(J, float)
-    JJt = J @ J.T
-    return J.T @ np.linalg.solve(JJt + damping**2 * np.eye(len(JJt)),
-                                 np.asarray(V, float)) + np.asarray(x_null, float)
 
 
 def binding(x, lb, ub, lb_from, ub_from, tol=1e-7):

@@ -23,21 +23,34 @@ def damped_least_squares(J, V, damping):
     return J.T @ np.linalg.solve(JJt + damping**2 * np.eye(len(JJt)), np.asarray(V, float))
 
 
-def limit_joint_velocity(qdot, q, q_lower, q_upper, v_max, margin):
-    """Stop joints that are within ``margin`` [rad] of a position limit and move towards it,
-    then scale the whole vector uniformly so that ``|qdot_i| <= v_max_i``.
-
-    Returns ``(qdot, limited)`` where ``limited`` is True if anything was changed.
-    """
+def stop_at_limits(qdot, q, q_lower, q_upper, margin):
+    """``(qdot, blocked)``: ``qdot`` with the joints that are within ``margin`` [rad] of a
+    position limit and move towards it stopped, and the mask of those joints."""
     qdot = np.array(qdot, dtype=float)
     q = np.asarray(q, dtype=float)
     blocked = ((q >= np.asarray(q_upper) - margin) & (qdot > 0.0)) | (
         (q <= np.asarray(q_lower) + margin) & (qdot < 0.0))
     qdot[blocked] = 0.0
+    return qdot, blocked
+
+
+def scale_to_limits(qdot, v_max):
+    """``(qdot, scaled)``: ``qdot`` scaled uniformly so that ``|qdot_i| <= v_max_i``, and
+    whether it had to be."""
     ratio = float(np.max(np.abs(qdot) / np.asarray(v_max)))
-    if ratio > 1.0:
-        qdot /= ratio
-    return qdot, bool(blocked.any() or ratio > 1.0)
+    return (qdot / ratio, True) if ratio > 1.0 else (qdot, False)
+
+
+def limit_joint_velocity(qdot, q, q_lower, q_upper, v_max, margin):
+    """Stop joints that are within ``margin`` [rad] of a position limit and move towards it,
+    then scale the whole vector uniformly so that ``|qdot_i| <= v_max_i``
+    (:func:`stop_at_limits`, then :func:`scale_to_limits`).
+
+    Returns ``(qdot, limited)`` where ``limited`` is True if anything was changed.
+    """
+    qdot, blocked = stop_at_limits(qdot, q, q_lower, q_upper, margin)
+    qdot, scaled = scale_to_limits(qdot, v_max)
+    return qdot, bool(blocked.any() or scaled)
 
 
 def null_space_projector(J, rcond=1e-6):
@@ -60,15 +73,20 @@ def joint_centering_velocity(q, q_lower, q_upper, gain):
     return -float(gain) * (q - 0.5 * (q_upper + q_lower)) / half
 
 
+def null_space_motion(J, V, q, q_lower, q_upper, null_gain, active_twist=0.05):
+    """``s (I - J^+ J) z``: joint centering (:func:`joint_centering_velocity`) in the
+    Jacobian's null space, faded by ``s = min(1, |V| / active_twist)`` so that an arm whose loop
+    has converged or paused (zero twist ``V``) holds still. ``J`` maps it to nothing."""
+    scale = min(1.0, float(np.linalg.norm(V)) / active_twist) if active_twist > 0 else 1.0
+    if null_gain <= 0.0 or scale <= 0.0:
+        return np.zeros(np.asarray(J).shape[1])
+    return scale * (null_space_projector(J) @ joint_centering_velocity(q, q_lower, q_upper,
+                                                                       null_gain))
+
+
 def redundant_joint_velocity(J, V, q, q_lower, q_upper, damping, null_gain, active_twist=0.05):
     """Damped least squares for the task twist ``V`` plus joint centering in the null space:
-    ``qdot = J^T (J J^T + damping^2 I)^-1 V + s (I - J^+ J) z``, with ``z`` from
-    :func:`joint_centering_velocity` and ``s = min(1, |V| / active_twist)``. The null-space term
-    changes ``J qdot`` by nothing. It runs while the arm moves and fades with the twist, so an
-    arm whose loop has converged or paused (zero twist) holds still."""
-    qdot = damped_least_squares(J, V, damping)
-    scale = min(1.0, float(np.linalg.norm(V)) / active_twist) if active_twist > 0 else 1.0
-    if null_gain > 0.0 and scale > 0.0:
-        qdot = qdot + scale * (null_space_projector(J) @ joint_centering_velocity(
-            q, q_lower, q_upper, null_gain))
-    return qdot
+    ``qdot = J^T (J J^T + damping^2 I)^-1 V + s (I - J^+ J) z`` (:func:`null_space_motion`).
+    The null-space term changes ``J qdot`` by nothing."""
+    return damped_least_squares(J, V, damping) + null_space_motion(
+        J, V, q, q_lower, q_upper, null_gain, active_twist)

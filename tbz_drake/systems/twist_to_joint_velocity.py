@@ -7,19 +7,13 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from tbz_drake.control.joint_qp import (
-    CONSTRAINTS,
-    binding,
-    joint_bounds,
-    qp_terms,
-    unconstrained_minimiser,
-)
+from tbz_drake.control.joint_qp import CONSTRAINTS, binding, joint_bounds, qp_terms
 from tbz_drake.control.joints import (
-    joint_centering_velocity,
-    limit_joint_velocity,
-    null_space_projector,
-    redundant_joint_velocity,
+    damped_least_squares,
+    null_space_motion,
     saturate_twist,
+    scale_to_limits,
+    stop_at_limits,
 )
 
 #: ``solver`` names of :class:`JointVelocityQp` -> Drake's solver classes.
@@ -32,22 +26,21 @@ class JointVelocityQp:
     Where the unconstrained minimiser (damped least squares) is inside the bounds it is the
     answer, and no solver runs."""
 
-    def __init__(self, *, max_acceleration, control_period, margin, damping, solver="clarabel"):
+    def __init__(self, *, max_acceleration, control_period, solver="clarabel"):
         self.max_acceleration = float(max_acceleration)
         self.dt = float(control_period)
-        self.margin = float(margin)
-        self.damping = float(damping)
         self._solver = SOLVERS[solver]()
         self._options = SolverOptions()
 
-    def solve(self, J, V, q, v, q_lower, q_upper, v_max, x_null):
-        """``(x, flags)``: the joint velocity, and which of ``CONSTRAINTS`` bound it."""
+    def solve(self, J, V, q, v, q_lower, q_upper, v_max, x_null, *, damping, margin):
+        """``(x, flags)``: the joint velocity, and which of ``CONSTRAINTS`` bound it; ``damping``
+        and ``margin`` [rad] are the mapper's own (those of damped least squares)."""
         lb, ub, lb_from, ub_from = joint_bounds(q, v, q_lower, q_upper, v_max,
-                                                self.max_acceleration, self.dt, self.margin)
-        x = unconstrained_minimiser(J, V, self.damping, x_null)
+                                                self.max_acceleration, self.dt, margin)
+        x = damped_least_squares(J, V, damping) + x_null
         if np.all(x >= lb) and np.all(x <= ub):
             return x, np.zeros(len(CONSTRAINTS), dtype=bool)
-        H, g = qp_terms(J, V, self.damping, x_null)
+        H, g = qp_terms(J, V, damping, x_null)
         prog = MathematicalProgram()
         var = prog.NewContinuousVariables(len(q), "qdot")
         prog.AddQuadraticCost(H, g, var, is_convex=True)
@@ -144,22 +137,16 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         J = self._plant.CalcJacobianSpatialVelocity(
             self._plant_context, JacobianWrtVariable.kV, self._E, np.zeros(3), world, self._E)
         V = np.concatenate([w_E, v_E])
+        x_null = null_space_motion(J, V, q, self._lower, self._upper, self._null_gain)
         if self._qp is not None:
-            scale = min(1.0, float(np.linalg.norm(V)) / 0.05)
-            x_null = np.zeros(self._nq)
-            if self._null_gain > 0.0 and scale > 0.0:
-                x_null = scale * (null_space_projector(J) @ joint_centering_velocity(
-                    q, self._lower, self._upper, self._null_gain))
             v = np.zeros(self._nq) if v is None else np.asarray(v, dtype=float)
-            return self._qp.solve(J, V, q, v, self._lower, self._upper, self._v_max, x_null)
-        qdot = redundant_joint_velocity(J, V, q, self._lower, self._upper, self._damping,
-                                        self._null_gain)
-        limited, _ = limit_joint_velocity(qdot, q, self._lower, self._upper, self._v_max,
-                                          self._margin)
-        stopped = (limited == 0.0) & (qdot != 0.0)
-        scaled = bool(np.any(np.abs(qdot[~stopped]) > self._v_max[~stopped] * (1 + 1e-12)))
-        flags[0], flags[1] = bool(stopped.any()), scaled
-        return limited, flags
+            return self._qp.solve(J, V, q, v, self._lower, self._upper, self._v_max, x_null,
+                                  damping=self._damping, margin=self._margin)
+        qdot = damped_least_squares(J, V, self._damping) + x_null
+        qdot, blocked = stop_at_limits(qdot, q, self._lower, self._upper, self._margin)
+        qdot, scaled = scale_to_limits(qdot, self._v_max)
+        flags[0], flags[1] = bool(blocked.any()), scaled
+        return qdot, flags
 
     def _solve(self, context, value):
         state = self._state_in.Eval(context)

@@ -2,6 +2,9 @@
 the same joint velocities as damped least squares where nothing binds, the system alone with
 ``FixValue``, and the optical-axis turn that the hard stop of ``!Dls`` disturbed."""
 
+import functools
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -22,8 +25,11 @@ DAMPING, MARGIN, DT = 0.02, 0.02, 1.0 / 30.0
 
 
 def qp(max_acceleration=1e6, solver="clarabel"):
-    return JointVelocityQp(max_acceleration=max_acceleration, control_period=DT, margin=MARGIN,
-                           damping=DAMPING, solver=solver)
+    """The QP with the mapper's damping and margin bound into its ``solve``."""
+    solver = JointVelocityQp(max_acceleration=max_acceleration, control_period=DT,
+                             solver=solver)
+    return SimpleNamespace(qp=solver, solve=functools.partial(solver.solve, damping=DAMPING,
+                                                              margin=MARGIN))
 
 
 def problem(seed):
@@ -97,7 +103,7 @@ def test_the_system_alone_with_fixed_inputs_maps_through_the_qp_and_flags_the_bo
     plant = make_control_plant()
     q = np.array([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
     q[5] = plant.GetPositionUpperLimits()[5] - MARGIN  # joint 6 at its limit's margin
-    for mapper in (None, qp(max_acceleration=10.0)):
+    for mapper in (None, qp(max_acceleration=10.0).qp):
         system = EndEffectorTwistToJointVelocity(plant=plant, frame_E=plant.GetFrameByName(
             FLANGE), qp=mapper)
         context = system.CreateDefaultContext()

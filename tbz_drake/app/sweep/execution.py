@@ -3,6 +3,7 @@ spawn-started processes or a Dask cluster (:func:`execute`), where a failed, hun
 fails only its own row."""
 
 import concurrent.futures
+import functools
 import multiprocessing
 import os
 import signal
@@ -19,15 +20,16 @@ from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario, merge_scenario
 from tbz_drake.scene import make_control_plant, true_image_errors
 
-_LIMITS = []
+
+@functools.lru_cache(maxsize=1)
+def _arm_limits():
+    plant = make_control_plant()
+    return plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
 
 
 def limit_margin(scenario, q):
     """The closest any joint came to a position limit over the run [rad] (negative: past it)."""
-    if not _LIMITS:
-        plant = make_control_plant()
-        _LIMITS.append((plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()))
-    lower, upper = _LIMITS[0]
+    lower, upper = _arm_limits()
     q = np.asarray(q, dtype=float)
     return float(np.minimum(q - lower, upper - q).min())
 
