@@ -47,7 +47,7 @@ from tbz_drake.app.progress import SimulationProgress, SweepProgress
 from tbz_drake.app.provenance import provenance
 from tbz_drake.app.replay import write_replay
 from tbz_drake.app.run import CalibrationWarning, run
-from tbz_drake.app.sweep.execution import execute
+from tbz_drake.app.sweep.execution import dask_address, execute
 from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
 from tbz_drake.app.sweep.store import SweepStore, done_keys
 from tbz_drake.app.sweep.summary import format_table, summarize
@@ -258,6 +258,7 @@ def _sweep(args):
         raise SystemExit(f"tbz-drake: --tilt: must be from 0 to 90 deg, got {args.tilt:g}")
     if args.runs < 1 or args.workers < 1:
         raise SystemExit("tbz-drake: --runs and --workers must be at least 1")
+    _check_executor(args)
     config = SweepConfig(runs=args.runs, controllers=controllers, focal=args.focal,
                          principal=args.principal, skew=args.skew, rotation=args.rotation,
                          start=args.start, seed=args.seed, tilt=args.tilt, depth=args.depth,
@@ -268,6 +269,13 @@ def _sweep(args):
     except ValueError as error:
         raise SystemExit(f"tbz-drake: {_first_line(error)}") from None
     return _run_sweep(args, store, scenario, config, [])
+
+
+def _check_executor(args):
+    try:
+        dask_address(args.executor)
+    except ValueError as error:
+        raise SystemExit(f"tbz-drake: --executor: {error}") from None
 
 
 #: What ``sweep --resume`` may be given: how to run the rest, never what to run.
@@ -281,6 +289,7 @@ def _resume(args):
         raise SystemExit(f"tbz-drake: --resume: {extra[0] if extra else args.scenario} cannot "
                          f"be given with it (the sweep keeps its own); only --workers and "
                          f"--executor can")
+    _check_executor(args)
     store = SweepStore(args.resume)
     try:
         config, scenario_yaml, _ = store.load()
@@ -308,6 +317,9 @@ def _run_sweep(args, store, scenario, config, finished):
                 on_row=lambda k, row: store.append(row))
     except Interrupted as error:
         stopped = error
+    except (ImportError, ConnectionError) as error:  # the Dask cluster: before any trial ran
+        raise SystemExit(f"tbz-drake: --executor: {_first_line(error)} (tbz-drake sweep "
+                         f"--resume {store.out} --executor ... runs the sweep later)") from None
     finally:
         progress.finish()
     order = {(t["controller"], t["trial"]): k for k, t in enumerate(tasks)}

@@ -77,15 +77,42 @@ def test_a_worker_killed_mid_trial_on_the_local_pool_is_retried_once():
 
 
 def test_a_small_sweep_on_a_dask_local_cluster_survives_a_killed_worker(tmp_path):
+    """The worker's nanny starts it again after each kill, as a ``dask worker`` process does.
+    A LocalCluster also drops a nanny whose worker is still gone after its
+    ``lost-worker-timeout`` (15 s); on a loaded machine a worker that is killed on every start
+    can be down at that instant, and the cluster is left with none (measured: 9 of 11 runs
+    with both cores busy). The timeout is lifted here so that the nanny alone decides."""
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
-        config = SweepConfig(runs=3, controllers=("tbz",), duration=2.0)
+    import dask
+
+    with dask.config.set({"distributed.deploy.lost-worker-timeout": "1h"}), \
+            distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                     host="127.0.0.1", dashboard_address=None) as cluster:
+        config = SweepConfig(runs=3, controllers=("tbz",), duration=2.0, timeout_s=60.0)
         tasks = killing(make_tasks(load_scenario(text=TBS), config), tmp_path)
         rows = execute(tasks, executor=f"dask://{cluster.scheduler_address}")
     assert [r["outcome"] for r in rows] == ["ok", "failed", "ok"]
     assert rows[1]["reason"].startswith("worker lost 2 times")
     assert all(r["image_error_px"] < 50.0 for r in rows if r["outcome"] == "ok")
+
+
+def test_a_dask_cluster_that_returns_nothing_fails_the_rows_in_bounded_time():
+    """A scheduler with no workers never runs a task; each row is recorded as hung after its
+    time limit (here 2 s of trial plus the margin), first with the others, then alone."""
+    import time
+
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=0, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        config = SweepConfig(runs=2, controllers=("tbz",), duration=1.0, timeout_s=2.0)
+        start = time.perf_counter()
+        rows = execute(make_tasks(load_scenario(text=TBS), config),
+                       executor=f"dask://{cluster.scheduler_address}")
+        elapsed = time.perf_counter() - start
+    assert [r["outcome"] for r in rows] == ["failed", "failed"]
+    assert all(r["reason"] == "hung: no result from the Dask cluster within 7 s "
+                              "(it has no workers)" for r in rows), rows
+    assert elapsed < 3 * (7.2 + 1.0) + 20.0  # once together, once each alone; not 300 s
 
 
 def test_an_interrupted_sweep_keeps_every_finished_row_and_resume_completes_it(tmp_path):
@@ -200,6 +227,43 @@ def test_the_sweep_cli_refuses_a_bad_tilt(tmp_path, capsys):
     scenario.write_text(TBS)
     assert main(["sweep", str(scenario), "--tilt", "95"]) == 2
     assert "--tilt: must be from 0 to 90 deg" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("executor", ["tcp://127.0.0.1:8786", "dask://127.0.0.1", "dask://:8786"])
+def test_the_sweep_cli_refuses_an_executor_that_is_not_a_dask_address(tmp_path, capsys,
+                                                                      executor):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(TBS)
+    out = tmp_path / "out"
+    assert main(["sweep", str(scenario), "--executor", executor, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"tbz-drake: --executor: executor must be empty or dask://HOST:PORT, "
+                   f"got {executor!r}")
+    assert not out.exists()  # refused before the sweep's folder is made
+
+
+def test_a_dask_scheduler_that_cannot_be_reached_is_one_line_and_the_sweep_can_resume(
+        tmp_path, capsys):
+    pytest.importorskip("distributed")
+    import socket
+
+    import dask
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(TBS)
+    out = tmp_path / "out"
+    with socket.socket() as closed:  # a port that nothing listens on
+        closed.bind(("127.0.0.1", 0))
+        port = closed.getsockname()[1]
+    with dask.config.set({"distributed.comm.timeouts.connect": "2s"}):
+        code = main(["sweep", str(scenario), "--runs", "1", "--controllers", "tbz",
+                     "--executor", f"dask://127.0.0.1:{port}", "--out", str(out)])
+    assert code == 2
+    (line,) = [x for x in capsys.readouterr().err.splitlines() if x.startswith("tbz-drake")]
+    assert line.startswith(f"tbz-drake: --executor: cannot reach the Dask scheduler at "
+                           f"127.0.0.1:{port}: ")
+    assert line.endswith(f"(tbz-drake sweep --resume {out} --executor ... runs the sweep later)")
+    assert (out / "sweep.json").exists()
 
 
 def test_depth_trials_draw_the_guess_around_the_true_depth():

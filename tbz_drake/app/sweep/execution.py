@@ -166,15 +166,33 @@ def execute(tasks, workers=1, executor=None, progress=None, on_row=None):
     as each row lands (the sweep's store appends it), and ``progress(done, total, failed)``
     after it (e.g. :class:`tbz_drake.app.progress.SweepProgress`).
     """
+    address = dask_address(executor)
     rows = [None] * len(tasks)
     land = _Landing(rows, progress, on_row)
-    if executor is not None and str(executor).startswith("dask://"):
-        _run_dask(tasks, str(executor)[len("dask://"):], land)
+    if address is not None:
+        _run_dask(tasks, address, land)
         return rows
-    if executor is not None:
-        raise ValueError(f"executor must be empty or dask://HOST:PORT, got {executor!r}")
     _run_local(tasks, list(range(len(tasks))), workers, land, {})
     return rows
+
+
+def dask_address(executor):
+    """The scheduler's ``HOST:PORT`` of ``executor`` ``"dask://HOST:PORT"``, or ``None`` for
+    the local pool (``executor`` empty); a ``ValueError`` names anything else."""
+    if not executor:
+        return None
+    text = str(executor)
+    host, _, port = text[len("dask://"):].rpartition(":")
+    if not text.startswith("dask://") or not host or not port.isdigit():
+        raise ValueError(f"executor must be empty or dask://HOST:PORT, got {executor!r}")
+    return text[len("dask://"):]
+
+
+def _time_limit(task):
+    """How long a trial may go without a result before it counts as hung: its own
+    ``timeout_s`` (its monitor stops it there) plus a margin for starting a worker."""
+    limit = float(task.get("timeout_s", 300.0))
+    return limit + 5.0 + 0.1 * limit
 
 
 def _run_dask(tasks, address, land):
@@ -183,25 +201,56 @@ def _run_dask(tasks, address, land):
     A worker that dies takes with it the finished results it had not yet sent, so a killed
     worker can fail its neighbours too (Dask recomputes them, and gives up after its
     ``allowed-failures``). Run again one at a time, only the task that kills its worker fails
-    again."""
-    from distributed import Client  # the optional 'dask' extra
-
-    with Client(address) as client:
+    again. Nothing waits forever: when no result comes for a trial's time limit
+    (:func:`_time_limit`), the tasks still out count as lost (the scheduler can lose track of a
+    result whose worker died as it was being fetched, and a cluster can have no workers)."""
+    try:
+        from distributed import Client  # the optional 'dask' extra
+    except ImportError:
+        raise ImportError("a dask:// executor needs the 'dask' extra: "
+                          "pip install 'tbz-drake[dask]'") from None
+    try:
+        client = Client(address)
+    except OSError as error:
+        raise ConnectionError(f"cannot reach the Dask scheduler at {address}: "
+                              f"{str(error).splitlines()[0]}") from None
+    with client:
         pool = client.get_executor(pure=False)
-        futures = {pool.submit(run_trial, task): k for k, task in enumerate(tasks)}
-        lost = []
-        for future in concurrent.futures.as_completed(futures):
-            k = futures[future]
+        lost = _gather_dask(client, pool, tasks, range(len(tasks)), land)
+        for k in sorted(lost):
+            again = _gather_dask(client, pool, tasks, [k], land)
+            if k in again:
+                reason = again[k]
+                land(k, _failed(tasks[k], reason if reason.startswith("hung")
+                                else f"worker lost {ATTEMPTS} times: {reason}"))
+
+
+def _gather_dask(client, pool, tasks, keys, land):
+    """Submit ``keys`` of ``tasks`` to ``pool`` and land each result as it comes; returns
+    ``{k: reason}`` of those lost (an error from Dask, or no result within the time limit)."""
+    futures = {pool.submit(run_trial, tasks[k]): k for k in keys}
+    limit = max(_time_limit(tasks[k]) for k in keys)
+    lost = {}
+    last = time.perf_counter()
+    while futures:
+        done, _ = concurrent.futures.wait(futures, timeout=1.0,
+                                          return_when=concurrent.futures.FIRST_COMPLETED)
+        for future in done:
+            k = futures.pop(future)
+            last = time.perf_counter()
             try:
                 land(k, future.result())
-            except Exception:  # noqa: BLE001 - a lost worker: run it again, alone
-                lost.append(k)
-        for k in sorted(lost):
-            try:
-                land(k, pool.submit(run_trial, tasks[k]).result())
-            except Exception as error:  # noqa: BLE001 - lost again: this task's own
-                land(k, _failed(tasks[k], f"worker lost {ATTEMPTS} times: "
-                                          f"{type(error).__name__}"))
+            except Exception as error:  # noqa: BLE001 - a lost worker: the caller retries
+                lost[k] = type(error).__name__
+        if futures and time.perf_counter() - last > limit:
+            workers = client.scheduler_info().get("workers", {})
+            reason = (f"hung: no result from the Dask cluster within {limit:.0f} s"
+                      + ("" if workers else " (it has no workers)"))
+            for future, k in futures.items():
+                future.cancel()
+                lost[k] = reason
+            break
+    return lost
 
 
 def _run_local(tasks, pending, workers, land, deaths):
@@ -232,8 +281,7 @@ def _run_local(tasks, pending, workers, land, deaths):
                     broken = True
             now = time.perf_counter()
             for future, (k, started) in list(futures.items()):
-                limit = float(tasks[k].get("timeout_s", 300.0))
-                if now - started > limit + 5.0 + 0.1 * limit:  # its own monitor had time
+                if now - started > _time_limit(tasks[k]):  # its own monitor had time
                     if workers == 1:
                         land(k, _failed(tasks[k], "hung: no result within its time limit"))
                     else:
