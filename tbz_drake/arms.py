@@ -19,7 +19,8 @@ from tbz_drake.controllers.base import Calibration
 from tbz_drake.controllers.tbz import Tbz
 from tbz_drake.scene import FLANGE, make_control_plant
 from tbz_drake.systems import EndEffectorTwistToJointVelocity, JointVelocityIntegrator
-from tbz_drake.systems.twist_to_joint_velocity import SOLVERS, JointVelocityQp
+from tbz_drake.systems.twist_to_joint_velocity import SOLVERS, ImageBounds, JointVelocityQp
+from tbz_drake.vision.markers import plane_layout
 
 #: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
 KP, KI, KD = 400.0, 0.0, 40.0
@@ -38,6 +39,9 @@ class ArmPorts:
     """Output: joint torques for ``plant.get_actuation_input_port(arm)``."""
     X_WE: object
     """Output: E's pose in W at the measured joint angles (16, row-major)."""
+    inputs: dict = field(default_factory=dict)
+    """The mapper's inputs beyond the twist and the state, by name (``pixels`` and ``valid``
+    when the QP keeps the features in view): connect them to the on-board camera's."""
 
     def connect_arm(self, builder, state_output, actuation_input):
         """Connect the arm's state output to both ``arm_state`` inputs, and ``actuation`` to
@@ -66,29 +70,51 @@ class Qp:
     control period."""
     solver: str = "clarabel"
     """``clarabel`` (interior point, the default) or ``osqp``."""
+    keep_in_view: bool = True
+    """Keep each feature's predicted pixel after one control period inside the image less
+    ``image_margin`` (linearised through the estimated intrinsics and camera pose, at the
+    depths of the target's layout and the guess ``Z1_star_hat``)."""
+    image_margin: float = 30.0
+    """[px] how far inside the image border the features stay with ``keep_in_view``."""
+    view_horizon: float = 0.1
+    """[s] the time over which a feature's predicted motion must keep it inside, at least one
+    control period: a feature may approach the margin no faster than its distance over this
+    time, so the arm, which cannot stop within one period, slows in time."""
 
     def check(self, name):
         """Raise ``ValueError`` naming the first invalid field."""
         if not np.isfinite(self.max_acceleration) or self.max_acceleration <= 0:
             raise ValueError(f"{name}.max_acceleration: must be a positive finite number, got "
                              f"{self.max_acceleration}")
+        if not np.isfinite(self.image_margin) or not 0 <= self.image_margin < 100:
+            raise ValueError(f"{name}.image_margin: must be from 0 to below 100 px, got "
+                             f"{self.image_margin}")
+        if not np.isfinite(self.view_horizon) or not 0 < self.view_horizon <= 5:
+            raise ValueError(f"{name}.view_horizon: must be above 0 and at most 5 s, got "
+                             f"{self.view_horizon}")
+        if not isinstance(self.keep_in_view, bool):
+            raise ValueError(f"{name}.keep_in_view: must be true or false, got "
+                             f"{self.keep_in_view!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"{name}.solver: must be one of {', '.join(SOLVERS)}, got "
                              f"{self.solver!r}")
 
 
 def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_rate_hz=30.0,
-                     time_step=2e-3, kp=KP, kd=KD, mapper=None):
+                     time_step=2e-3, kp=KP, kd=KD, mapper=None, image=None):
     """From an end-effector twist (output ports ``w_E``, ``v_E``) to arm torques:
     :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity` (``mapper``: a :class:`Dls`,
     the default, or a :class:`Qp`) -> :class:`~tbz_drake.systems.JointVelocityIntegrator` ->
     ``InverseDynamicsController`` (gains ``kp``, ``kd``), for the arm-only plant
-    ``control_plant`` whose frame ``frame_E`` the twist moves, starting at ``q0``. Returns
-    :class:`ArmPorts`."""
+    ``control_plant`` whose frame ``frame_E`` the twist moves, starting at ``q0``. ``image``
+    (:class:`~tbz_drake.systems.twist_to_joint_velocity.ImageBounds`) is what a QP with
+    ``keep_in_view`` needs; the mapper then has ``pixels`` and ``valid`` inputs
+    (``ArmPorts.inputs``). Returns :class:`ArmPorts`."""
     qp = None
     if isinstance(mapper, Qp):
         qp = JointVelocityQp(max_acceleration=mapper.max_acceleration,
-                             control_period=1.0 / control_rate_hz, solver=mapper.solver)
+                             control_period=1.0 / control_rate_hz, solver=mapper.solver,
+                             image=image if mapper.keep_in_view else None)
     mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
         plant=control_plant, frame_E=frame_E, qp=qp))
     builder.Connect(w_E, mapper.GetInputPort("w_E"))
@@ -106,7 +132,9 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_r
                     arm_state=(mapper.GetInputPort("state"),
                                arm_controller.get_input_port_estimated_state()),
                     actuation=arm_controller.get_output_port_control(),
-                    X_WE=mapper.GetOutputPort("X_WE"))
+                    X_WE=mapper.GetOutputPort("X_WE"),
+                    inputs={name: mapper.GetInputPort(name) for name in ("pixels", "valid")
+                            if mapper.HasInputPort(name)})
 
 
 @dataclass
@@ -147,10 +175,18 @@ class Simulated:
         """The twist-to-torque chain on the scene's arm (:func:`add_twist_to_arm`), wired to
         the plant. Returns :class:`ArmPorts`."""
         control_plant = make_control_plant()
+        s = scene.scenario
+        cal = Calibration.of(s)
+        image = ImageBounds(A_hat=cal.A_hat, X_EC_hat=cal.X_EC_hat, width=s.image_width,
+                            height=s.image_height,
+                            margin=getattr(self.mapper, "image_margin", 0.0),
+                            horizon=max(getattr(self.mapper, "view_horizon", 0.0),
+                                        1.0 / self.control_rate_hz),
+                            layout=plane_layout(cal.markers_T), Z1=cal.Z1_star_hat)
         ports = add_twist_to_arm(
             builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
             w_E=w_E, v_E=v_E, q0=self.q0, control_rate_hz=self.control_rate_hz,
-            time_step=self.time_step, mapper=self.mapper)
+            time_step=self.time_step, mapper=self.mapper, image=image)
         ports.connect_arm(builder, scene.plant.get_state_output_port(scene.arm),
                           scene.plant.get_actuation_input_port(scene.arm))
         return ports

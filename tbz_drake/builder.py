@@ -120,6 +120,8 @@ def build_diagram(scenario, meshcat=None):
                "q_star": lambda: recorder.GetOutputPort("q_star")}
     for name in controller.inputs:
         builder.Connect(sources[name](), controller.input(name))
+    for name, port in arm.inputs.items():  # the QP mapper's view of the features
+        builder.Connect(sources[name](), port)
 
     logged = [(name, controller.output(name)) for name in controller.outputs]
     logged += [("pixels", onboard.pixels), ("p_star", recorder.GetOutputPort("p_star")),

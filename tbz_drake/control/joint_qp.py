@@ -14,13 +14,18 @@ and ``x_null = s N z`` the joint-centering motion in the Jacobian's null space
 :func:`tbz_drake.control.joints.redundant_joint_velocity` (``J N = 0``), so where no bound
 binds the two mappers agree.
 The bounds are per joint: the position limits over the next step, the velocity limits and the
-acceleration limits from the measured joint velocity.
+acceleration limits from the measured joint velocity. Visibility adds rows ``G x <= h``
+(:func:`visibility_rows`): after one step, each feature's predicted pixel stays inside the
+image less a margin.
 """
 
 import numpy as np
 
+from tbz_drake.control.refine import _pixel_jacobian, layout_depths, layout_homography
+from tbz_drake.control.rotation import skew
+
 #: The constraints a bound can come from, in the order the ``bound`` flags report them.
-CONSTRAINTS = ("position", "velocity", "acceleration")
+CONSTRAINTS = ("position", "velocity", "acceleration", "visibility")
 
 
 def joint_bounds(q, v, q_lower, q_upper, v_max, a_max, dt, margin):
@@ -74,3 +79,80 @@ def binding(x, lb, ub, lb_from, ub_from, tol=1e-7):
     for k in np.asarray(ub_from)[at_ub]:
         flags[k] = True
     return flags
+
+
+def end_effector_to_camera_twist(X_EC):
+    """``(6, 6)`` ``T`` with ``[v_C; w_C] = T [w_E; v_E]`` (eq. 31 as a matrix): ``w_C = R_CE
+    w_E`` and ``v_C = R_CE (v_E + w_E x p_EC)``, for the camera's pose ``X_EC`` (4x4) in E."""
+    X_EC = np.asarray(X_EC, float)
+    R_CE, p_EC = X_EC[:3, :3].T, X_EC[:3, 3]
+    T = np.zeros((6, 6))
+    T[:3, :3] = -R_CE @ skew(p_EC)
+    T[:3, 3:] = R_CE
+    T[3:, :3] = R_CE
+    return T
+
+
+def feature_depths(p, layout, Z1, A_hat=None):
+    """The features' depths (N,) [m] for the visibility rows.
+
+    With the target's metric ``layout`` (N, 2, metres in its plane) and the estimated
+    intrinsics ``A_hat``: the plane's pose from the layout-to-image homography ``G``
+    (``A_hat^-1 G = s [r1 r2 t]``, ``s`` from the two rotation columns' lengths), and each
+    feature's depth from it. Without ``A_hat``: point 1's depth ``Z1`` times the layout's depth
+    ratios (:func:`tbz_drake.control.refine.layout_depths`). ``Z1`` (the paper's guess) for
+    all where the layout is unknown (``None``), too short or degenerate."""
+    p = np.asarray(p, float)
+    if layout is not None and len(p) >= 4:
+        try:
+            if A_hat is None:
+                return Z1 * layout_depths(p, layout)
+            return _metric_depths(p, np.asarray(layout, float), np.asarray(A_hat, float))
+        except (ValueError, np.linalg.LinAlgError):
+            pass
+    return np.full(len(p), float(Z1))
+
+
+def _metric_depths(p, layout, A_hat):
+    layout_h = np.column_stack([layout, np.ones(len(p))])
+    M = np.linalg.solve(A_hat, layout_homography(p, layout_h))
+    scale = np.sqrt(np.linalg.norm(M[:, 0]) * np.linalg.norm(M[:, 1]))
+    Z = (layout_h @ M[2]) / scale
+    if Z[0] < 0:
+        Z = -Z
+    if not np.all(Z > 0):
+        raise ValueError("a feature's depth from the layout is not positive")
+    return Z
+
+
+def visibility_rows(J, p, Z, A_hat, X_EC, width, height, margin, dt):
+    """``(G, h)``, ``(4N, n)`` and ``(4N,)``: ``G x <= h`` keeps each feature's pixel after
+    ``dt``, ``p + dt D x``, inside ``[margin, width - margin] x [margin, height - margin]``
+    [px]. With ``dt`` longer than a control period this is a velocity damper: a feature may
+    near the margin no faster than its distance over ``dt``.
+
+    ``D = L_p T J`` is the pixel velocity per joint velocity: ``L_p`` the pixel interaction
+    matrix of ``p`` (N, 2) at depths ``Z`` (N,) through ``A_hat``
+    (:func:`tbz_drake.control.refine.pixel_interaction_matrix`), ``T`` the camera's twist from
+    the flange's (:func:`end_effector_to_camera_twist`, the estimated ``X_EC``) and ``J`` the
+    flange Jacobian (rows ``[w; v]``). A feature already past the margin must come back
+    (``h`` is negative there: the row asks for motion inwards, at its distance over ``dt``), so
+    the error of the prediction (the estimated calibration and depths, the arm's lag) is
+    corrected by the next image rather than accumulated."""
+    p = np.asarray(p, float).reshape(-1, 2)
+    A_hat = np.asarray(A_hat, float)
+    D = dt * (_pixel_jacobian(p, np.asarray(Z, float), A_hat, np.linalg.inv(A_hat))
+              @ end_effector_to_camera_twist(X_EC) @ np.asarray(J, float))
+    low = np.full(p.size, float(margin))
+    high = np.tile([width - margin, height - margin], len(p)).astype(float)
+    here = p.ravel()
+    G = np.vstack([D, -D])
+    h = np.concatenate([high - here, here - low])
+    return G, h
+
+
+def rows_binding(x, G, h, tol=1e-6):
+    """Whether some row of ``G x <= h`` holds ``x`` at its edge."""
+    if G is None or not len(G):
+        return False
+    return bool(np.any(G @ np.asarray(x) >= h - tol * np.maximum(1.0, np.abs(h))))

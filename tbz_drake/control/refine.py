@@ -45,17 +45,24 @@ def layout_depths(p, layout):
     return _layout_depths(p, np.column_stack([layout, np.ones(len(p))]))
 
 
-def _layout_depths(p, layout_h):
-    """:func:`layout_depths` for checked input; ``layout_h`` (N, 3) homogeneous."""
-    if len(p) == 4:  # the closed form, a tenth of the general path's cost
+def layout_homography(p, layout_h):
+    """``G`` (3, 3) with ``p ~ G layout_h``, for pixels ``p`` (N, 2) and the homogeneous
+    layout ``layout_h`` (N, 3), unchecked: the closed form for 4 points (a tenth of the general
+    path's cost), else :func:`~tbz_drake.vision.homography.estimate_homography`. Raises
+    ``ValueError`` for a degenerate configuration."""
+    if len(p) == 4:
         G = _tick.four_point_homography(layout_h.tolist(),
                                         np.column_stack([p, np.ones(4)]).tolist())
         if G is None:
             raise ValueError("layout_depths: three of the four points are collinear "
                              "(degenerate configuration)")
-        G = np.asarray(G)
-    else:
-        G = estimate_homography(layout_h[:, :2], p)
+        return np.asarray(G)
+    return estimate_homography(layout_h[:, :2], p)
+
+
+def _layout_depths(p, layout_h):
+    """:func:`layout_depths` for checked input; ``layout_h`` (N, 3) homogeneous."""
+    G = layout_homography(p, layout_h)
     w = layout_h @ G[2]
     if w[0] == 0.0 or np.any(w / w[0] <= 0.0):
         raise ValueError("layout_depths: the features do not lie in front of the camera")

@@ -1,13 +1,23 @@
 """End-effector twist to joint velocity: Jacobian, then damped least squares with limits, or one
 QP per tick on Drake's solvers."""
 
+from typing import NamedTuple
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from tbz_drake.control.joint_qp import CONSTRAINTS, binding, joint_bounds, qp_terms
+from tbz_drake.control.joint_qp import (
+    CONSTRAINTS,
+    binding,
+    feature_depths,
+    joint_bounds,
+    qp_terms,
+    rows_binding,
+    visibility_rows,
+)
 from tbz_drake.control.joints import (
     damped_least_squares,
     null_space_motion,
@@ -20,37 +30,90 @@ from tbz_drake.control.joints import (
 SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver}
 
 
+class ImageBounds(NamedTuple):
+    """What the QP's visibility rows need (:func:`tbz_drake.control.joint_qp.visibility_rows`):
+    the controller's calibration, never the truth."""
+
+    A_hat: np.ndarray
+    """(3, 3) the on-board camera's estimated intrinsics."""
+    X_EC_hat: np.ndarray
+    """(4, 4) the camera's estimated pose in E."""
+    width: int
+    height: int
+    margin: float
+    """[px] how far inside the image each predicted pixel stays."""
+    horizon: float
+    """[s] the time the prediction looks ahead (at least one control period)."""
+    layout: np.ndarray
+    """(N, 2) the features' coordinates in the target's plane [m], for their depths."""
+    Z1: float
+    """Point 1's depth [m] where the layout gives none: the paper's guess ``Z1_star_hat``."""
+
+
 class JointVelocityQp:
     """The QP of :mod:`tbz_drake.control.joint_qp`, built with Drake's ``MathematicalProgram`` and
     solved by Clarabel (interior point; the default: it meets its bounds to about 1e-8) or OSQP.
-    Where the unconstrained minimiser (damped least squares) is inside the bounds it is the
-    answer, and no solver runs."""
+    Where the unconstrained minimiser (damped least squares) meets every constraint it is the
+    answer, and no solver runs. With ``image`` (:class:`ImageBounds`) and the features' pixels,
+    each visible feature's predicted pixel stays inside the image less the margin."""
 
-    def __init__(self, *, max_acceleration, control_period, solver="clarabel"):
+    def __init__(self, *, max_acceleration, control_period, solver="clarabel", image=None):
         self.max_acceleration = float(max_acceleration)
         self.dt = float(control_period)
+        self.image = image
         self._solver = SOLVERS[solver]()
         self._options = SolverOptions()
 
-    def solve(self, J, V, q, v, q_lower, q_upper, v_max, x_null, *, damping, margin):
+    def image_rows(self, J, pixels, valid):
+        """``(G, h)`` of the visibility rows for the features that ``valid`` marks, or
+        ``(None, None)`` without ``image`` or pixels."""
+        if self.image is None or pixels is None:
+            return None, None
+        b = self.image
+        p = np.asarray(pixels, float).reshape(-1, 2)
+        seen = np.ones(len(p), bool) if valid is None else np.asarray(valid) > 0.5
+        seen &= np.all(np.isfinite(p), axis=1)
+        if not seen.any():
+            return None, None
+        layout = None if b.layout is None or len(b.layout) != len(p) else b.layout[seen]
+        Z = feature_depths(p[seen], layout, b.Z1, b.A_hat)
+        return visibility_rows(J, p[seen], Z, b.A_hat, b.X_EC_hat, b.width, b.height,
+                               b.margin, max(b.horizon, self.dt))
+
+    def solve(self, J, V, q, v, q_lower, q_upper, v_max, x_null, *, damping, margin,
+              pixels=None, valid=None):
         """``(x, flags)``: the joint velocity, and which of ``CONSTRAINTS`` bound it; ``damping``
-        and ``margin`` [rad] are the mapper's own (those of damped least squares)."""
+        and ``margin`` [rad] are the mapper's own (those of damped least squares); ``pixels``
+        (2N) and ``valid`` (N) the features now, for the visibility rows."""
         lb, ub, lb_from, ub_from = joint_bounds(q, v, q_lower, q_upper, v_max,
                                                 self.max_acceleration, self.dt, margin)
+        G, h = self.image_rows(J, pixels, valid)
         x = damped_least_squares(J, V, damping) + x_null
-        if np.all(x >= lb) and np.all(x <= ub):
+        inside = np.all(x >= lb) and np.all(x <= ub)
+        if inside and (G is None or np.all(G @ x <= h)):
             return x, np.zeros(len(CONSTRAINTS), dtype=bool)
         H, g = qp_terms(J, V, damping, x_null)
+        guess = np.clip(v, lb, ub)
+        solution = self._solve(H, g, lb, ub, G, h, guess)
+        if solution is None and G is not None:  # the image rows and the box cannot all hold:
+            h = np.maximum(h, 0.0)  # first, features past the margin only go no further out
+            solution = self._solve(H, g, lb, ub, G, h, guess)
+        if solution is None and G is not None:  # then the box alone
+            solution, G = self._solve(H, g, lb, ub, None, None, guess), None
+        x = np.clip(x if solution is None else solution, lb, ub)
+        flags = binding(x, lb, ub, lb_from, ub_from, tol=1e-6)
+        flags[CONSTRAINTS.index("visibility")] = rows_binding(x, G, h)
+        return x, flags
+
+    def _solve(self, H, g, lb, ub, G, h, guess):
         prog = MathematicalProgram()
-        var = prog.NewContinuousVariables(len(q), "qdot")
+        var = prog.NewContinuousVariables(len(lb), "qdot")
         prog.AddQuadraticCost(H, g, var, is_convex=True)
         prog.AddBoundingBoxConstraint(lb, ub, var)
-        result = self._solver.Solve(prog, np.clip(v, lb, ub), self._options)
-        if not result.is_success():  # never expected for a box QP; stay inside the box
-            x = np.clip(x, lb, ub)
-        else:
-            x = np.clip(result.GetSolution(var), lb, ub)
-        return x, binding(x, lb, ub, lb_from, ub_from, tol=1e-6)
+        if G is not None:
+            prog.AddLinearConstraint(G, np.full(len(h), -np.inf), h, var)
+        result = self._solver.Solve(prog, guess, self._options)
+        return result.GetSolution(var) if result.is_success() else None
 
 
 class EndEffectorTwistToJointVelocity(LeafSystem):
@@ -63,6 +126,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         - w_E
         - v_E
         - state
+        - pixels (optional)
+        - valid (optional)
         output_ports:
         - qdot
         - X_WE
@@ -75,10 +140,13 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
     [rad/s]; 0 turns it off), which leaves the twist unchanged; then joints near a position
     limit stop moving towards it and the vector is scaled to the speed limits. With ``qp`` (a
     :class:`JointVelocityQp`, ``mapper: !Qp``): the same objective as one QP, the position,
-    velocity and acceleration limits as bounds, so that a limit takes out only what it must.
+    velocity and acceleration limits as bounds, so that a limit takes out only what it must,
+    and, when the QP has :class:`ImageBounds`, rows that keep the features' predicted pixels
+    inside the image (from the ``pixels`` and ``valid`` inputs; left unconnected, no rows).
     ``bound`` holds one flag per constraint of ``tbz_drake.control.joint_qp.CONSTRAINTS``
-    (position, velocity, acceleration): 1 where it held some joint this tick (the DLS mapper
-    flags position for a stopped joint and velocity for the scaling). A non-finite twist
+    (position, velocity, acceleration, visibility): 1 where it held some joint (or, for
+    visibility, some feature) this tick (the DLS mapper flags position for a stopped joint and
+    velocity for the scaling). A non-finite twist
     gives zero joint velocity. ``state`` is the arm's ``[q, v]``; ``plant`` holds only the arm.
     ``X_WE`` is E's pose in W at the measured ``q`` (16, row-major), for the adaptive depth
     (:class:`~tbz_drake.systems.DepthEstimator`).
@@ -103,6 +171,12 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         self._v_in = self.DeclareVectorInputPort("v_E", 3)
         self._state_in = self.DeclareVectorInputPort("state", 2 * self._nq)
         inputs = {self._w_in.ticket(), self._v_in.ticket(), self._state_in.ticket()}
+        self._pixels_in = self._valid_in = None
+        if qp is not None and qp.image is not None:
+            n = len(qp.image.layout)
+            self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
+            self._valid_in = self.DeclareVectorInputPort("valid", n)
+            inputs |= {self._pixels_in.ticket(), self._valid_in.ticket()}
         self._solution = self.DeclareCacheEntry(
             "joint velocity and bound flags",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._solve),
@@ -126,8 +200,9 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         the twist is not finite, so nothing NaN ever reaches the arm."""
         return self.solve(q, w_E, v_E, v)[0]
 
-    def solve(self, q, w_E, v_E, v=None):
-        """``(qdot, bound flags)``; see :meth:`joint_velocity`."""
+    def solve(self, q, w_E, v_E, v=None, pixels=None, valid=None):
+        """``(qdot, bound flags)``; see :meth:`joint_velocity`; ``pixels`` (2N) and ``valid`` (N)
+        are the features now, for the QP's visibility rows."""
         flags = np.zeros(len(CONSTRAINTS), dtype=bool)
         if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
             return np.zeros(self._nq), flags
@@ -141,7 +216,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         if self._qp is not None:
             v = np.zeros(self._nq) if v is None else np.asarray(v, dtype=float)
             return self._qp.solve(J, V, q, v, self._lower, self._upper, self._v_max, x_null,
-                                  damping=self._damping, margin=self._margin)
+                                  damping=self._damping, margin=self._margin, pixels=pixels,
+                                  valid=valid)
         qdot = damped_least_squares(J, V, self._damping) + x_null
         qdot, blocked = stop_at_limits(qdot, q, self._lower, self._upper, self._margin)
         qdot, scaled = scale_to_limits(qdot, self._v_max)
@@ -150,8 +226,12 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
 
     def _solve(self, context, value):
         state = self._state_in.Eval(context)
+        pixels = valid = None
+        if self._pixels_in is not None and self._pixels_in.HasValue(context):
+            pixels = self._pixels_in.Eval(context)
+            valid = self._valid_in.Eval(context) if self._valid_in.HasValue(context) else None
         value.set_value(self.solve(state[: self._nq], self._w_in.Eval(context),
-                                   self._v_in.Eval(context), state[self._nq:]))
+                                   self._v_in.Eval(context), state[self._nq:], pixels, valid))
 
     def _calc(self, context, output):
         output.SetFromVector(self._solution.Eval(context)[0])

@@ -127,7 +127,11 @@ def test_a_bad_mapper_is_refused_with_its_field_named():
     for text, message in (("{arm: !Simulated {mapper: !Qp {solver: gurobi}}}",
                            "arm.mapper.solver: must be one of clarabel, osqp"),
                           ("{arm: !Simulated {mapper: !Qp {max_acceleration: -1}}}",
-                           "arm.mapper.max_acceleration: must be a positive")):
+                           "arm.mapper.max_acceleration: must be a positive"),
+                          ("{arm: !Simulated {mapper: !Qp {image_margin: 120}}}",
+                           "arm.mapper.image_margin: must be from 0 to below 100 px"),
+                          ("{arm: !Simulated {mapper: !Qp {view_horizon: 0}}}",
+                           "arm.mapper.view_horizon: must be above 0 and at most 5 s")):
         with pytest.raises(ValueError, match=message):
             load_scenario(text=text)
 
@@ -154,3 +158,106 @@ def test_in_the_optical_axis_turn_the_qp_keeps_the_image_error_from_rising_after
         assert results["final"]["converged"], mapper
         assert results["mapper_bound_frames"]["position"] > 0, mapper
     assert rises["!Qp {}"] <= 1.0 and rises["!Dls {}"] > 20.0, rises
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+def test_a_feature_at_the_border_stays_inside_the_image_and_the_visibility_row_is_flagged(
+        solver):
+    """The visibility rows alone: one feature 2 px inside the margin, and a twist whose damped
+    least squares carries it 6 px past it in one step; the QP's step stops it at the margin,
+    flags visibility and nothing else, and tracks the twist otherwise."""
+    from tbz_drake.control.joint_qp import feature_depths, visibility_rows
+    from tbz_drake.scenario import load_scenario
+    from tbz_drake.scene import FLANGE, make_control_plant
+    from tbz_drake.systems import EndEffectorTwistToJointVelocity
+    from tbz_drake.systems.twist_to_joint_velocity import ImageBounds
+    from tbz_drake.vision.markers import plane_layout
+
+    s = load_scenario(text="{}")
+    margin = 15.0
+    image = ImageBounds(A_hat=s.A_hat.matrix(), X_EC_hat=s.X_EC_hat.matrix(),
+                        width=s.image_width, height=s.image_height, margin=margin,
+                        layout=plane_layout(s.target.markers_T), Z1=s.Z1_star_hat, horizon=DT)
+    plant = make_control_plant()
+    system = EndEffectorTwistToJointVelocity(
+        plant=plant, frame_E=plant.GetFrameByName(FLANGE),
+        qp=JointVelocityQp(max_acceleration=1e6, control_period=DT, solver=solver, image=image))
+    q = np.asarray(s.arm.q0)
+    edge = s.image_width - margin
+    p = np.array([[edge - 2.0, 240.0], [300.0, 200.0], [340.0, 300.0], [260.0, 280.0]])
+    valid = np.ones(4)
+    # The twist: the flange motion that moves feature 0 straight right, 8 px in one step.
+    J = system_jacobian(plant, q)
+    G, _ = visibility_rows(J, p, feature_depths(p, image.layout, image.Z1), image.A_hat,
+                           image.X_EC_hat, image.width, image.height, margin, DT)
+    x_dir = np.linalg.pinv(G[:1]) @ [8.0]  # G's first row: feature 0's u after one step
+    V = J @ x_dir
+    context = system.CreateDefaultContext()
+    system.GetInputPort("state").FixValue(context, np.r_[q, np.zeros(N)])
+    system.GetInputPort("w_E").FixValue(context, V[:3])
+    system.GetInputPort("v_E").FixValue(context, V[3:])
+    system.GetInputPort("pixels").FixValue(context, p.ravel())
+    system.GetInputPort("valid").FixValue(context, valid)
+    qdot = system.GetOutputPort("qdot").Eval(context)
+    flags = system.GetOutputPort("bound").Eval(context)
+    dls = damped_least_squares(J, V, DAMPING)
+    u_dls, u_qp = p[0, 0] + G[0] @ dls, p[0, 0] + G[0] @ qdot
+    assert u_dls > edge + 5.0  # unconstrained, the feature would leave the margin
+    assert u_qp <= edge + 1e-3 and u_qp >= edge - 0.5  # held at the margin, not short of it
+    assert list(flags) == [0.0, 0.0, 0.0, 1.0], dict(zip(CONSTRAINTS, flags))
+    # Without the pixels connected there are no rows: the step is damped least squares.
+    bare = system.CreateDefaultContext()
+    system.GetInputPort("state").FixValue(bare, np.r_[q, np.zeros(N)])
+    system.GetInputPort("w_E").FixValue(bare, V[:3])
+    system.GetInputPort("v_E").FixValue(bare, V[3:])
+    assert not system.GetOutputPort("bound").Eval(bare).any()
+    # An invalid feature has no row of its own.
+    system.GetInputPort("valid").FixValue(context, [0.0, 1.0, 1.0, 1.0])
+    assert not system.GetOutputPort("bound").Eval(context)[CONSTRAINTS.index("visibility")]
+
+
+def system_jacobian(plant, q):
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    from tbz_drake.scene import FLANGE
+
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    E = plant.GetFrameByName(FLANGE)
+    return plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, E, np.zeros(3),
+                                             plant.world_frame(), E)
+
+
+def test_the_visibility_rows_predict_the_pixel_motion_of_a_small_step():
+    """``visibility_rows``' pixel velocity against the camera model: a small joint step, the
+    true pixels before and after (exact intrinsics, camera pose and depths), and the rows'
+    prediction agree to first order."""
+    from tbz_drake.control.joint_qp import visibility_rows
+    from tbz_drake.scenario import load_scenario
+    from tbz_drake.scene import FLANGE, make_control_plant
+
+    s = load_scenario(text="{}")
+    plant = make_control_plant()
+    context = plant.CreateDefaultContext()
+    E = plant.GetFrameByName(FLANGE)
+    X_EC, A = s.X_EC.matrix(), s.A.matrix()
+    P_W = np.array([[0.55, 0.02, 0.05], [0.6, -0.03, 0.0], [0.58, 0.05, -0.04]])
+
+    def pixels(q):
+        plant.SetPositions(context, q)
+        X_WC = plant.CalcRelativeTransform(context, plant.world_frame(), E).GetAsMatrix4() @ X_EC
+        P_C = (np.linalg.inv(X_WC) @ np.c_[P_W, np.ones(3)].T)[:3].T
+        uv = (A @ (P_C / P_C[:, 2:]).T).T[:, :2]
+        return uv, P_C[:, 2]
+
+    q = np.asarray(s.arm.q0)
+    p, Z = pixels(q)
+    assert np.all(Z > 0)
+    x = np.random.default_rng(0).normal(size=N) * 0.3
+    G, h = visibility_rows(system_jacobian(plant, q), p, Z, A, X_EC, s.image_width,
+                           s.image_height, 0.0, DT)
+    moved, _ = pixels(q + DT * x)
+    predicted = p.ravel() + G[: 2 * len(p)] @ x
+    step = np.abs(moved.ravel() - p.ravel()).max()
+    assert step > 2.0  # a step that moves the pixels
+    assert np.abs(predicted - moved.ravel()).max() < 0.05 * step
