@@ -21,6 +21,7 @@ image less a margin.
 
 import numpy as np
 
+from tbz_drake.control.interaction import interaction_blocks
 from tbz_drake.control.refine import _pixel_jacobian, layout_depths, layout_homography
 from tbz_drake.control.rotation import skew
 
@@ -156,3 +157,52 @@ def rows_binding(x, G, h, tol=1e-6):
     if G is None or not len(G):
         return False
     return bool(np.any(G @ np.asarray(x) >= h - tol * np.maximum(1.0, np.abs(h))))
+
+
+class VisibilityRows:
+    """:func:`visibility_rows` at :func:`feature_depths`' depths from the metric layout, for one
+    camera model: what does not change from tick to tick (``A_hat^-1``, the camera's twist
+    matrix, the homogeneous layout) is computed once. Calling it with the Jacobian ``J``, the
+    pixels ``p`` (N, 2) and a mask ``seen`` (N,) gives ``(G, h)`` for the seen features, equal
+    to the two functions' (tested to 1e-9)."""
+
+    def __init__(self, *, A_hat, X_EC, layout, Z1, width, height, margin, horizon):
+        self.A_hat = np.asarray(A_hat, float)
+        self._A_inv = np.linalg.inv(self.A_hat)
+        self._T = end_effector_to_camera_twist(X_EC)
+        self._layout_h = (None if layout is None else
+                          np.column_stack([np.asarray(layout, float), np.ones(len(layout))]))
+        self.Z1 = float(Z1)
+        self._high = np.array([width - margin, height - margin], float)
+        self._low = float(margin)
+        self.horizon = float(horizon)
+
+    def depths(self, p, layout_h):
+        """The seen features' depths (:func:`feature_depths` with ``A_hat``)."""
+        if layout_h is not None and len(p) >= 4:
+            try:
+                M = self._A_inv @ layout_homography(p, layout_h)
+                Z = (layout_h @ M[2]) / np.sqrt(np.linalg.norm(M[:, 0])
+                                                * np.linalg.norm(M[:, 1]))
+                Z = -Z if Z[0] < 0 else Z
+                if np.all(Z > 0):
+                    return Z
+            except (ValueError, np.linalg.LinAlgError):
+                pass
+        return np.full(len(p), self.Z1)
+
+    def __call__(self, J, p, seen):
+        p = p[seen]
+        layout_h = (None if self._layout_h is None or len(self._layout_h) != len(seen)
+                    else self._layout_h[seen])
+        rho = 1.0 / self.depths(p, layout_h)
+        A_inv = self._A_inv
+        x = A_inv[0, 0] * p[:, 0] + A_inv[0, 1] * p[:, 1] + A_inv[0, 2]
+        y = A_inv[1, 0] * p[:, 0] + A_inv[1, 1] * p[:, 1] + A_inv[1, 2]
+        L = interaction_blocks(x, y, rho)
+        A2 = self.A_hat[:2, :2]
+        Lp = np.einsum("ij,njk->nik", A2, L).reshape(-1, 6)
+        D = self.horizon * (Lp @ (self._T @ np.asarray(J, float)))
+        here = p.ravel()
+        high = np.tile(self._high, len(p))
+        return np.vstack([D, -D]), np.concatenate([high - here, here - self._low])

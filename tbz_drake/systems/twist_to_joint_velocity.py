@@ -11,12 +11,11 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from tbz_drake.control.joint_qp import (
     CONSTRAINTS,
+    VisibilityRows,
     binding,
-    feature_depths,
     joint_bounds,
     qp_terms,
     rows_binding,
-    visibility_rows,
 )
 from tbz_drake.control.joints import (
     damped_least_squares,
@@ -61,24 +60,24 @@ class JointVelocityQp:
         self.max_acceleration = float(max_acceleration)
         self.dt = float(control_period)
         self.image = image
+        self._rows = None if image is None else VisibilityRows(
+            A_hat=image.A_hat, X_EC=image.X_EC_hat, layout=image.layout, Z1=image.Z1,
+            width=image.width, height=image.height, margin=image.margin,
+            horizon=max(image.horizon, self.dt))
         self._solver = SOLVERS[solver]()
         self._options = SolverOptions()
 
     def image_rows(self, J, pixels, valid):
         """``(G, h)`` of the visibility rows for the features that ``valid`` marks, or
         ``(None, None)`` without ``image`` or pixels."""
-        if self.image is None or pixels is None:
+        if self._rows is None or pixels is None:
             return None, None
-        b = self.image
         p = np.asarray(pixels, float).reshape(-1, 2)
         seen = np.ones(len(p), bool) if valid is None else np.asarray(valid) > 0.5
         seen &= np.all(np.isfinite(p), axis=1)
         if not seen.any():
             return None, None
-        layout = None if b.layout is None or len(b.layout) != len(p) else b.layout[seen]
-        Z = feature_depths(p[seen], layout, b.Z1, b.A_hat)
-        return visibility_rows(J, p[seen], Z, b.A_hat, b.X_EC_hat, b.width, b.height,
-                               b.margin, max(b.horizon, self.dt))
+        return self._rows(J, p, seen)
 
     def solve(self, J, V, q, v, q_lower, q_upper, v_max, x_null, *, damping, margin,
               pixels=None, valid=None):

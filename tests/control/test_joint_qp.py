@@ -261,3 +261,32 @@ def test_the_visibility_rows_predict_the_pixel_motion_of_a_small_step():
     step = np.abs(moved.ravel() - p.ravel()).max()
     assert step > 2.0  # a step that moves the pixels
     assert np.abs(predicted - moved.ravel()).max() < 0.05 * step
+
+
+@pytest.mark.parametrize("n", [4, 16])
+def test_the_mappers_visibility_rows_are_the_reference_functions(n):
+    """``VisibilityRows`` (what the mapper calls each tick, its constants computed once) gives
+    the rows of ``visibility_rows`` at the depths of ``feature_depths``, with features unseen."""
+    from tbz_drake.control.joint_qp import VisibilityRows, feature_depths, visibility_rows
+
+    rng = np.random.default_rng(n)
+    A_hat = np.array([[900.0, -20.0, 330.0], [0.0, 860.0, 250.0], [0.0, 0.0, 1.0]])
+    X_EC = np.eye(4)
+    X_EC[:3, 3] = [0.01, -0.02, 0.05]
+    layout = rng.uniform(-0.05, 0.05, size=(n, 2))
+    # The plate 0.7 m away, tilted, seen through the true intrinsics A_hat.
+    c, s_ = np.cos(0.3), np.sin(0.3)
+    R = np.array([[1.0, 0.0, 0.0], [0.0, c, -s_], [0.0, s_, c]])
+    P = (R @ np.c_[layout, np.zeros(n)].T).T + [0.01, 0.02, 0.7]
+    p = ((A_hat @ (P / P[:, 2:]).T).T)[:, :2]
+    J = rng.normal(size=(6, N))
+    rows = VisibilityRows(A_hat=A_hat, X_EC=X_EC, layout=layout, Z1=0.6, width=640,
+                          height=480, margin=30.0, horizon=0.1)
+    for seen in (np.ones(n, bool), np.arange(n) != 1):
+        G, h = rows(J, p, seen)
+        Z = feature_depths(p[seen], layout[seen], 0.6, A_hat)
+        if seen.all():
+            assert np.allclose(Z, P[:, 2], rtol=1e-6)  # metric depths, exact for exact A_hat
+        G_ref, h_ref = visibility_rows(J, p[seen], Z, A_hat, X_EC, 640, 480, 30.0, 0.1)
+        assert G.shape == (4 * seen.sum(), N)
+        assert np.allclose(G, G_ref, rtol=1e-9, atol=1e-9) and np.allclose(h, h_ref)
