@@ -57,7 +57,8 @@ def test_results_json_has_every_key_of_the_contract(tbz_run):
     results = json.loads((out / "results.json").read_text())
     assert set(results) == set(SERIES) | {"desired_pixels", "intervals", "final", "truth",
                                           "provenance", "mapper_bound_frames"}
-    assert set(results["mapper_bound_frames"]) == {"position", "velocity", "acceleration"}
+    assert set(results["mapper_bound_frames"]) == {"position", "velocity", "acceleration",
+                                                   "visibility"}
     assert set(results["provenance"]) == {"scenario_yaml", "command", "version", "git_commit",
                                           "git_dirty", "drake", "numpy", "seed"}
     n = len(results["t"])
