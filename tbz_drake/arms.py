@@ -71,9 +71,10 @@ class Qp:
     solver: str = "clarabel"
     """``clarabel`` (interior point, the default) or ``osqp``."""
     keep_in_view: bool = True
-    """Keep each feature's predicted pixel after one control period inside the image less
+    """Keep each feature's pixel, predicted over ``view_horizon``, inside the image less
     ``image_margin`` (linearised through the estimated intrinsics and camera pose, at the
-    depths of the target's layout and the guess ``Z1_star_hat``)."""
+    depths that the target's metric layout gives; the guess ``Z1_star_hat`` where it gives
+    none)."""
     image_margin: float = 30.0
     """[px] how far inside the image border the features stay with ``keep_in_view``."""
     view_horizon: float = 0.1
@@ -175,14 +176,14 @@ class Simulated:
         """The twist-to-torque chain on the scene's arm (:func:`add_twist_to_arm`), wired to
         the plant. Returns :class:`ArmPorts`."""
         control_plant = make_control_plant()
-        s = scene.scenario
-        cal = Calibration.of(s)
-        image = ImageBounds(A_hat=cal.A_hat, X_EC_hat=cal.X_EC_hat, width=s.image_width,
-                            height=s.image_height,
-                            margin=getattr(self.mapper, "image_margin", 0.0),
-                            horizon=max(getattr(self.mapper, "view_horizon", 0.0),
-                                        1.0 / self.control_rate_hz),
-                            layout=plane_layout(cal.markers_T), Z1=cal.Z1_star_hat)
+        image = None
+        if isinstance(self.mapper, Qp) and self.mapper.keep_in_view:
+            s = scene.scenario
+            cal = Calibration.of(s)
+            image = ImageBounds(A_hat=cal.A_hat, X_EC_hat=cal.X_EC_hat, width=s.image_width,
+                                height=s.image_height, margin=self.mapper.image_margin,
+                                horizon=self.mapper.view_horizon,
+                                layout=plane_layout(cal.markers_T), Z1=cal.Z1_star_hat)
         ports = add_twist_to_arm(
             builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
             w_E=w_E, v_E=v_E, q0=self.q0, control_rate_hz=self.control_rate_hz,

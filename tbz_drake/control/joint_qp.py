@@ -15,13 +15,12 @@ and ``x_null = s N z`` the joint-centering motion in the Jacobian's null space
 binds the two mappers agree.
 The bounds are per joint: the position limits over the next step, the velocity limits and the
 acceleration limits from the measured joint velocity. Visibility adds rows ``G x <= h``
-(:func:`visibility_rows`): after one step, each feature's predicted pixel stays inside the
+(:func:`visibility_rows`): each feature's pixel, predicted over a horizon, stays inside the
 image less a margin.
 """
 
 import numpy as np
 
-from tbz_drake.control.interaction import interaction_blocks
 from tbz_drake.control.refine import _pixel_jacobian, layout_depths, layout_homography
 from tbz_drake.control.rotation import skew
 
@@ -104,26 +103,30 @@ def feature_depths(p, layout, Z1, A_hat=None):
     ratios (:func:`tbz_drake.control.refine.layout_depths`). ``Z1`` (the paper's guess) for
     all where the layout is unknown (``None``), too short or degenerate."""
     p = np.asarray(p, float)
-    if layout is not None and len(p) >= 4:
+    if layout is not None and A_hat is None and len(p) >= 4:
         try:
-            if A_hat is None:
-                return Z1 * layout_depths(p, layout)
-            return _metric_depths(p, np.asarray(layout, float), np.asarray(A_hat, float))
+            return Z1 * layout_depths(p, layout)
+        except ValueError:
+            pass
+    if layout is None or A_hat is None:
+        return np.full(len(p), float(Z1))
+    layout_h = np.column_stack([np.asarray(layout, float), np.ones(len(p))])
+    return _metric_depths(p, layout_h, np.linalg.inv(np.asarray(A_hat, float)), Z1)
+
+
+def _metric_depths(p, layout_h, A_inv, Z1):
+    """:func:`feature_depths` from the metric layout, for the homogeneous ``layout_h`` (N, 3)
+    and ``A_inv = A_hat^-1``; ``Z1`` for all where it gives none."""
+    if len(p) >= 4:
+        try:
+            M = A_inv @ layout_homography(p, layout_h)
+            Z = (layout_h @ M[2]) / np.sqrt(np.linalg.norm(M[:, 0]) * np.linalg.norm(M[:, 1]))
+            Z = -Z if Z[0] < 0 else Z
+            if np.all(Z > 0):
+                return Z
         except (ValueError, np.linalg.LinAlgError):
             pass
     return np.full(len(p), float(Z1))
-
-
-def _metric_depths(p, layout, A_hat):
-    layout_h = np.column_stack([layout, np.ones(len(p))])
-    M = np.linalg.solve(A_hat, layout_homography(p, layout_h))
-    scale = np.sqrt(np.linalg.norm(M[:, 0]) * np.linalg.norm(M[:, 1]))
-    Z = (layout_h @ M[2]) / scale
-    if Z[0] < 0:
-        Z = -Z
-    if not np.all(Z > 0):
-        raise ValueError("a feature's depth from the layout is not positive")
-    return Z
 
 
 def visibility_rows(J, p, Z, A_hat, X_EC, width, height, margin, dt):
@@ -140,16 +143,9 @@ def visibility_rows(J, p, Z, A_hat, X_EC, width, height, margin, dt):
     (``h`` is negative there: the row asks for motion inwards, at its distance over ``dt``), so
     the error of the prediction (the estimated calibration and depths, the arm's lag) is
     corrected by the next image rather than accumulated."""
-    p = np.asarray(p, float).reshape(-1, 2)
-    A_hat = np.asarray(A_hat, float)
-    D = dt * (_pixel_jacobian(p, np.asarray(Z, float), A_hat, np.linalg.inv(A_hat))
-              @ end_effector_to_camera_twist(X_EC) @ np.asarray(J, float))
-    low = np.full(p.size, float(margin))
-    high = np.tile([width - margin, height - margin], len(p)).astype(float)
-    here = p.ravel()
-    G = np.vstack([D, -D])
-    h = np.concatenate([high - here, here - low])
-    return G, h
+    rows = VisibilityRows(A_hat=A_hat, X_EC=X_EC, layout=None, Z1=1.0, width=width,
+                          height=height, margin=margin, horizon=dt)
+    return rows.at_depths(J, np.asarray(p, float).reshape(-1, 2), np.asarray(Z, float))
 
 
 def rows_binding(x, G, h, tol=1e-6):
@@ -163,8 +159,7 @@ class VisibilityRows:
     """:func:`visibility_rows` at :func:`feature_depths`' depths from the metric layout, for one
     camera model: what does not change from tick to tick (``A_hat^-1``, the camera's twist
     matrix, the homogeneous layout) is computed once. Calling it with the Jacobian ``J``, the
-    pixels ``p`` (N, 2) and a mask ``seen`` (N,) gives ``(G, h)`` for the seen features, equal
-    to the two functions' (tested to 1e-9)."""
+    pixels ``p`` (N, 2) and a mask ``seen`` (N,) gives ``(G, h)`` for the seen features."""
 
     def __init__(self, *, A_hat, X_EC, layout, Z1, width, height, margin, horizon):
         self.A_hat = np.asarray(A_hat, float)
@@ -177,31 +172,17 @@ class VisibilityRows:
         self._low = float(margin)
         self.horizon = float(horizon)
 
-    def depths(self, p, layout_h):
-        """The seen features' depths (:func:`feature_depths` with ``A_hat``)."""
-        if layout_h is not None and len(p) >= 4:
-            try:
-                M = self._A_inv @ layout_homography(p, layout_h)
-                Z = (layout_h @ M[2]) / np.sqrt(np.linalg.norm(M[:, 0])
-                                                * np.linalg.norm(M[:, 1]))
-                Z = -Z if Z[0] < 0 else Z
-                if np.all(Z > 0):
-                    return Z
-            except (ValueError, np.linalg.LinAlgError):
-                pass
-        return np.full(len(p), self.Z1)
-
     def __call__(self, J, p, seen):
         p = p[seen]
-        layout_h = (None if self._layout_h is None or len(self._layout_h) != len(seen)
-                    else self._layout_h[seen])
-        rho = 1.0 / self.depths(p, layout_h)
-        A_inv = self._A_inv
-        x = A_inv[0, 0] * p[:, 0] + A_inv[0, 1] * p[:, 1] + A_inv[0, 2]
-        y = A_inv[1, 0] * p[:, 0] + A_inv[1, 1] * p[:, 1] + A_inv[1, 2]
-        L = interaction_blocks(x, y, rho)
-        A2 = self.A_hat[:2, :2]
-        Lp = np.einsum("ij,njk->nik", A2, L).reshape(-1, 6)
+        if self._layout_h is None or len(self._layout_h) != len(seen):
+            Z = np.full(len(p), self.Z1)
+        else:
+            Z = _metric_depths(p, self._layout_h[seen], self._A_inv, self.Z1)
+        return self.at_depths(J, p, Z)
+
+    def at_depths(self, J, p, Z):
+        """The rows for pixels ``p`` (N, 2) at depths ``Z`` (N,)."""
+        Lp = _pixel_jacobian(p, Z, self.A_hat, self._A_inv)
         D = self.horizon * (Lp @ (self._T @ np.asarray(J, float)))
         here = p.ravel()
         high = np.tile(self._high, len(p))
