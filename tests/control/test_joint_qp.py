@@ -290,3 +290,20 @@ def test_the_mappers_visibility_rows_are_the_reference_functions(n):
         G_ref, h_ref = visibility_rows(J, p[seen], Z, A_hat, X_EC, 640, 480, 30.0, 0.1)
         assert G.shape == (4 * seen.sum(), N)
         assert np.allclose(G, G_ref, rtol=1e-9, atol=1e-9) and np.allclose(h, h_ref)
+
+
+def test_the_camera_twist_matrix_is_eq_31():
+    """``end_effector_to_camera_twist`` is the matrix of ``camera_twist_from_end_effector_twist``
+    (eq. 31), with the camera twist ordered ``[v_C; w_C]`` as the interaction matrix takes it."""
+    from tbz_drake.control.joint_qp import end_effector_to_camera_twist
+    from tbz_drake.control.translation import camera_twist_from_end_effector_twist
+    from tbz_drake.scenario import load_scenario
+
+    X_EC = load_scenario(text="{}").X_EC_hat.matrix()
+    X_EC[:3, 3] = [0.02, -0.01, 0.07]
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        w_E, v_E = rng.normal(size=3), rng.normal(size=3)
+        w_C, v_C = camera_twist_from_end_effector_twist(w_E, v_E, X_EC)
+        assert np.allclose(end_effector_to_camera_twist(X_EC) @ np.r_[w_E, v_E], np.r_[v_C, w_C],
+                           atol=1e-12)
