@@ -13,8 +13,10 @@ from typing import Union
 
 import numpy as np
 from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.primitives import ZeroOrderHold
 
 from tbz_drake.config import check_joints
+from tbz_drake.control.joint_qp import CONSTRAINTS
 from tbz_drake.controllers.base import Calibration
 from tbz_drake.controllers.tbz import Tbz
 from tbz_drake.scene import FLANGE, make_control_plant
@@ -39,6 +41,10 @@ class ArmPorts:
     """Output: joint torques for ``plant.get_actuation_input_port(arm)``."""
     X_WE: object
     """Output: E's pose in W at the measured joint angles (16, row-major)."""
+    bound: object = None
+    """Output: the mapper's ``bound`` flags, sampled when the integrator samples its joint
+    velocity, so that they are those of the velocity the arm was given (and a logger reading
+    them never solves the mapper again)."""
     inputs: dict = field(default_factory=dict)
     """The mapper's inputs beyond the twist and the state, by name (``pixels`` and ``valid``
     when the QP keeps the features in view): connect them to the on-board camera's."""
@@ -125,6 +131,9 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_r
         q_upper=control_plant.GetPositionUpperLimits(), rate_hz=control_rate_hz,
         time_step=time_step))
     builder.Connect(mapper.GetOutputPort("qdot"), integrator.get_input_port())
+    bound = builder.AddNamedSystem("mapper_bound", ZeroOrderHold(
+        1.0 / control_rate_hz, len(CONSTRAINTS)))
+    builder.Connect(mapper.GetOutputPort("bound"), bound.get_input_port())
     nq = control_plant.num_positions()
     arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
         control_plant, np.full(nq, kp), np.full(nq, KI), np.full(nq, kd), False))
@@ -133,7 +142,7 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_r
                     arm_state=(mapper.GetInputPort("state"),
                                arm_controller.get_input_port_estimated_state()),
                     actuation=arm_controller.get_output_port_control(),
-                    X_WE=mapper.GetOutputPort("X_WE"),
+                    X_WE=mapper.GetOutputPort("X_WE"), bound=bound.get_output_port(),
                     inputs={name: mapper.GetInputPort(name) for name in ("pixels", "valid")
                             if mapper.HasInputPort(name)})
 

@@ -126,7 +126,7 @@ def build_diagram(scenario, meshcat=None):
     logged = [(name, controller.output(name)) for name in controller.outputs]
     logged += [("pixels", onboard.pixels), ("p_star", recorder.GetOutputPort("p_star")),
                ("state", scene.plant.get_state_output_port(scene.arm)),
-               ("mapper_bound", arm.mapper.GetOutputPort("bound"))]
+               ("mapper_bound", arm.bound)]
     logger, log_slices = _add_logger(builder, logged, 1.0 / rate)
     visualizer = None if meshcat is None else _add_meshcat(builder, scene, meshcat)
     diagram = builder.Build()
