@@ -127,7 +127,22 @@ class RefineParams:
     """The noise is estimated only after this long in the image stage [s], once the hand-over's
     transient (the arm still moving as the paper's laws drove it) has passed."""
 
+    stall_s: float = 1.0
+    """Enter the image stage also when the paper's laws have not lowered the RMS image error
+    by ``stall_fraction`` of its least value for this long [s]: a loop held by a joint limit,
+    whose goal needs the joint past it (docs/design.md section 15). The image law then leads
+    it away; it goes back only above twice the error it stalled at (and ``release_px``)."""
+    stall_fraction: float = 0.02
+    """The least fall of the error, as a fraction of its least value so far, that counts
+    as progress for ``stall_s``."""
+
     def check(self, prefix="refinement"):
+        if not np.isfinite(self.stall_s) or self.stall_s <= 0:
+            raise ValueError(f"{prefix}.stall_s: must be a positive finite number, got "
+                             f"{self.stall_s}")
+        if not (np.isfinite(self.stall_fraction) and 0.0 < self.stall_fraction < 1.0):
+            raise ValueError(f"{prefix}.stall_fraction: must be in (0, 1), got "
+                             f"{self.stall_fraction}")
         for name in ("switch_px", "release_px", "gain", "gain_near", "near_px"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
@@ -171,6 +186,11 @@ class RefineTick(NamedTuple):
     """The estimate of the pixel noise's variance [px^2] after this frame, for the next call."""
     step_ms: float = 0.0
     """The mean square of the predicted change from this frame to the next [px^2]."""
+    progress: tuple = (np.inf, 0, 0.0)
+    """``(least, frames, release)`` after this frame, for the next call's ``progress``: the
+    least RMS image error of the paper's stage so far [px], the frames since it last fell by
+    ``stall_fraction``, and the error above which the image stage goes back [px] (0: the
+    parameters' ``release_px``)."""
 
 
 class PrecisionStage:
@@ -218,15 +238,27 @@ class PrecisionStage:
         q = self.params
         return q.gain_near + (q.gain - q.gain_near) * min(1.0, image_error_px / q.near_px)
 
-    def next_stage(self, stage, image_error_px):
-        """The stage after one with the RMS image error ``image_error_px`` [px], from ``stage``:
-        into the image law below ``switch_px``, back to the paper's above ``release_px``."""
+    def next_stage(self, stage, image_error_px, progress=(np.inf, 0, 0.0)):
+        """``(stage, progress)`` after a frame with the RMS image error ``image_error_px``
+        [px], from ``stage`` and the last frame's ``progress`` (:attr:`RefineTick.progress`):
+        into the image law below ``switch_px`` or when the paper's laws have stalled for
+        ``stall_s``; back to the paper's above the release error (``release_px``, or twice the
+        error of a stall)."""
         q = self.params
-        if stage == "tbz" and image_error_px < q.switch_px:
-            return "image"
-        if stage == "image" and image_error_px > q.release_px:
-            return "tbz"
-        return stage
+        least, frames, release = progress
+        if stage == "tbz":
+            if image_error_px < q.switch_px:
+                return "image", (np.inf, 0, 0.0)
+            if image_error_px < (1.0 - q.stall_fraction) * least:
+                least, frames = image_error_px, 0
+            else:
+                frames += 1
+            if frames * self.period >= q.stall_s:
+                return "image", (np.inf, 0, max(q.release_px, 2.0 * image_error_px))
+            return "tbz", (least, frames, 0.0)
+        if image_error_px > (release or q.release_px):
+            return "tbz", (image_error_px, 0, 0.0)
+        return stage, (np.inf, 0, release)
 
     def filter_gain(self, noise_var):
         """The filter's ``k`` for an estimated noise variance [px^2] (:class:`RefineParams`)."""
@@ -237,7 +269,8 @@ class PrecisionStage:
         return max(q.filter_gain_min, 1.0 / (1.0 + excess / q.model_error_px ** 2))
 
     def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None,
-             prediction=None, noise_var=0.0, step_ms=0.0, frames_in_stage=0):
+             prediction=None, noise_var=0.0, step_ms=0.0, frames_in_stage=0,
+             progress=(np.inf, 0, 0.0)):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57), from the
         stage of the last frame ``stage`` (:data:`STAGES`; ``"tbz"`` at the start). The tick's
@@ -248,7 +281,8 @@ class PrecisionStage:
         the last tick's ``prediction``, or None to start the filter afresh from the measured
         error; ``noise_var`` the last tick's estimate of the noise variance (0 at first) and
         ``step_ms`` its predicted change's mean square; ``frames_in_stage`` how many frames the
-        stage has been in its image stage before this one.
+        stage has been in its image stage before this one; ``progress`` the last tick's
+        ``progress`` (the stall detector, :meth:`next_stage`).
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -258,17 +292,18 @@ class PrecisionStage:
         e = p - p_star
         error = float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
         q = self.params
-        stage = self.next_stage(stage, error)
+        stage, progress = self.next_stage(stage, error, progress)
         if stage == "tbz":
             return np.asarray(w_tbz, float), np.asarray(v_tbz, float), RefineTick(
-                "tbz", error, "ok")
+                "tbz", error, "ok", progress=progress)
         zero = np.zeros(3)
         if not (np.isfinite(alpha_1) and alpha_1 > 0.0):
             return zero, zero, RefineTick("image", error, "degenerate",
-                                          "no depth ratio for this frame")
+                                          "no depth ratio for this frame", progress=progress)
         Z1_star = self.Z1_star_hat if Z1_star_hat is None else float(Z1_star_hat)
         if not (np.isfinite(Z1_star) and Z1_star > 0.0):
-            return zero, zero, RefineTick("image", error, "degenerate", "no depth for this frame")
+            return zero, zero, RefineTick("image", error, "degenerate", "no depth for this frame",
+                                          progress=progress)
         e_f = e
         settled = frames_in_stage * self.period >= q.noise_after_s
         if settled and prediction is not None and np.shape(prediction) == e.shape:
@@ -292,7 +327,8 @@ class PrecisionStage:
                 J_d = self._desired_jacobian(p_star, Z1_star, layout_h)
                 J = J_d if how == "desired" else 0.5 * (J + J_d)
         except ValueError as error_:
-            return zero, zero, RefineTick("image", error, "degenerate", str(error_))
+            return zero, zero, RefineTick("image", error, "degenerate", str(error_),
+                                          progress=progress)
         twist = -self.gain(filtered) * np.linalg.lstsq(J, e_f.ravel(), rcond=None)[0]
         step = self.period * (J @ twist).reshape(e_f.shape)
         ahead = e_f + step
@@ -300,9 +336,10 @@ class PrecisionStage:
         (a, b, c), (x, y, z) = w_E, self.p_EC_hat
         v_E = self.R_EC_hat @ twist[:3] - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
         if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
-            return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite")
+            return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite",
+                                          progress=progress)
         return w_E, v_E, RefineTick("image", error, "ok", "", ahead, noise_var,
-                                    float(np.mean(step * step)))
+                                    float(np.mean(step * step)), progress)
 
 
 class RefinedTbzController:
@@ -323,19 +360,21 @@ class RefinedTbzController:
         self.precision = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                         layout=layout, Z1_star_hat=Z1_star_hat, params=params)
         self.stage = "tbz"
+        self.progress = (np.inf, 0, 0.0)
 
     def reset(self):
         """Start again: the paper's stage, no held normal."""
         self.tbz.reset()
         self.stage = "tbz"
+        self.progress = (np.inf, 0, 0.0)
 
     def step(self, p, p_star, q=None, q_star=None):
         w_tbz, v_tbz, diag = self.tbz.step(p, p_star, q, q_star)
         if diag.status != "ok":
             return w_tbz, v_tbz, diag
         w_E, v_E, tick = self.precision.step(p, p_star, w_tbz, v_tbz, diag.alpha_1,
-                                             stage=self.stage)
-        self.stage = tick.stage
+                                             stage=self.stage, progress=self.progress)
+        self.stage, self.progress = tick.stage, tick.progress
         if tick.status != "ok":
             diag.status, diag.message = tick.status, tick.message
         return w_E, v_E, diag

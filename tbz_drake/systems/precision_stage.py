@@ -71,6 +71,9 @@ class PrecisionStageSystem(LeafSystem):
         # The noise estimate [px^2], the last predicted step's mean square [px^2], and how many
         # frames the image stage has run.
         self._noise_var = self.DeclareDiscreteState(3)
+        # The stall detector's (least error, frames since it fell, release error): the tick's
+        # progress (docs/design.md section 10.4).
+        self._progress = self.DeclareDiscreteState([np.inf, 0.0, 0.0])
         self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
         for name, index in (("w_E", self._w), ("v_E", self._v), ("stage", self._stage_state),
                             ("status", self._status)):
@@ -85,6 +88,8 @@ class PrecisionStageSystem(LeafSystem):
         held = context.get_discrete_state(self._prediction).get_value()
         prediction, ahead = None, None
         noise_var, step_ms, frames = context.get_discrete_state(self._noise_var).get_value()
+        least, since, release = context.get_discrete_state(self._progress).get_value()
+        progress = (least, int(since), release)
         if status == STATUS["ok"]:
             p = self._pixels_in.Eval(context).reshape(-1, 2)
             p_star = self._p_star_in.Eval(context).reshape(-1, 2)
@@ -101,7 +106,8 @@ class PrecisionStageSystem(LeafSystem):
                 self._alpha_in.Eval(context)[0], stage=stage,
                 Z1_star_hat=None if self._depth_in is None else self._depth_in.Eval(context)[0],
                 rows=rows, prediction=prediction, noise_var=noise_var, step_ms=step_ms,
-                frames_in_stage=int(frames))
+                frames_in_stage=int(frames), progress=progress)
+            progress = tick.progress
             if tick.status == "ok":
                 noise_var, step_ms = tick.noise_var, tick.step_ms
             status, stage = STATUS[tick.status], tick.stage
@@ -110,6 +116,8 @@ class PrecisionStageSystem(LeafSystem):
         frames = frames + 1 if stage == "image" else 0
         discrete_state.get_mutable_vector(self._noise_var).SetFromVector(
             [noise_var, step_ms, frames])
+        discrete_state.get_mutable_vector(self._progress).SetFromVector(
+            [progress[0], float(progress[1]), progress[2]])
         discrete_state.get_mutable_vector(self._prediction).SetFromVector(
             np.r_[ahead, YES] if ahead is not None else np.zeros(len(held)))
         for index, value in ((self._w, w_E), (self._v, v_E),

@@ -95,7 +95,7 @@ def test_the_switch_has_hysteresis_and_passes_the_papers_twist_far_away():
     for offset, expected in ((30.0, "tbz"), (15.0, "tbz"), (5.0, "image"), (15.0, "image"),
                              (25.0, "tbz"), (15.0, "tbz")):
         w, v, tick = dut.step(p, p + offset / np.sqrt(2.0), w_tbz, v_tbz, 1.0, stage=last)
-        assert tick.stage == expected == dut.next_stage(last, offset), offset
+        assert tick.stage == expected == dut.next_stage(last, offset)[0], offset
         last = tick.stage
         assert tick.image_error_px == pytest.approx(offset)
         if expected == "tbz":
