@@ -160,6 +160,34 @@ def test_in_the_optical_axis_turn_the_qp_keeps_the_image_error_from_rising_after
     assert rises["!Qp {}"] <= 1.0 and rises["!Dls {}"] > 20.0, rises
 
 
+@pytest.mark.slow
+def test_a_tilted_trial_held_at_a_limit_by_the_qp_hands_over_and_converges():
+    """Trial 189 of the 200-trial ``--tilt 35`` sweep: under the paper's laws joint 6 reaches
+    its margin at 2.0 s and the QP holds it there, about 53 px from the desired image. The
+    precision stage sees the error stall, takes over, and the image law leads the arm away from
+    the limit to the best image (docs/design.md section 15)."""
+    from pathlib import Path
+
+    from tbz_drake.app.run import run
+    from tbz_drake.app.sweep.execution import trial_scenario
+    from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
+    from tbz_drake.control.refine import STAGES
+    from tbz_drake.scenario import load_scenario, merge_scenario
+
+    path = Path(__file__).resolve().parents[2] / "diagrams" / "teach_by_zooming.yaml"
+    s = merge_scenario(load_scenario(path), "{arm: !Simulated {mapper: !Qp {}}}")
+    task = [t for t in make_tasks(s, SweepConfig(runs=190, controllers=("tbz",), tilt=35.0))
+            if t["trial"] == 189][0]
+    results = run(scenario=trial_scenario(task))
+    t, stage = np.asarray(results["t"]), np.asarray(results["stage"])
+    first = t[np.argmax(stage == STAGES.index("image"))]
+    assert results["mapper_bound_frames"]["position"] > 0  # the limit held the arm
+    assert 2.5 < first < 5.0, first  # a stall of 1 s after the limit, not the 40 px switch
+    assert results["final"]["converged"], results["final"]["verdict"]
+    error = np.asarray(results["final"]["pixel_error"])
+    assert error.max() < 3.0, error
+
+
 @pytest.mark.parametrize("solver", ["clarabel", "osqp"])
 def test_a_feature_at_the_border_stays_inside_the_image_and_the_visibility_row_is_flagged(
         solver):

@@ -105,6 +105,37 @@ def test_the_switch_has_hysteresis_and_passes_the_papers_twist_far_away():
             assert not np.allclose(w, w_tbz)
 
 
+def _run_stage(dut, p, errors, stage="tbz", progress=(np.inf, 0, 0.0)):
+    """Step ``dut`` once per RMS error in ``errors`` (the desired image offset diagonally) and
+    return the stages it was in."""
+    w_tbz, v_tbz = np.array([0.1, 0.2, 0.3]), np.array([0.01, 0.02, 0.03])
+    stages = []
+    for error in errors:
+        _, _, tick = dut.step(p, p + error / np.sqrt(2.0), w_tbz, v_tbz, 1.0, stage=stage,
+                              progress=progress)
+        stage, progress = tick.stage, tick.progress
+        stages.append(stage)
+    return stages
+
+
+def test_a_stalled_papers_stage_hands_over_to_the_image_law():
+    rng = np.random.default_rng(3)
+    p, _, _, _ = plate_view(rng, Scenario().A.matrix())
+    dut = stage()  # 30 frames a second, stall_s 1 s, stall_fraction 2%
+    # Falling by 3% a frame, or by 1% (2% every third frame): never a stall.
+    assert set(_run_stage(dut, p, 300.0 * 0.97 ** np.arange(60))) == {"tbz"}
+    assert set(_run_stage(dut, p, 100.0 * 0.99 ** np.arange(85))) == {"tbz"}
+    # Held at 55 px (a joint at its limit): 30 frames after its last progress, the image law.
+    stages = _run_stage(dut, p, [60.0] + [55.0] * 40)
+    assert stages[:31] == ["tbz"] * 31 and stages[31:] == ["image"] * 10, stages.index("image")
+    # After a stall at 55 px, the image stage goes back only above twice that (110 px), not
+    # above release_px (80 px); after an ordinary switch, above release_px.
+    after = _run_stage(dut, p, [55.0] * 32 + [100.0, 105.0, 111.0])
+    assert after[-3:] == ["image", "image", "tbz"]
+    normal = _run_stage(dut, p, [30.0, 70.0, 85.0])
+    assert normal == ["image", "image", "tbz"]
+
+
 def test_the_image_law_reduces_the_image_error_and_is_zero_at_the_goal():
     rng = np.random.default_rng(4)
     A = Scenario().A.matrix()
@@ -141,6 +172,8 @@ def test_a_frame_the_image_law_cannot_use_gives_a_zero_twist_and_degenerate():
     ("gain_near", 5.0, "gain_near: must not exceed gain"),
     ("near_px", 0.0, "near_px: must be a positive finite number"),
     ("interaction", "both", "interaction: must be one of current, desired, mean"),
+    ("stall_s", 0.0, "stall_s: must be a positive finite number"),
+    ("stall_fraction", 1.0, "stall_fraction: must be in"),
 ])
 def test_bad_refinement_parameters_are_named(field, value, match):
     with pytest.raises(ValueError, match=match):
