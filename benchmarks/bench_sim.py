@@ -5,7 +5,10 @@ stage, and, as a peer measured in the
 same run, the same diagram with the controllers' output held at zero (no desired image is ever
 recorded), so the ratio shows what servoing adds. Target: RTF >= 20. It also times the default
 run with the arm's QP mapper (``arm: !Simulated {mapper: !Qp {}}``) beside the default DLS
-mapper: target at most 1.10x.
+mapper: target at most 1.10x. The runs are interleaved, a round of each in turn, and the QP's
+ratio is given best against best and per round. Whole runs vary by +-30% on a shared machine,
+so it also replays each mapper alone on the ticks of its own run (every ``solve`` call
+recorded) and prints what the QP's extra time a tick adds to the DLS run.
 
 Rendered cameras (``--camera rendered``): times the same TBZ run with Drake's VTK renderer at
 640x480 and 30 Hz (``--supersample`` to anti-alias), against the ideal-camera run as the peer.
@@ -17,8 +20,8 @@ diagram with ideal cameras and the controllers idle, less its own Python callbac
 are printed per on-board frame with what they leave unexplained, which should stay within 10%
 of the wall time. Target: RTF >= 2, where rendering is the bottleneck.
 
-Each figure is the best of ``--repeats`` runs: the machine is shared, and single runs vary by
-+-30%.
+Each figure is the best of ``--repeats`` runs (rounds, for the ideal cameras): the machine is
+shared, and single runs vary by +-30%.
 
     python benchmarks/bench_sim.py [--camera ideal|rendered] [--duration 20] [--repeats N]
 """
@@ -164,6 +167,41 @@ def frame_costs(scenario, frames=60):
     return {name: 1e3 * float(np.min(values)) for name, values in costs.items()}
 
 
+def mapper_ticks(scenario):
+    """``(mapper, inputs)``: the run's mapper and the arguments of every call of its ``solve``,
+    recorded while the run simulates."""
+    from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
+
+    calls, original = [], EndEffectorTwistToJointVelocity.solve
+
+    def recording(self, *args):
+        calls.append((self, [None if a is None else np.array(a) for a in args]))
+        return original(self, *args)
+
+    EndEffectorTwistToJointVelocity.solve = recording
+    try:
+        wall_time(scenario)
+    finally:
+        EndEffectorTwistToJointVelocity.solve = original
+    return calls
+
+
+def replay_us(calls):
+    """Mean wall time [us] of one ``solve`` over the recorded ``calls``."""
+    start = time.perf_counter()
+    for mapper, args in calls:
+        mapper.solve(*args)
+    return (time.perf_counter() - start) / len(calls) * 1e6
+
+
+def mapper_cost(dls, qp, rounds):
+    """Each mapper alone, replayed on the ticks of its own run (interleaved ``rounds`` times,
+    the best of each): ``(dls us, qp us, ticks)`` per ``solve``."""
+    dls_calls, qp_calls = mapper_ticks(dls), mapper_ticks(qp)
+    times = [(replay_us(dls_calls), replay_us(qp_calls)) for _ in range(rounds)]
+    return min(t[0] for t in times), min(t[1] for t in times), len(qp_calls)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--camera", choices=("ideal", "rendered"), default="ideal")
@@ -180,17 +218,28 @@ def main():
         repeats = args.repeats or 5
         paper = merge_scenario(tbz, "{controller: !Tbz {refine: !NoRefine {}}}")
         qp = merge_scenario(tbz, "{arm: !Simulated {mapper: !Qp {}}}")
-        rows = [("TBZ run (default: precision stage), ideal",
-                 best(lambda: wall_time(tbz), repeats)),
-                ("TBZ run, refine: !NoRefine (the paper's laws)",
-                 best(lambda: wall_time(paper), repeats)),
-                ("same diagram, controllers idle", best(lambda: wall_time(idle), repeats)),
-                ("TBZ run, arm mapper !Qp (one QP per tick)",
-                 best(lambda: wall_time(qp), repeats))]
+        # Interleaved: each round runs every scenario once, so that a slow spell of the shared
+        # machine falls on all of them alike, and each pair of one round gives a ratio.
+        names = ["TBZ run (default: precision stage), ideal",
+                 "TBZ run, refine: !NoRefine (the paper's laws)",
+                 "same diagram, controllers idle", "TBZ run, arm mapper !Qp (one QP per tick)"]
+        walls = [[], [], [], []]
+        for _ in range(repeats):
+            for k, scenario in enumerate((tbz, paper, idle, qp)):
+                walls[k].append(wall_time(scenario))
+        rows = [(name, min(w)) for name, w in zip(names, walls)]
         print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")
+        paired = np.array(walls[3]) / np.array(walls[0])
         print(f"the QP mapper against DLS (the default) on the same run: "
-              f"{rows[3][1] / rows[0][1]:.2f}x (target: at most 1.10x)")
+              f"{rows[3][1] / rows[0][1]:.2f}x (best against best); per round "
+              f"{np.median(paired):.2f}x median, {paired.min():.2f}-{paired.max():.2f}x "
+              "(target: at most 1.10x)")
+        dls_us, qp_us, ticks = mapper_cost(tbz, qp, repeats)
+        added = (qp_us - dls_us) * 1e-6 * ticks / rows[0][1]
+        print(f"the mapper alone, replayed on its run's {ticks} ticks: DLS {dls_us:.0f} us, QP "
+              f"{qp_us:.0f} us a tick; the QP adds {100 * added:.1f}% to the DLS run's wall time "
+              f"({rows[0][1]:.2f} s)")
         return
     repeats = args.repeats or 2
     rendered = merge_scenario(tbz, f"{{camera: !Rendered {{supersample: {args.supersample}}}}}")

@@ -40,20 +40,21 @@ def joint_bounds(q, v, q_lower, q_upper, v_max, a_max, dt, margin):
       gets the nearest velocity they allow: position and velocity come first.
     """
     q, v = np.asarray(q, float), np.asarray(v, float)
-    q_lower, q_upper = np.asarray(q_lower, float), np.asarray(q_upper, float)
-    v_max = np.broadcast_to(np.asarray(v_max, float), q.shape)
-    a_max = np.broadcast_to(np.asarray(a_max, float), q.shape)
-    position_lo = np.minimum((q_lower + margin - q) / dt, 0.0)
-    position_hi = np.maximum((q_upper - margin - q) / dt, 0.0)
-    lb, lb_from = np.maximum(position_lo, -v_max), np.where(position_lo > -v_max, 0, 1)
-    ub, ub_from = np.minimum(position_hi, v_max), np.where(position_hi < v_max, 0, 1)
-    accel_lo, accel_hi = v - a_max * dt, v + a_max * dt
+    v_max = np.asarray(v_max, float)
+    step = np.asarray(a_max, float) * dt
+    position_lo = np.minimum((np.asarray(q_lower, float) + margin - q) / dt, 0.0)
+    position_hi = np.maximum((np.asarray(q_upper, float) - margin - q) / dt, 0.0)
+    lb, ub = np.maximum(position_lo, -v_max), np.minimum(position_hi, v_max)
+    lb_from = (position_lo <= -v_max).astype(int)  # 0 position, 1 velocity
+    ub_from = (position_hi >= v_max).astype(int)
+    accel_lo, accel_hi = v - step, v + step
     feasible = (accel_lo <= ub) & (accel_hi >= lb)
-    nearest = np.clip(v, lb, ub)
-    new_lb = np.where(feasible, np.maximum(lb, accel_lo), nearest)
-    new_ub = np.where(feasible, np.minimum(ub, accel_hi), nearest)
-    lb_from = np.where(feasible & (accel_lo > lb), 2, lb_from)
-    ub_from = np.where(feasible & (accel_hi < ub), 2, ub_from)
+    nearest = np.minimum(np.maximum(v, lb), ub)
+    raise_lb, lower_ub = feasible & (accel_lo > lb), feasible & (accel_hi < ub)
+    new_lb = np.where(feasible, np.where(raise_lb, accel_lo, lb), nearest)
+    new_ub = np.where(feasible, np.where(lower_ub, accel_hi, ub), nearest)
+    lb_from[raise_lb] = 2
+    ub_from[lower_ub] = 2
     return new_lb, new_ub, lb_from, ub_from
 
 
@@ -173,11 +174,14 @@ class VisibilityRows:
         self.horizon = float(horizon)
 
     def __call__(self, J, p, seen):
-        p = p[seen]
+        every = bool(seen.all())
+        if not every:
+            p = p[seen]
         if self._layout_h is None or len(self._layout_h) != len(seen):
             Z = np.full(len(p), self.Z1)
         else:
-            Z = _metric_depths(p, self._layout_h[seen], self._A_inv, self.Z1)
+            Z = _metric_depths(p, self._layout_h if every else self._layout_h[seen],
+                               self._A_inv, self.Z1)
         return self.at_depths(J, p, Z)
 
     def at_depths(self, J, p, Z):
@@ -186,4 +190,4 @@ class VisibilityRows:
         D = self.horizon * (Lp @ (self._T @ np.asarray(J, float)))
         here = p.ravel()
         high = np.tile(self._high, len(p))
-        return np.vstack([D, -D]), np.concatenate([high - here, here - self._low])
+        return np.concatenate([D, -D]), np.concatenate([high - here, here - self._low])
