@@ -231,15 +231,14 @@ def main():
         print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")
         paired = np.array(walls[3]) / np.array(walls[0])
-        print(f"the QP mapper against DLS (the default) on the same run: "
-              f"{rows[3][1] / rows[0][1]:.2f}x (best against best); per round "
-              f"{np.median(paired):.2f}x median, {paired.min():.2f}-{paired.max():.2f}x "
-              "(target: at most 1.10x)")
+        print("the QP mapper against DLS (the default) on the same run (target: at most 1.10x):")
+        print(f"  {rows[3][1] / rows[0][1]:.2f}x best against best; per round "
+              f"{np.median(paired):.2f}x median, {paired.min():.2f}-{paired.max():.2f}x")
         dls_us, qp_us, ticks = mapper_cost(tbz, qp, repeats)
         added = (qp_us - dls_us) * 1e-6 * ticks / rows[0][1]
         print(f"the mapper alone, replayed on its run's {ticks} ticks: DLS {dls_us:.0f} us, QP "
-              f"{qp_us:.0f} us a tick; the QP adds {100 * added:.1f}% to the DLS run's wall time "
-              f"({rows[0][1]:.2f} s)")
+              f"{qp_us:.0f} us a tick;")
+        print(f"  the QP adds {100 * added:.1f}% to the DLS run's wall time ({rows[0][1]:.2f} s)")
         return
     repeats = args.repeats or 2
     rendered = merge_scenario(tbz, f"{{camera: !Rendered {{supersample: {args.supersample}}}}}")
