@@ -162,6 +162,39 @@ def test_a_second_simulation_of_one_diagram_equals_a_fresh_diagrams():
     np.testing.assert_array_equal(again["state"][:, :7], np.asarray(fresh["q"]))
 
 
+@pytest.mark.parametrize("mapper", ["!Dls {}", "!Qp {}"])
+def test_the_mapper_solves_once_a_control_tick_and_logs_the_flags_it_applied(mapper,
+                                                                             monkeypatch):
+    """The logger reads the mapper's bound flags through a ZeroOrderHold sampled with the joint
+    velocity, so it never solves the mapper again (it did at about one tick in four), and the
+    flags it logs are those of the velocity the arm was given."""
+    from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
+
+    applied, original = [], EndEffectorTwistToJointVelocity.solve
+
+    def counting(self, *args):
+        result = original(self, *args)
+        applied.append(np.array(result[1], float))
+        return result
+
+    monkeypatch.setattr(EndEffectorTwistToJointVelocity, "solve", counting)
+    s = scenario_of(f"{{duration: 4.0, arm: !Simulated {{mapper: {mapper}}}}}")
+    built = build_diagram(s)
+    simulator = Simulator(built.diagram)
+    simulator.AdvanceTo(s.duration)
+    t, series = built.logs(simulator.get_context())
+    ticks = int(round(s.duration * s.arm.control_rate_hz)) + 1
+    assert len(applied) <= ticks, (len(applied), ticks)
+    logged = series["mapper_bound"]
+    assert len(logged) == len(t) and np.all((logged == 0.0) | (logged == 1.0))
+    # As for every output that a frame's update sets, the log's sample at tick k (taken before
+    # that tick's updates) holds what tick k - 1 set: the flags of the velocity held since.
+    np.testing.assert_array_equal(logged[0], 0.0)
+    np.testing.assert_array_equal(logged[1:], np.asarray(applied[:len(logged) - 1]))
+    if mapper == "!Qp {}":  # the QP's visibility rows bind in the first frames here
+        assert logged[:, 3].any()
+
+
 def test_meshcat_is_accepted():
     meshcat = StartMeshcat()
     results = run_quietly(scenario_of("{teacher: !Showing {}, duration: 0.2}"), meshcat=meshcat)
