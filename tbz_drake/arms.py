@@ -41,7 +41,7 @@ class ArmPorts:
     """Output: joint torques for ``plant.get_actuation_input_port(arm)``."""
     X_WE: object
     """Output: E's pose in W at the measured joint angles (16, row-major)."""
-    bound: object = None
+    bound: object
     """Output: the mapper's ``bound`` flags, sampled when the integrator samples its joint
     velocity, so that they are those of the velocity the arm was given (and a logger reading
     them never solves the mapper again)."""

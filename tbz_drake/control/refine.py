@@ -27,6 +27,9 @@ from tbz_drake.vision.homography import estimate_homography
 INTERACTIONS = ("current", "desired", "mean")
 #: The precision stage's stages: the paper's twist passed through, or the image law.
 STAGES = ("tbz", "image")
+#: The stall detector's ``progress`` at the start (:meth:`PrecisionStage.next_stage`): no
+#: least error yet, no frames counted, the parameters' own release error.
+NO_PROGRESS = (np.inf, 0, 0.0)
 
 
 def layout_depths(p, layout):
@@ -130,8 +133,9 @@ class RefineParams:
     stall_s: float = 1.0
     """Enter the image stage also when the paper's laws have not lowered the RMS image error
     by ``stall_fraction`` of its least value for this long [s]: a loop held by a joint limit,
-    whose goal needs the joint past it (docs/design.md section 15). The image law then leads
-    it away; it goes back only above twice the error it stalled at (and ``release_px``)."""
+    whose goal needs the joint past it (docs/design.md sections 10.4 and 15). The image law
+    then leads it away; it goes back only above twice the error it stalled at (and
+    ``release_px``)."""
     stall_fraction: float = 0.02
     """The least fall of the error, as a fraction of its least value so far, that counts
     as progress for ``stall_s``."""
@@ -186,7 +190,7 @@ class RefineTick(NamedTuple):
     """The estimate of the pixel noise's variance [px^2] after this frame, for the next call."""
     step_ms: float = 0.0
     """The mean square of the predicted change from this frame to the next [px^2]."""
-    progress: tuple = (np.inf, 0, 0.0)
+    progress: tuple = NO_PROGRESS
     """``(least, frames, release)`` after this frame, for the next call's ``progress``: the
     least RMS image error of the paper's stage so far [px], the frames since it last fell by
     ``stall_fraction``, and the error above which the image stage goes back [px] (0: the
@@ -238,7 +242,7 @@ class PrecisionStage:
         q = self.params
         return q.gain_near + (q.gain - q.gain_near) * min(1.0, image_error_px / q.near_px)
 
-    def next_stage(self, stage, image_error_px, progress=(np.inf, 0, 0.0)):
+    def next_stage(self, stage, image_error_px, progress=NO_PROGRESS):
         """``(stage, progress)`` after a frame with the RMS image error ``image_error_px``
         [px], from ``stage`` and the last frame's ``progress`` (:attr:`RefineTick.progress`):
         into the image law below ``switch_px`` or when the paper's laws have stalled for
@@ -248,7 +252,7 @@ class PrecisionStage:
         least, frames, release = progress
         if stage == "tbz":
             if image_error_px < q.switch_px:
-                return "image", (np.inf, 0, 0.0)
+                return "image", NO_PROGRESS
             if image_error_px < (1.0 - q.stall_fraction) * least:
                 least, frames = image_error_px, 0
             else:
@@ -270,7 +274,7 @@ class PrecisionStage:
 
     def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None,
              prediction=None, noise_var=0.0, step_ms=0.0, frames_in_stage=0,
-             progress=(np.inf, 0, 0.0)):
+             progress=NO_PROGRESS):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57), from the
         stage of the last frame ``stage`` (:data:`STAGES`; ``"tbz"`` at the start). The tick's
@@ -360,13 +364,13 @@ class RefinedTbzController:
         self.precision = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                         layout=layout, Z1_star_hat=Z1_star_hat, params=params)
         self.stage = "tbz"
-        self.progress = (np.inf, 0, 0.0)
+        self.progress = NO_PROGRESS
 
     def reset(self):
         """Start again: the paper's stage, no held normal."""
         self.tbz.reset()
         self.stage = "tbz"
-        self.progress = (np.inf, 0, 0.0)
+        self.progress = NO_PROGRESS
 
     def step(self, p, p_star, q=None, q_star=None):
         w_tbz, v_tbz, diag = self.tbz.step(p, p_star, q, q_star)

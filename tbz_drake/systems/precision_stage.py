@@ -4,7 +4,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
-from tbz_drake.control.refine import STAGES, PrecisionStage
+from tbz_drake.control.refine import NO_PROGRESS, STAGES, PrecisionStage
 from tbz_drake.control.visibility import select_visible
 from tbz_drake.signals import STATUS, YES, is_yes, yes_flags
 
@@ -72,8 +72,8 @@ class PrecisionStageSystem(LeafSystem):
         # frames the image stage has run.
         self._noise_var = self.DeclareDiscreteState(3)
         # The stall detector's (least error, frames since it fell, release error): the tick's
-        # progress (docs/design.md section 10.4).
-        self._progress = self.DeclareDiscreteState([np.inf, 0.0, 0.0])
+        # progress (docs/design.md sections 10.4 and 15).
+        self._progress = self.DeclareDiscreteState(np.asarray(NO_PROGRESS, float))
         self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
         for name, index in (("w_E", self._w), ("v_E", self._v), ("stage", self._stage_state),
                             ("status", self._status)):
