@@ -35,10 +35,12 @@ class ArmPorts:
     mapper: object
     integrator: object
     arm_controller: object
+    """The ``InverseDynamicsController`` (None for an arm that takes positions)."""
     arm_state: tuple
-    """Inputs (two) that need the arm's ``[q, v]``: the Jacobian's and the inverse dynamics'."""
+    """Inputs that need the arm's ``[q, v]``: the Jacobian's and the inverse dynamics'."""
     actuation: object
-    """Output: joint torques for ``plant.get_actuation_input_port(arm)``."""
+    """Output: joint torques for ``plant.get_actuation_input_port(arm)`` (None for an arm
+    that takes positions)."""
     X_WE: object
     """Output: E's pose in W at the measured joint angles (16, row-major)."""
     bound: object
@@ -48,6 +50,14 @@ class ArmPorts:
     inputs: dict = field(default_factory=dict)
     """The mapper's inputs beyond the twist and the state, by name (``pixels`` and ``valid``
     when the QP keeps the features in view): connect them to the on-board camera's."""
+    desired_state: object = None
+    """Output: the integrator's ``[q_d, qdot]``."""
+    state: object = None
+    """Output: the arm's measured ``[q, v]`` where no plant of the diagram holds it (an arm
+    behind LCM); None when the scene's plant does."""
+    link: object = None
+    """Output: the link's health where the arm is behind LCM (``[held, silent s, status
+    messages]``), else None."""
 
     def connect_arm(self, builder, state_output, actuation_input):
         """Connect the arm's state output to both ``arm_state`` inputs, and ``actuation`` to
@@ -108,7 +118,7 @@ class Qp:
 
 
 def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_rate_hz=30.0,
-                     time_step=2e-3, kp=KP, kd=KD, mapper=None, image=None):
+                     time_step=2e-3, kp=KP, kd=KD, mapper=None, image=None, torques=True):
     """From an end-effector twist (output ports ``w_E``, ``v_E``) to arm torques:
     :class:`~tbz_drake.systems.EndEffectorTwistToJointVelocity` (``mapper``: a :class:`Dls`,
     the default, or a :class:`Qp`) -> :class:`~tbz_drake.systems.JointVelocityIntegrator` ->
@@ -116,7 +126,9 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_r
     ``control_plant`` whose frame ``frame_E`` the twist moves, starting at ``q0``. ``image``
     (:class:`~tbz_drake.systems.twist_to_joint_velocity.ImageBounds`) is what a QP with
     ``keep_in_view`` needs; the mapper then has ``pixels`` and ``valid`` inputs
-    (``ArmPorts.inputs``). Returns :class:`ArmPorts`."""
+    (``ArmPorts.inputs``). With ``torques`` false the chain ends at the integrator's
+    ``desired_state`` (for an arm that takes joint positions: no inverse dynamics). Returns
+    :class:`ArmPorts`."""
     qp = None
     if isinstance(mapper, Qp):
         qp = JointVelocityQp(max_acceleration=mapper.max_acceleration,
@@ -134,6 +146,13 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_r
     bound = builder.AddNamedSystem("mapper_bound", ZeroOrderHold(
         1.0 / control_rate_hz, len(CONSTRAINTS)))
     builder.Connect(mapper.GetOutputPort("bound"), bound.get_input_port())
+    inputs = {name: mapper.GetInputPort(name) for name in ("pixels", "valid")
+              if mapper.HasInputPort(name)}
+    if not torques:
+        return ArmPorts(mapper=mapper, integrator=integrator, arm_controller=None,
+                        arm_state=(mapper.GetInputPort("state"),), actuation=None,
+                        X_WE=mapper.GetOutputPort("X_WE"), bound=bound.get_output_port(),
+                        inputs=inputs, desired_state=integrator.get_output_port())
     nq = control_plant.num_positions()
     arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
         control_plant, np.full(nq, kp), np.full(nq, KI), np.full(nq, kd), False))
@@ -143,8 +162,7 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, w_E, v_E, q0, control_r
                                arm_controller.get_input_port_estimated_state()),
                     actuation=arm_controller.get_output_port_control(),
                     X_WE=mapper.GetOutputPort("X_WE"), bound=bound.get_output_port(),
-                    inputs={name: mapper.GetInputPort(name) for name in ("pixels", "valid")
-                            if mapper.HasInputPort(name)})
+                    inputs=inputs, desired_state=integrator.get_output_port())
 
 
 @dataclass
@@ -164,35 +182,18 @@ class Simulated:
     """From the twist to joint velocities: ``!Dls {}`` (damped least squares with a hard stop
     at the limits, the default) or ``!Qp {...}`` (one QP per tick with the limits as bounds)."""
 
+    #: Whether the arm is outside the diagram (behind a link such as LCM).
+    remote = False
+
     def check(self, scenario, name="arm"):
         """Raise ``ValueError`` naming the first invalid field."""
-        check_joints(self.q0, f"{name}.q0")
-        for part, low, high, unit in (("time_step", 1e-5, 0.01, " s"),
-                                      ("control_rate_hz", 1.0, 1000.0, " Hz")):
-            value = getattr(self, part)
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{name}.{part}: must be a positive finite number, got {value}")
-            if not low <= value <= high:
-                raise ValueError(f"{name}.{part}: must be between {low:g} and {high:g}{unit}, "
-                                 f"got {value:g}")
-        if isinstance(self.mapper, Qp):
-            self.mapper.check(f"{name}.mapper")
-        if self.time_step > 1.0 / scenario.camera_rate_hz:
-            raise ValueError(f"{name}.time_step: must not exceed the camera period "
-                             f"{1.0 / scenario.camera_rate_hz:g} s, got {self.time_step:g}")
+        check_arm_fields(self, scenario, name)
 
     def add_to(self, builder, scene, w_E, v_E):
         """The twist-to-torque chain on the scene's arm (:func:`add_twist_to_arm`), wired to
         the plant. Returns :class:`ArmPorts`."""
         control_plant = make_control_plant()
-        image = None
-        if isinstance(self.mapper, Qp) and self.mapper.keep_in_view:
-            s = scene.scenario
-            cal = Calibration.of(s)
-            image = ImageBounds(A_hat=cal.A_hat, X_EC_hat=cal.X_EC_hat, width=s.image_width,
-                                height=s.image_height, margin=self.mapper.image_margin,
-                                horizon=self.mapper.view_horizon,
-                                layout=plane_layout(cal.markers_T), Z1=cal.Z1_star_hat)
+        image = mapper_image_bounds(self.mapper, scene.scenario)
         ports = add_twist_to_arm(
             builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
             w_E=w_E, v_E=v_E, q0=self.q0, control_rate_hz=self.control_rate_hz,
@@ -200,6 +201,38 @@ class Simulated:
         ports.connect_arm(builder, scene.plant.get_state_output_port(scene.arm),
                           scene.plant.get_actuation_input_port(scene.arm))
         return ports
+
+
+def check_arm_fields(arm, scenario, name):
+    """Check the fields every arm type has (``q0``, ``time_step``, ``control_rate_hz``,
+    ``mapper``); raise ``ValueError`` naming the first invalid one."""
+    check_joints(arm.q0, f"{name}.q0")
+    for part, low, high, unit in (("time_step", 1e-5, 0.01, " s"),
+                                  ("control_rate_hz", 1.0, 1000.0, " Hz")):
+        value = getattr(arm, part)
+        if not np.isfinite(value) or value <= 0:
+            raise ValueError(f"{name}.{part}: must be a positive finite number, got {value}")
+        if not low <= value <= high:
+            raise ValueError(f"{name}.{part}: must be between {low:g} and {high:g}{unit}, "
+                             f"got {value:g}")
+    if isinstance(arm.mapper, Qp):
+        arm.mapper.check(f"{name}.mapper")
+    if arm.time_step > 1.0 / scenario.camera_rate_hz:
+        raise ValueError(f"{name}.time_step: must not exceed the camera period "
+                         f"{1.0 / scenario.camera_rate_hz:g} s, got {arm.time_step:g}")
+
+
+def mapper_image_bounds(mapper, scenario):
+    """What a QP mapper that keeps the features in view needs to know of the image
+    (:class:`~tbz_drake.systems.twist_to_joint_velocity.ImageBounds`), or None."""
+    if not (isinstance(mapper, Qp) and mapper.keep_in_view):
+        return None
+    s = scenario
+    cal = Calibration.of(s)
+    return ImageBounds(A_hat=cal.A_hat, X_EC_hat=cal.X_EC_hat, width=s.image_width,
+                       height=s.image_height, margin=mapper.image_margin,
+                       horizon=mapper.view_horizon, layout=plane_layout(cal.markers_T),
+                       Z1=cal.Z1_star_hat)
 
 
 @dataclass

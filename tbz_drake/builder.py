@@ -12,13 +12,15 @@ and the arm drives the plant (:mod:`tbz_drake.arms`). This module only wires the
 
 from dataclasses import dataclass
 
+import numpy as np
 from pydrake.geometry import MeshcatVisualizer
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from tbz_drake.controllers.base import Calibration
 from tbz_drake.phases import Phase, phase_offset
-from tbz_drake.scene import add_scene, check_geometry
+from tbz_drake.scene import FLANGE, add_scene, check_geometry, make_control_plant
+from tbz_drake.signals import is_yes
 from tbz_drake.systems import DesiredImageRecorder, MeshcatOverlay
 
 
@@ -40,6 +42,39 @@ class TbzDiagram:
     """The controller's :class:`~tbz_drake.controllers.socket.ControllerSocket`."""
     visualizer: object = None
     """The ``MeshcatVisualizer`` when built with ``meshcat``."""
+    link: object = None
+    """The :class:`~tbz_drake.hardware.arm.RemoteLink` when the arm is behind LCM (then
+    ``plant`` is an arm-only plant outside the diagram, for the kinematics), else None."""
+
+    def positions(self, root_context):
+        """The arm's joint positions now: the plant's, or the last measured over the link."""
+        if self.link is None:
+            return self.plant.GetPositions(self.plant.GetMyContextFromRoot(root_context),
+                                           self.arm)
+        reader = self.diagram.GetSubsystemByName("iiwa_status")
+        state = reader.GetOutputPort("state").Eval(reader.GetMyContextFromRoot(root_context))
+        return np.asarray(state)[:self.plant.num_positions(self.arm)]
+
+    def link_report(self, root_context):
+        """What crossed the link (None without one): for each camera, its frames received,
+        missed and bad; the status messages seen; whether the commands ended held."""
+        if self.link is None:
+            return None
+        report = {}
+        for name in ("onboard_camera", "fixed_camera", "teach_camera"):
+            if self.diagram.HasSubsystemNamed(f"{name}_images"):
+                reader = self.diagram.GetSubsystemByName(f"{name}_images")
+                frames = reader.GetOutputPort("frames").Eval(reader.GetMyContextFromRoot(
+                    root_context))
+                report[name] = {"received": int(frames[0]), "missed": int(frames[1]),
+                                "bad": int(frames[2])}
+        writer = self.diagram.GetSubsystemByName("iiwa_command")
+        held, silent, count = writer.GetOutputPort("link").Eval(
+            writer.GetMyContextFromRoot(root_context))
+        report["status_messages"] = int(count)
+        report["held"] = bool(is_yes(held))
+        report["silent_s"] = float(silent)
+        return report
 
     def logs(self, root_context):
         """``(t, {name: (T, k) array})`` of the logged signals, sampled once a camera frame."""
@@ -73,8 +108,13 @@ def _add_meshcat(builder, scene, meshcat):
     return visualizer
 
 
-def build_diagram(scenario, meshcat=None):
+def build_diagram(scenario, meshcat=None, lcm=None, start=None):
     """The named teach-by-zooming Diagram for ``scenario``; optional ``meshcat`` visualisation.
+
+    With the arm behind LCM (``arm: !LcmIiwa``) the diagram holds no plant: it talks to the
+    arm and the cameras over ``lcm`` (default a ``DrakeLcm`` on ``arm.lcm_url``), from the
+    measured joints ``start`` (default: wait for the first status and check it against
+    ``arm.q0``, :func:`tbz_drake.hardware.arm.wait_for_start`); ``meshcat`` is not used.
 
     Returns a :class:`TbzDiagram`. Every subsystem is named: ``onboard_camera``, the teacher's
     camera (``fixed_camera`` in teach by zooming; ``teach_camera`` in teach by showing),
@@ -90,18 +130,29 @@ def build_diagram(scenario, meshcat=None):
     """
     s = scenario.check()
     builder = DiagramBuilder()
-    scene = add_scene(builder, s)
-    check_geometry(s, scene.plant, scene.arm)
-    s.camera.prepare(scene.scene_graph)
+    link = None
+    if s.arm.remote:
+        control_plant = make_control_plant()
+        check_geometry(s, control_plant, control_plant.GetBodyByName(FLANGE).model_instance())
+        scene = link = s.arm.open_link(s, lcm=lcm, start=start)
+        link.add_interface(builder)
+        rig = None
+    else:
+        scene = add_scene(builder, s)
+        check_geometry(s, scene.plant, scene.arm)
+        s.camera.prepare(scene.scene_graph)
+        rig = scene.rig
 
     onboard = s.camera.add_onboard(builder, scene)
     teacher = s.teacher.add_to(builder, scene)
     rate = s.camera_rate_hz
-    rig = scene.rig
     recorder = builder.AddNamedSystem("desired_image", DesiredImageRecorder(
         num_markers=len(s.target.markers_T), record_time=teacher.record_time, rate_hz=rate,
         offset=phase_offset(Phase.RECORD, rate), frames=teacher.frames,
-        num_directions=0 if rig is None else len(rig.directions_B)))
+        num_directions=0 if rig is None else len(rig.directions_B),
+        frame_time=teacher.frame_time is not None))
+    if teacher.frame_time is not None:
+        builder.Connect(teacher.frame_time, recorder.GetInputPort("frame_time"))
     builder.Connect(teacher.pixels, recorder.GetInputPort("pixels"))
     builder.Connect(teacher.valid, recorder.GetInputPort("valid"))
     if teacher.vanishing_points is not None:
@@ -124,12 +175,20 @@ def build_diagram(scenario, meshcat=None):
         builder.Connect(sources[name](), port)
 
     logged = [(name, controller.output(name)) for name in controller.outputs]
+    state = (arm.state if link is not None
+             else scene.plant.get_state_output_port(scene.arm))
     logged += [("pixels", onboard.pixels), ("p_star", recorder.GetOutputPort("p_star")),
-               ("state", scene.plant.get_state_output_port(scene.arm)),
-               ("mapper_bound", arm.bound)]
+               ("state", state), ("mapper_bound", arm.bound)]
     logger, log_slices = _add_logger(builder, logged, 1.0 / rate)
-    visualizer = None if meshcat is None else _add_meshcat(builder, scene, meshcat)
+    visualizer = None
+    if meshcat is not None and link is None:
+        visualizer = _add_meshcat(builder, scene, meshcat)
     diagram = builder.Build()
-    diagram.set_name(s.teacher.diagram_name)
-    return TbzDiagram(diagram, scene.plant, scene.arm, logger, log_slices, controller,
-                      visualizer)
+    diagram.set_name(s.teacher.diagram_name + ("_over_lcm" if link is not None else ""))
+    if link is None:
+        plant, arm_instance = scene.plant, scene.arm
+    else:
+        plant = make_control_plant()
+        arm_instance = plant.GetBodyByName(FLANGE).model_instance()
+    return TbzDiagram(diagram, plant, arm_instance, logger, log_slices, controller,
+                      visualizer, link)

@@ -18,7 +18,7 @@ are degrees; lengths metres; pixels pixels.
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Union
 
 from tbz_drake import schema
 from tbz_drake.arms import Simulated
@@ -27,6 +27,7 @@ from tbz_drake.cameras.ideal import Ideal
 from tbz_drake.config import Intrinsics, Pose, check_positive
 from tbz_drake.controllers import ControllerChoice
 from tbz_drake.controllers.tbz import Tbz
+from tbz_drake.hardware.arm import LcmIiwa
 from tbz_drake.legacy import refuse_old_form
 from tbz_drake.targets import Discs, TargetChoice
 from tbz_drake.teachers import TeacherChoice, Zooming
@@ -54,8 +55,10 @@ class Scenario:
     controller: ControllerChoice = field(default_factory=Tbz)
     """``!Tbz {...}`` (eqs. 42, 60, with the precision stage by default), or a baseline on the
     same features and calibration: ``!Ibvs {...}``, ``!Pbvs {...}`` or ``!Hbvs {...}``."""
-    arm: Simulated = field(default_factory=Simulated)
-    """The arm and where it starts: ``!Simulated {...}``."""
+    arm: Union[Simulated, LcmIiwa] = field(default_factory=Simulated)
+    """The arm and where it starts: ``!Simulated {...}`` (simulated in the diagram, the
+    default) or ``!LcmIiwa {...}`` (an iiwa, or the station that stands in for it, over LCM;
+    with ``camera: !LcmImages {}``)."""
     target: TargetChoice = field(default_factory=Discs)
     """The target plate: ``!Discs {}`` (models/target.sdf, 4 coloured discs), ``!Grid {}``
     (models/target_grid.sdf, 16 discs) or ``!Points {markers_T: [...]}`` (any coplanar layout,

@@ -63,6 +63,9 @@ class TeacherPorts:
     recorded: object = None
     """An input that takes the recorder's ``recorded`` (a camera that stops once it is), or
     None."""
+    frame_time: object = None
+    """When the teaching camera's frame was taken, where its images come over a link (the
+    recorder then counts ``record_time`` by it), else None."""
 
 
 @dataclass
@@ -130,7 +133,7 @@ class Zooming:
         """The zooming fixed camera of ``scene.scenario.camera``'s model (:class:`TeacherPorts`)."""
         ports = scene.scenario.camera.add_zooming(builder, scene, self)
         return TeacherPorts(ports.pixels, ports.valid, self.zoom_end, self.teach_frames,
-                            recorded=ports.recorded)
+                            recorded=ports.recorded, frame_time=ports.frame_time)
 
     def overlay_camera(self):
         """``(schedule, X_WF)`` of the fixed camera to draw in Meshcat."""
@@ -180,7 +183,8 @@ class Showing:
         """The on-board camera's model at ``q_teach`` (:class:`TeacherPorts`)."""
         ports = scene.scenario.camera.add_at_pose(builder, scene, self.q_teach)
         return TeacherPorts(ports.pixels, ports.valid, 0.0, self.teach_frames,
-                            vanishing_points=ports.vanishing_points)
+                            vanishing_points=ports.vanishing_points,
+                            frame_time=ports.frame_time)
 
     def overlay_camera(self):
         """``(None, None)``: no fixed camera to draw."""

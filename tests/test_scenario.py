@@ -55,7 +55,7 @@ def test_each_choice_is_read_from_its_tag():
     ("{target: !Points {markers_T: [[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]}}",
      "target.markers_T: the markers are collinear"),
     ("{arm: !Simulated {q0: [0.0, 1.0]}}", "arm.q0: needs 7 joint angles"),
-    ("{arm: !Robot {}}", "arm: unknown type !Robot; the only type here is !Simulated"),
+    ("{arm: !Robot {}}", "arm: unknown type !Robot; choose from !Simulated or !LcmIiwa"),
     ("{arm: {time_step: 0.5}}", r"arm.time_step: must be between 1e-05 and 0.01 s"),
     ("{duration: -1.0}", "duration: must be a positive finite number"),
     ("{A: {l1: -5.0}}", "A: focal terms must be positive"),
@@ -199,7 +199,7 @@ NEW_MODULES = {
                 "build_diagram(s)\n"
                 "print([t.__name__ for t in CAMERA_TYPES], type(s.camera).__name__, "
                 "s.camera.noise_px)\n",
-                "['Ideal', 'Rendered', 'Pinhole'] Pinhole 0.1"),
+                "['Ideal', 'Rendered', 'LcmImages', 'Pinhole'] Pinhole 0.1"),
 }
 
 

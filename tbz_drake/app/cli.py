@@ -7,12 +7,16 @@
     tbz-drake diagram SCENARIO.yaml [--out FILE.svg]
     tbz-drake sweep SCENARIO.yaml --runs N --controllers tbz,ibvs,pbvs --workers K --out DIR
                     [--tilt DEG] [--depth REL] [--executor dask://HOST:PORT]
+    tbz-drake station SCENARIO.yaml [--scenario_text YAML] [--drop_images FRACTION]
+                      [--seed N] [--duration S]
     tbz-drake upgrade OLD_SCENARIO.yaml
 
 (``sweep``'s options: :mod:`tbz_drake.app.sweep`.) Every command reads a scenario file and
 ``--scenario_text`` through the same deep merge (:func:`tbz_drake.scenario.load_scenario`).
-``upgrade`` prints a scenario of the old flat form (``mode: tbs``, ``controller: ibvs``, ...)
-in the new one, with its type tags.
+``station`` stands in for the hardware of a scenario whose arm and cameras are behind LCM
+(``arm: !LcmIiwa``, ``camera: !LcmImages``; docs/hardware.md): run it, then ``run`` the same
+scenario in another process. ``upgrade`` prints a scenario of the old flat form
+(``mode: tbs``, ``controller: ibvs``, ...) in the new one, with its type tags.
 
 ``run`` simulates the scenario (with no file, the default teach-by-zooming scenario, the
 defaults of :class:`tbz_drake.scenario.Scenario`) and writes into DIR (default ``out``):
@@ -24,7 +28,8 @@ defaults of :class:`tbz_drake.scenario.Scenario`) and writes into DIR (default `
 * ``camera_views.png`` with rendered cameras.
 
 Exit status 0 when the run converged, 1 when it did not, 2 for bad input or a machine that
-cannot run the scenario (one line on stderr naming the problem).
+cannot run the scenario (one line on stderr naming the problem), 3 when the link to an arm over
+LCM failed during the run (the watchdog; what ran is written).
 """
 
 import argparse
@@ -38,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import StartMeshcat
+from pydrake.lcm import DrakeLcm
 
 from tbz_drake import schema
 from tbz_drake.app.figures import write_figures
@@ -47,6 +53,7 @@ from tbz_drake.app.progress import SimulationProgress, SweepProgress
 from tbz_drake.app.provenance import provenance
 from tbz_drake.app.replay import write_replay
 from tbz_drake.app.run import CalibrationWarning, run
+from tbz_drake.app.station import run_station
 from tbz_drake.app.sweep.execution import dask_address, execute
 from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
 from tbz_drake.app.sweep.store import SweepStore, done_keys
@@ -57,6 +64,7 @@ from tbz_drake.cameras import CAMERA_TYPES
 from tbz_drake.control.refine import STAGES
 from tbz_drake.controllers import controller_variants
 from tbz_drake.geometry import pose_error
+from tbz_drake.hardware.arm import LinkError
 from tbz_drake.legacy import old_keys, upgrade
 from tbz_drake.scenario import dump_scenario, load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
@@ -64,6 +72,8 @@ from tbz_drake.systems import RendererUnavailable
 
 #: ``--camera`` names -> camera model types.
 CAMERA_NAMES = {cls.__name__.lower(): cls for cls in CAMERA_TYPES}
+#: The exit status of a run whose link to the arm failed (the watchdog stopped it).
+LINK_FAILED = 3
 
 
 def _first_line(error):
@@ -148,6 +158,11 @@ def _run(args):
     scenario = _load(args)
     out = Path(args.out)
     meshcat = None
+    if scenario.arm.remote:  # the controller holds no scene to show
+        if args.meshcat:
+            raise SystemExit("tbz-drake: --meshcat: an arm over LCM has no scene in the "
+                             "controller to show")
+        args.no_replay = True
     if args.meshcat or not args.no_replay:
         drake_log = logging.getLogger("drake")
         level = drake_log.level
@@ -169,8 +184,8 @@ def _run(args):
                           built=built, command=args.command_line)
     except ValueError as error:  # the scenario cannot start (tbz_drake.builder.check_geometry)
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
-    except (RendererUnavailable, ImportError) as error:
-        # The machine cannot run this scenario (no renderer, no OpenCV for KLT).
+    except (RendererUnavailable, ImportError, LinkError) as error:
+        # The machine cannot run this scenario (no renderer, no OpenCV for KLT, no arm).
         raise SystemExit(f"tbz-drake: {_first_line(error)}") from None
     finally:
         progress.finish()
@@ -183,6 +198,10 @@ def _run(args):
         print(f"tbz-drake: interrupted by {stopped} at {results['t'][-1]:.2f} of "
               f"{scenario.duration:g} s; wrote what ran into {out}/", file=sys.stderr)
         return 128 + int(signal.Signals[stopped])
+    if results["final"].get("stopped"):
+        print(f"tbz-drake: {results['final']['reason']}; wrote what ran into {out}/",
+              file=sys.stderr)
+        return LINK_FAILED
     print(summary(results, scenario, results["wall_time_s"]))
     print(f"wrote into {out}/: " + ", ".join(p.name for p in written))
     if args.meshcat and sys.stdin.isatty():
@@ -229,8 +248,11 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=No
 def _diagram(args):
     scenario = _load(args)
     path = Path(args.out) if args.out else Path(args.scenario).with_suffix(".svg")
+    # An arm over LCM is drawn on a bus of this process, from its expected start: no waiting.
+    offline = ({"lcm": DrakeLcm("memq://"), "start": scenario.arm.q0} if scenario.arm.remote
+               else {})
     try:
-        built = build_diagram(scenario)
+        built = build_diagram(scenario, **offline)
     except ValueError as error:
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
     written, message = write_diagram_picture(built.diagram, path)
@@ -349,6 +371,24 @@ def _run_sweep(args, store, scenario, config, finished):
     return 0
 
 
+def _station(args):
+    scenario = _load(args)
+    if args.drop_images is not None and not 0.0 <= args.drop_images < 1.0:
+        raise SystemExit(f"tbz-drake: --drop_images: must be from 0 to below 1, got "
+                         f"{args.drop_images:g}")
+    if args.duration is not None and not args.duration > 0:
+        raise SystemExit(f"tbz-drake: --duration: must be positive, got {args.duration:g}")
+    try:
+        _, _, _, stopped_by = run_station(scenario=scenario, duration=args.duration,
+                                          drop_fraction=args.drop_images or 0.0,
+                                          seed=args.seed)
+    except ValueError as error:
+        raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
+    except RendererUnavailable as error:
+        raise SystemExit(f"tbz-drake: {_first_line(error)}") from None
+    return 0 if stopped_by is None else 128 + int(signal.Signals[stopped_by])
+
+
 def _upgrade(args):
     text = Path(args.scenario).read_text()
     try:
@@ -388,7 +428,8 @@ examples:
   tbz-drake sweep diagrams/teach_by_zooming.yaml --runs 20 --controllers tbz,ibvs
 
 exit status: 0 when the run converged, 1 when it did not, 2 for bad input (one line on stderr),
-130 or 143 after Ctrl-C or SIGTERM (what finished is on disk).
+3 when the link to an arm over LCM failed (the watchdog), 130 or 143 after Ctrl-C or SIGTERM
+(what finished is on disk).
 `tbz-drake COMMAND --help` describes each command's options."""
 
 
@@ -479,6 +520,26 @@ def build_parser():
     sweep_parser.add_argument("--timeout", type=float, default=300.0, metavar="S",
                               help="wall-clock limit of one run [s] (default 300)")
     sweep_parser.set_defaults(camera=None)
+    station_parser = sub.add_parser(
+        "station", help="stand in for the arm and cameras of a scenario over LCM",
+        description="Simulate the arm, the target and both cameras (rendered) of a scenario "
+                    "with arm: !LcmIiwa and camera: !LcmImages, in real time: take "
+                    "lcmt_iiwa_command, publish lcmt_iiwa_status and the images as "
+                    "lcmt_image_array. Then run the same scenario in another process. Runs "
+                    "until Ctrl-C or SIGTERM unless --duration is given.")
+    station_parser.add_argument("scenario", help="scenario YAML (arm: !LcmIiwa, camera: "
+                                                 "!LcmImages)")
+    station_parser.add_argument("--scenario_text", metavar="YAML",
+                                help="inline YAML merged over the file, field by field")
+    station_parser.add_argument("--drop_images", type=float, metavar="FRACTION",
+                                help="drop this fraction of each camera's image messages, from "
+                                     "0 to below 1 (default 0)")
+    station_parser.add_argument("--seed", type=int, default=0,
+                                help="which frames are dropped (default 0)")
+    station_parser.add_argument("--duration", type=float, metavar="S",
+                                help="stop after this much simulated time [s] (default: run "
+                                     "until stopped)")
+    station_parser.set_defaults(camera=None)
     upgrade_parser = sub.add_parser(
         "upgrade", help="print an old flat scenario file in the new typed form",
         description="Print a scenario of the old flat form (mode: tbs, controller: ibvs, ...) "
@@ -495,7 +556,7 @@ def main(argv=None):
         return 2
     try:
         with interruptible():
-            return {"run": _run, "diagram": _diagram, "sweep": _sweep,
+            return {"run": _run, "diagram": _diagram, "sweep": _sweep, "station": _station,
                     "upgrade": _upgrade}[args.command](args)
     except Interrupted as stopped:
         print(f"tbz-drake: interrupted by {stopped.name}", file=sys.stderr)

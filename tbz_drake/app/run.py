@@ -252,18 +252,21 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
             "may not converge", CalibrationWarning, stacklevel=2)
     simulator = Simulator(built.diagram)  # a fresh context: every run starts the same
     context = simulator.get_mutable_context()
-    plant_context = built.plant.GetMyContextFromRoot(context)
     if monitor is not None:
         simulator.set_monitor(monitor)
-    simulator.set_target_realtime_rate(realtime_rate)
+    # An arm behind LCM lives in real time: the loop keeps its pace.
+    simulator.set_target_realtime_rate(1.0 if built.link is not None else realtime_rate)
     recording = record and built.visualizer is not None
     if recording:
         built.visualizer.StartRecording(set_transforms_while_recording=realtime_rate > 0)
     simulator.Initialize()
     start = time.perf_counter()
     interrupted = None
+    stopped = None  # why the diagram itself ended the run early (the link's watchdog)
     try:
-        simulator.AdvanceTo(scenario.duration)
+        status = simulator.AdvanceTo(scenario.duration)
+        if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+            stopped = " ".join(status.message().split())
     except Interrupted as error:  # SIGINT or SIGTERM under tbz_drake.app.interrupt
         interrupted = error
     wall = time.perf_counter() - start
@@ -282,7 +285,7 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
         pixels[0] = pixels[1]
     # Against the recorded desired image throughout (p* is logged as zeros until it is held).
     e_p = pixels[:, :2] - p_star[-1, :2]
-    q_final = built.plant.GetPositions(plant_context, built.arm)
+    q_final = built.positions(context)
     X_WC = camera_pose(built.plant, built.arm, q_final, scenario.X_EC.matrix())
     final_pixels = project_points(marker_positions(scenario), X_WC, scenario.A.matrix())[0]
     pixel_error = np.linalg.norm(final_pixels - p_star[-1].reshape(-1, 2), axis=1)
@@ -293,6 +296,8 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
                                  built.plant.GetPositionUpperLimits()[:nq]))
     if interrupted is not None:
         converged, detail = False, f"interrupted by {interrupted.name} at {t[-1]:.2f} s"
+    elif stopped is not None:
+        converged, detail = False, f"stopped at {context.get_time():.2f} s: {stopped}"
     converged = bool(converged)
     status = status_name(status_code)
     intervals = status_intervals(t, series["status"])
@@ -310,11 +315,13 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
                                                   "features_in_use") if name in series},
         "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
                   "converged": converged, "verdict": detail, "status": status,
-                  "reason": (detail if interrupted is not None else
+                  "reason": (detail if interrupted is not None or stopped is not None else
                              diagnose(scenario, built.plant, built.arm, q_final, converged,
                                       status, intervals)),
-                  "interrupted": None if interrupted is None else interrupted.name},
+                  "interrupted": None if interrupted is None else interrupted.name,
+                  "stopped": stopped},
         "truth": truths,
+        **({} if built.link is None else {"link": built.link_report(context)}),
         "provenance": provenance(scenario, command),
         "wall_time_s": wall,
     }

@@ -20,6 +20,12 @@ class CameraPorts:
     recorded: object = None
     """An input that takes the desired-image recorder's ``recorded``, when the camera can stop
     once the image is held (a rendered fixed camera), else None."""
+    frames: object = None
+    """``[received, missed, bad]`` frames, for a camera whose images come over a link (LCM),
+    else None."""
+    frame_time: object = None
+    """When the current frame was taken, by the sender's clock [s], for a camera whose images
+    come over a link, else None (the frame is the diagram's own, taken now)."""
 
 
 class CameraModel(Registered):

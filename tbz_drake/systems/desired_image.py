@@ -19,6 +19,7 @@ class DesiredImageRecorder(LeafSystem):
         - pixels
         - valid
         - vanishing_points (only with num_directions > 0)
+        - frame_time (only with frame_time)
         output_ports:
         - p_star
         - recorded
@@ -32,10 +33,14 @@ class DesiredImageRecorder(LeafSystem):
     ``p_star_spread`` (2N) is then the standard deviation of each coordinate over the frames
     averaged [px] (0 for one frame). With ``num_directions`` the vanishing points are averaged
     and held too (``q_star``). The sums are this system's state.
+
+    With ``frame_time`` an input of that name gives the time each frame was taken [s] (images
+    that arrive over a link carry the sender's clock): a frame counts from ``record_time`` by
+    that time, not by the recorder's own.
     """
 
     def __init__(self, *, num_markers, record_time=0.0, rate_hz=30.0, offset=0.0,
-                 num_directions=0, frames=1):
+                 num_directions=0, frames=1, frame_time=False):
         super().__init__()
         n = int(num_markers)
         self._record_time = float(record_time)
@@ -44,6 +49,8 @@ class DesiredImageRecorder(LeafSystem):
             raise ValueError(f"frames: must be at least 1, got {frames}")
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
+        self._frame_time = (self.DeclareVectorInputPort("frame_time", 1) if frame_time
+                            else None)
         self._p_star = self.DeclareDiscreteState(2 * n)
         self._recorded = self.DeclareDiscreteState(1)
         self._spread = self.DeclareDiscreteState(2 * n)
@@ -66,7 +73,9 @@ class DesiredImageRecorder(LeafSystem):
     def _update(self, context, discrete_state):
         if is_yes(context.get_discrete_state(self._recorded).get_value()[0]):
             return
-        if context.get_time() + 1e-9 < self._record_time:
+        taken = (context.get_time() if self._frame_time is None
+                 else self._frame_time.Eval(context)[0])
+        if taken + 1e-9 < self._record_time:
             return
         if not np.all(yes_flags(self._valid_in.Eval(context))):
             return

@@ -18,7 +18,7 @@ FIGURES = ("fig2_features.png", "fig3_rotation_error.png", "fig4_translation_err
 SERIES = ("t", "e_w", "e_v", "e_p", "w_E", "v_E", "q", "qdot", "stage",  # the precision stage
           "features_in_use", "mapper_bound")
 FINAL = ("X_WC", "pixel_error", "e_w", "e_v", "converged", "verdict", "status", "reason",
-         "interrupted")
+         "interrupted", "stopped")
 TRUTH = ("A", "A_hat", "X_EC", "X_EC_hat", "X_W_teacher", "A_teacher", "p_W_markers",
          "X_WC_initial", "X_WC_desired", "Z1_star_hat", "beta0",
          "realizability_residual_px", "Z1_star")

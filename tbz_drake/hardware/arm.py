@@ -1,0 +1,216 @@
+"""``arm: !LcmIiwa {...}``: the arm behind LCM, spoken to as Drake's iiwa driver is
+(docs/hardware.md).
+
+The control diagram then holds no plant. It reads the measured joints from ``lcmt_iiwa_status``
+(:class:`~tbz_drake.systems.lcm_link.IiwaStatusReader`), maps the controller's twist to joint
+velocities and integrates them as the simulated arm does, and commands joint positions (the
+driver's position mode) on ``lcmt_iiwa_command`` through
+:class:`~tbz_drake.systems.lcm_link.IiwaCommandWriter`, which bounds every step by the velocity
+limits and holds when the status falls silent. Before anything is built, :func:`wait_for_start`
+takes the first status and refuses to start an arm far from ``q0``.
+"""
+
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+from drake import lcmt_iiwa_status
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.lcm import LcmSubscriberSystem
+
+from tbz_drake.arms import (
+    Dls,
+    Qp,
+    Simulated,
+    add_twist_to_arm,
+    check_arm_fields,
+    mapper_image_bounds,
+)
+from tbz_drake.hardware.messages import status_positions
+from tbz_drake.scene import FLANGE, make_control_plant
+from tbz_drake.systems.lcm_link import IiwaCommandWriter, IiwaStatusReader, LcmDrain
+
+#: LCM on this machine only: UDP multicast with ``ttl=0`` (never beyond the host), or ``memq``
+#: (within one process).
+LOCAL_URL = re.compile(r"^(memq://.*|udpm://(22[4-9]|23\d)(\.\d{1,3}){3}:\d{1,5}\?(.*&)?ttl=0(&.*)?)$")
+
+
+#: [s] how often the controller hands the bus's messages to its subscribers.
+DRAIN_PERIOD = 1e-3
+
+
+class LinkError(RuntimeError):
+    """The arm's link does not answer (no status within the time allowed)."""
+
+
+def check_url(url, name):
+    """Raise ``ValueError`` naming ``name`` unless ``url`` keeps LCM on this machine."""
+    if not isinstance(url, str) or not LOCAL_URL.match(url):
+        raise ValueError(f"{name}: must be memq://, or udpm:// to a multicast address with "
+                         f"?ttl=0 so that no packet leaves this machine, got {url!r}")
+
+
+@dataclass
+class LcmIiwa:
+    """An iiwa (or the station that stands in for it, ``tbz-drake station``) behind LCM: the
+    measured joints come on ``status_channel``, joint positions go on ``command_channel``."""
+
+    q0: list[float] = field(
+        default_factory=lambda: [0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
+    """Where the scenario expects the arm to start [rad]: the controller refuses to start when
+    the measured joints differ from it by more than ``start_tolerance`` (the station starts
+    the arm here)."""
+    start_tolerance: float = 0.05
+    """[rad] the largest difference of a measured joint from ``q0`` at the start."""
+    lcm_url: str = "udpm://239.241.129.92:20185?ttl=0"
+    """The LCM bus: ``udpm://`` multicast with ``ttl=0`` (this machine only), or ``memq://``
+    (one process)."""
+    status_channel: str = "IIWA_STATUS"
+    """The driver's ``lcmt_iiwa_status`` channel."""
+    command_channel: str = "IIWA_COMMAND"
+    """The driver's ``lcmt_iiwa_command`` channel."""
+    status_rate_hz: float = 200.0
+    """How often the station publishes the status [Hz] (the driver's default period is 5 ms)."""
+    command_rate_hz: float = 200.0
+    """How often the controller sends a command [Hz]; each moves a joint by at most its
+    velocity limit over one period."""
+    watchdog_s: float = 0.5
+    """[s] with no new status for this long the controller commands the last measured joints
+    (it holds) and stops, with one line naming the channel."""
+    start_timeout_s: float = 10.0
+    """[s] how long the controller waits for the first status before it gives up."""
+    control_rate_hz: float = 30.0
+    """Rate of the joint-velocity integrator whose positions the commands follow [Hz]."""
+    time_step: float = 2e-3
+    """The station's multibody time step [s] (the simulated hardware's)."""
+    mapper: Union[Dls, Qp] = field(default_factory=Dls)
+    """From the twist to joint velocities, as for ``!Simulated``."""
+
+    remote = True
+
+    def check(self, scenario, name="arm"):
+        """Raise ``ValueError`` naming the first invalid field."""
+        check_arm_fields(self, scenario, name)
+        check_url(self.lcm_url, f"{name}.lcm_url")
+        for part in ("status_channel", "command_channel"):
+            value = getattr(self, part)
+            if not isinstance(value, str) or not value:
+                raise ValueError(f"{name}.{part}: must be a channel name, got {value!r}")
+        if self.status_channel == self.command_channel:
+            raise ValueError(f"{name}.command_channel: must differ from status_channel")
+        for part, low, high in (("status_rate_hz", 1.0, 2000.0), ("command_rate_hz", 1.0, 2000.0),
+                                ("watchdog_s", 0.01, 60.0), ("start_timeout_s", 0.1, 600.0),
+                                ("start_tolerance", 1e-4, 1.0)):
+            value = getattr(self, part)
+            if not (np.isfinite(value) and low <= value <= high):
+                raise ValueError(f"{name}.{part}: must be from {low:g} to {high:g}, got {value}")
+        if self.watchdog_s < 2.0 / self.status_rate_hz:
+            raise ValueError(f"{name}.watchdog_s: must be at least two status periods "
+                             f"({2.0 / self.status_rate_hz:g} s), got {self.watchdog_s:g}")
+        if not getattr(scenario.camera, "over_lcm", False):
+            raise ValueError(f"camera: an arm behind LCM has no plant in the control diagram "
+                             f"to place a camera on; use camera: !LcmImages {{}}, got "
+                             f"!{type(scenario.camera).__name__}")
+
+    def simulated(self):
+        """The station's arm: ``!Simulated`` at ``q0`` with this arm's time step."""
+        return Simulated(q0=list(self.q0), time_step=self.time_step,
+                         control_rate_hz=self.control_rate_hz)
+
+    def open_link(self, scenario, lcm=None, start=None):
+        """The link to the arm (:class:`RemoteLink`): an LCM bus (``lcm``, default a
+        ``DrakeLcm`` on ``lcm_url``) and the measured joints at the start (``start``, default
+        :func:`wait_for_start`'s)."""
+        lcm = lcm if lcm is not None else DrakeLcm(self.lcm_url)
+        if start is None:
+            start = wait_for_start(lcm, self)
+        return RemoteLink(scenario, lcm, np.asarray(start, dtype=float))
+
+    def add_to(self, builder, link, w_E, v_E):
+        """The twist-to-position chain behind LCM: status subscriber ->
+        :class:`~tbz_drake.systems.lcm_link.IiwaStatusReader` -> mapper -> integrator (from the
+        measured start) -> :class:`~tbz_drake.systems.lcm_link.IiwaCommandWriter`. Returns
+        :class:`~tbz_drake.arms.ArmPorts` with ``state`` (the measured ``[q, v]``) and
+        ``link``."""
+        control_plant = make_control_plant()
+        subscriber = builder.AddNamedSystem("iiwa_status_subscriber", LcmSubscriberSystem.Make(
+            self.status_channel, lcmt_iiwa_status, link.interface))
+        reader = builder.AddNamedSystem("iiwa_status", IiwaStatusReader(link.start))
+        builder.Connect(subscriber.get_output_port(), reader.get_input_port())
+        ports = add_twist_to_arm(
+            builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
+            w_E=w_E, v_E=v_E, q0=link.start, control_rate_hz=self.control_rate_hz,
+            time_step=1.0 / self.command_rate_hz, mapper=self.mapper,
+            image=mapper_image_bounds(self.mapper, link.scenario), torques=False)
+        writer = builder.AddNamedSystem("iiwa_command", IiwaCommandWriter(
+            lcm=link.lcm, channel=self.command_channel, status_channel=self.status_channel,
+            q_start=link.start, v_max=control_plant.GetVelocityUpperLimits(),
+            period=1.0 / self.command_rate_hz, watchdog_s=self.watchdog_s))
+        builder.Connect(ports.desired_state, writer.GetInputPort("desired_state"))
+        builder.Connect(reader.GetOutputPort("state"), writer.GetInputPort("state"))
+        builder.Connect(reader.GetOutputPort("utime"), writer.GetInputPort("status_utime"))
+        for port in ports.arm_state:
+            builder.Connect(reader.GetOutputPort("state"), port)
+        ports.state = reader.GetOutputPort("state")
+        ports.link = writer.GetOutputPort("link")
+        return ports
+
+
+@dataclass
+class RemoteLink:
+    """What a control diagram without a plant is built on: the scenario, the LCM bus and the
+    measured joints at the start (the stand-in for :class:`~tbz_drake.scene.Scene`).
+    ``interface`` is what the subscribers subscribe through (the bus, once
+    :meth:`add_interface` has added the system that hands them its messages)."""
+
+    scenario: object
+    lcm: object
+    start: np.ndarray
+    interface: object = None
+
+    def add_interface(self, builder, period=DRAIN_PERIOD):
+        """Add the :class:`~tbz_drake.systems.lcm_link.LcmDrain` that hands the bus's messages
+        to the subscribers every ``period`` [s]."""
+        builder.AddNamedSystem("lcm", LcmDrain(self.lcm, period))
+        self.interface = self.lcm
+        return self.interface
+
+
+
+def wait_for_start(lcm, arm):
+    """The measured joints of the first ``lcmt_iiwa_status`` on ``arm.status_channel``, within
+    ``arm.start_timeout_s``: raises :class:`LinkError` when none comes, and ``ValueError``
+    when they are more than ``arm.start_tolerance`` from ``arm.q0`` (the start check)."""
+    received = []
+
+    def handler(data):
+        if not received:
+            received.append(lcmt_iiwa_status.decode(data))
+
+    lcm.Subscribe(arm.status_channel, handler)
+    deadline = time.monotonic() + arm.start_timeout_s
+    while not received and time.monotonic() < deadline:
+        lcm.HandleSubscriptions(50)
+    if not received:
+        raise LinkError(f"arm: no {arm.status_channel} on {arm.lcm_url} within "
+                        f"{arm.start_timeout_s:g} s; start the station (tbz-drake station) or "
+                        "the driver first")
+    measured = status_positions(received[0], len(arm.q0))
+    if measured is None:
+        raise LinkError(f"arm: {arm.status_channel} reports {received[0].num_joints} joints, "
+                        f"not {len(arm.q0)}")
+    check_start(measured[0], arm.q0, arm.start_tolerance)
+    return measured[0]
+
+
+def check_start(q, q0, tolerance):
+    """Raise ``ValueError`` with one line when a measured joint of ``q`` is more than
+    ``tolerance`` [rad] from the expected ``q0``."""
+    gap = np.abs(np.asarray(q, dtype=float) - np.asarray(q0, dtype=float))
+    k = int(np.argmax(gap))
+    if gap[k] > tolerance:
+        raise ValueError(f"arm: the measured joints are not where the scenario starts: joint "
+                         f"{k + 1} is {gap[k]:.3f} rad from arm.q0 (start_tolerance "
+                         f"{tolerance:g}); move the arm to arm.q0, or set arm.q0 to where it is")
