@@ -204,10 +204,16 @@ def test_meshcat_is_accepted():
 
 @pytest.mark.parametrize("path", sorted(DIAGRAMS.glob("*.yaml")), ids=lambda p: p.name)
 def test_every_scenario_file_in_diagrams_loads_and_builds(path):
+    from pydrake.lcm import DrakeLcm
+
     scenario = scenario_of(path=path)
-    built = build_diagram(scenario)
+    # An arm over LCM is built on a bus of this process, from its expected start.
+    offline = ({"lcm": DrakeLcm("memq://"), "start": scenario.arm.q0} if scenario.arm.remote
+               else {})
+    built = build_diagram(scenario, **offline)
     expected = {"teach_by_zooming": "fixed_camera", "teach_by_showing": "teach_camera"}
-    assert built.diagram.HasSubsystemNamed(expected[built.diagram.get_name()])
+    assert built.diagram.HasSubsystemNamed(
+        expected[built.diagram.get_name().removesuffix("_over_lcm")])
 
 
 def test_convergence_bounds_default_by_camera_and_can_be_set():

@@ -27,7 +27,6 @@ from tbz_drake.hardware.messages import (
 )
 from tbz_drake.signals import NO, YES, is_yes
 
-
 #: [s] a publisher sends what its update at the same period computed this long after it: Drake
 #: handles the publish events of an instant at the end of the step that reaches it, before
 #: that instant's updates, so a publish at the update's own time would send the previous one.

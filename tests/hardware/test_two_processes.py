@@ -1,0 +1,84 @@
+"""The station and the controller as two processes, over UDP multicast on loopback inside a
+network namespace of their own (``unshare --net``, lo up with multicast, ``224.0.0.0/4``
+routed to lo), so that no packet can leave it. Rendered images, real time: each test takes
+its scenario's duration and a few seconds (about 60 s together on 2 cores)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tbz_drake.geometry import pose_error
+
+HERE = Path(__file__).resolve().parent
+DIAGRAMS = HERE.parents[1] / "diagrams"
+OWN_NETWORK = ("ip link set lo up && ip link set lo multicast on && "
+               "ip route add 224.0.0.0/4 dev lo")
+
+
+def _can_unshare():
+    done = subprocess.run(["unshare", "--net", "sh", "-c", OWN_NETWORK], capture_output=True,
+                          check=False)
+    return done.returncode == 0
+
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(not _can_unshare(), reason="needs unshare --net (root) and ip, to keep "
+                                                  "the LCM traffic inside its own namespace"),
+]
+
+
+def link_run(scenario, out, *options):
+    """:mod:`link_run` in a network namespace of its own; its report."""
+    command = " ".join([sys.executable, str(HERE / "link_run.py"), str(scenario), str(out),
+                        *options])
+    done = subprocess.run(["unshare", "--net", "bash", "-c", f"{OWN_NETWORK} && {command}"],
+                          capture_output=True, text=True, timeout=900, check=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_teach_by_showing_reaches_the_teach_pose_over_lcm(tmp_path):
+    report = link_run(DIAGRAMS / "teach_by_showing_lcm.yaml", tmp_path)
+    assert report["run_rc"] == 0, report
+    results = json.loads((tmp_path / "results.json").read_text())
+    distance, angle = pose_error(np.array(results["final"]["X_WC"]),
+                                 np.array(results["truth"]["X_WC_teach"]))
+    assert distance < 2e-3 and np.degrees(angle) < 0.2, (distance, np.degrees(angle))
+    assert results["link"]["onboard_camera"]["received"] > 200
+    assert "commands" in report["station"] and " 0 ignored" in report["station"]
+
+
+def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
+    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path)
+    assert report["run_rc"] == 0, report
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["final"]["converged"] and results["final"]["status"] == "ok"
+    assert results["link"]["held"] is False
+
+
+def test_a_run_converges_with_a_fifth_of_the_images_lost_and_counts_them(tmp_path):
+    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--drop", "0.2",
+                      "--scenario_text", "'{duration: 10.0}'")
+    assert report["run_rc"] == 0, report
+    results = json.loads((tmp_path / "results.json").read_text())
+    frames = results["link"]["onboard_camera"]
+    assert frames["missed"] >= 0.15 * (frames["received"] + frames["missed"]), frames
+    assert "dropped" in report["station"] and "dropping 20% of the images" in report["station"]
+
+
+def test_a_killed_station_makes_the_controller_hold_and_exit_with_one_line(tmp_path):
+    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--kill_after", "5")
+    assert report["run_rc"] == 3, report
+    lines = [line for line in report["run_stderr"].splitlines() if line.startswith("tbz-drake")]
+    assert len(lines) == 1 and "no IIWA_STATUS for 0.5" in lines[0], report["run_stderr"]
+    results = json.loads((tmp_path / "results.json").read_text())  # what ran is written
+    assert results["link"]["held"] is True and not results["final"]["converged"]
+    assert results["final"]["stopped"].startswith("no IIWA_STATUS")
+    assert results["t"][-1] > 2.0
+    # It stops at the watchdog (0.5 s of silence), then writes what ran.
+    assert report["exit_after_kill_s"] < 0.5 + 1.0, report["exit_after_kill_s"]
