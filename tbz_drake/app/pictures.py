@@ -19,13 +19,21 @@ def _natural(line):
     return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", line)]
 
 
+#: Drake's node for an LCM bus: ``drakelcminterface`` and the bus's address in memory.
+_LCM_BUS = re.compile(r"drakelcminterface(\d+)")
+
+
 def canonical_dot(source):
     """``source`` (a ``GetGraphvizString``) with each run of edge lines in a fixed order.
 
     Drake lists a diagram's connections in the order of their ports' addresses in memory, which
     changes from one process to the next; sorting them makes the same Diagram give the same
-    DOT, and so the same SVG, every time.
+    DOT, and so the same SVG, every time. An LCM subscriber draws its bus as a node named by the
+    bus's address; each bus is named by its order of appearance instead.
     """
+    buses = {}
+    source = _LCM_BUS.sub(
+        lambda m: f"drakelcminterface{buses.setdefault(m.group(1), len(buses) + 1)}", source)
     lines, out, edges = source.splitlines(), [], []
     for line in lines:
         if _EDGE.match(line):

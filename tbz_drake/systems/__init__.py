@@ -11,6 +11,14 @@ from tbz_drake.systems.homography_estimator import HomographyEstimator
 from tbz_drake.systems.ideal_camera import IdealPointCamera, ZoomSchedule
 from tbz_drake.systems.joint_velocity_integrator import JointVelocityIntegrator
 from tbz_drake.systems.klt_tracker import KltFeatureTracker
+from tbz_drake.systems.lcm_link import (
+    IiwaCommandReader,
+    IiwaCommandWriter,
+    IiwaStatusPublisher,
+    IiwaStatusReader,
+    LcmImagePublisher,
+    LcmImageReader,
+)
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
 from tbz_drake.systems.meshcat_overlay import MeshcatOverlay
 from tbz_drake.systems.precision_stage import PrecisionStageSystem
@@ -29,6 +37,8 @@ from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVel
 __all__ = [
     "BaselineServoController", "DepthEstimator", "DesiredImageRecorder",
     "EndEffectorTwistToJointVelocity", "HomographyEstimator", "IdealPointCamera",
+    "IiwaCommandReader", "IiwaCommandWriter", "IiwaStatusPublisher", "IiwaStatusReader",
+    "LcmImagePublisher", "LcmImageReader",
     "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor", "MeshcatOverlay",
     "OnboardRenderedCamera", "PrecisionStageSystem", "RendererUnavailable",
     "RotationController", "TranslationController", "ZoomSchedule", "ZoomingRenderedCamera",
