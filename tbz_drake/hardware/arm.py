@@ -2,9 +2,9 @@
 (docs/hardware.md).
 
 The control diagram then holds no plant. It reads the measured joints from ``lcmt_iiwa_status``
-(:class:`~tbz_drake.systems.lcm_link.IiwaStatusReader`), maps the controller's twist to joint
-velocities and integrates them as the simulated arm does, and commands joint positions (the
-driver's position mode) on ``lcmt_iiwa_command`` through
+(Drake's ``IiwaStatusReceiver``, then :class:`~tbz_drake.systems.lcm_link.IiwaStatusReader`),
+maps the controller's twist to joint velocities and integrates them as the simulated arm does,
+and commands joint positions (the driver's position mode) on ``lcmt_iiwa_command`` through
 :class:`~tbz_drake.systems.lcm_link.IiwaCommandWriter`, which bounds every step by the velocity
 limits and holds when the status falls silent. Before anything is built, :func:`wait_for_start`
 takes the first status and refuses to start an arm far from ``q0``.
@@ -18,6 +18,7 @@ from typing import Union
 import numpy as np
 from drake import lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm
+from pydrake.manipulation import IiwaStatusReceiver
 from pydrake.systems.lcm import LcmSubscriberSystem
 
 from tbz_drake.arms import (
@@ -35,10 +36,6 @@ from tbz_drake.systems.lcm_link import IiwaCommandWriter, IiwaStatusReader, LcmD
 #: LCM on this machine only: UDP multicast with ``ttl=0`` (never beyond the host), or ``memq``
 #: (within one process).
 LOCAL_URL = re.compile(r"^(memq://.*|udpm://(22[4-9]|23\d)(\.\d{1,3}){3}:\d{1,5}\?(.*&)?ttl=0(&.*)?)$")
-
-
-#: [s] how often the controller hands the bus's messages to its subscribers.
-DRAIN_PERIOD = 1e-3
 
 
 class LinkError(RuntimeError):
@@ -129,16 +126,20 @@ class LcmIiwa:
         return RemoteLink(scenario, lcm, np.asarray(start, dtype=float))
 
     def add_to(self, builder, link, w_E, v_E):
-        """The twist-to-position chain behind LCM: status subscriber ->
-        :class:`~tbz_drake.systems.lcm_link.IiwaStatusReader` -> mapper -> integrator (from the
+        """The twist-to-position chain behind LCM: status subscriber -> ``IiwaStatusReceiver``
+        -> :class:`~tbz_drake.systems.lcm_link.IiwaStatusReader` -> mapper -> integrator (from the
         measured start) -> :class:`~tbz_drake.systems.lcm_link.IiwaCommandWriter`. Returns
         :class:`~tbz_drake.arms.ArmPorts` with ``state`` (the measured ``[q, v]``) and
         ``link``."""
         control_plant = make_control_plant()
         subscriber = builder.AddNamedSystem("iiwa_status_subscriber", LcmSubscriberSystem.Make(
-            self.status_channel, lcmt_iiwa_status, link.interface))
+            self.status_channel, lcmt_iiwa_status, link.interface, use_cpp_serializer=True))
+        receiver = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(
+            len(link.start)))
+        builder.Connect(subscriber.get_output_port(), receiver.get_input_port())
         reader = builder.AddNamedSystem("iiwa_status", IiwaStatusReader(link.start))
-        builder.Connect(subscriber.get_output_port(), reader.get_input_port())
+        for name in ("position_measured", "velocity_estimated", "time_measured"):
+            builder.Connect(receiver.GetOutputPort(name), reader.GetInputPort(name))
         ports = add_twist_to_arm(
             builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
             w_E=w_E, v_E=v_E, q0=link.start, control_rate_hz=self.control_rate_hz,
@@ -170,9 +171,11 @@ class RemoteLink:
     start: np.ndarray
     interface: object = None
 
-    def add_interface(self, builder, period=DRAIN_PERIOD):
+    def add_interface(self, builder):
         """Add the :class:`~tbz_drake.systems.lcm_link.LcmDrain` that hands the bus's messages
-        to the subscribers every ``period`` [s]."""
+        to the subscribers once a command period (``arm.command_rate_hz``), just before each
+        command is computed: no extra simulator steps, and a status at most one period old."""
+        period = 1.0 / self.scenario.arm.command_rate_hz
         builder.AddNamedSystem("lcm", LcmDrain(self.lcm, period))
         self.interface = self.lcm
         return self.interface

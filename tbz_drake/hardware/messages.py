@@ -115,6 +115,19 @@ def image_from_message(message):
     raise BadMessage("no RGBA image in the message")
 
 
+def rgba_shape(message):
+    """``(height, width)`` of an ``lcmt_image_array``'s first RGBA uint8 image in a supported
+    compression, or None; from the header alone, without decompressing."""
+    for image in message.images[:message.num_images]:
+        if (image.pixel_format == lcmt_image.PIXEL_FORMAT_RGBA
+                and image.channel_type == lcmt_image.CHANNEL_TYPE_UINT8
+                and image.row_stride == 4 * image.width
+                and image.compression_method in (lcmt_image.COMPRESSION_METHOD_ZLIB,
+                                                 lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED)):
+            return image.height, image.width
+    return None
+
+
 def status_positions(message, num_joints):
     """``(q, v)`` of an ``lcmt_iiwa_status``, or None when it does not hold ``num_joints``
     joints (as the empty message before the first arrives)."""

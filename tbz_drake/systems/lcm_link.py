@@ -1,13 +1,13 @@
 """The LeafSystems on either side of the LCM link to the arm and the cameras
 (docs/hardware.md): the controller's status reader, command writer (with its watchdog and
 its velocity bound) and image reader; the station's command reader, status publisher and image
-publisher. The messages are Drake's (:mod:`tbz_drake.hardware.messages`); the subscribers are
-Drake's ``LcmSubscriberSystem`` with the Python message types, so each input port carries a
-Python message object.
+publisher. The messages are Drake's (:mod:`tbz_drake.hardware.messages`). The status goes through
+Drake's own ``IiwaStatusReceiver``; the other subscribers are Drake's ``LcmSubscriberSystem``
+with the Python message types, so their input ports carry Python message objects.
 """
 
 import numpy as np
-from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
+from drake import lcmt_iiwa_command, lcmt_image_array
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
@@ -22,8 +22,8 @@ from tbz_drake.hardware.messages import (
     frame_index,
     image_from_message,
     image_message,
+    rgba_shape,
     status_message,
-    status_positions,
 )
 from tbz_drake.signals import NO, YES, is_yes
 
@@ -61,45 +61,52 @@ class LcmDrain(LeafSystem):
 
 
 class IiwaStatusReader(LeafSystem):
-    """The measured joints from the driver's ``lcmt_iiwa_status``.
+    """The measured joints, from Drake's ``IiwaStatusReceiver``, with the start until the
+    first status.
 
     .. pydrake_system::
 
         name: IiwaStatusReader
         input_ports:
-        - lcmt_iiwa_status
+        - position_measured
+        - velocity_estimated
+        - time_measured
         output_ports:
         - state
         - utime
 
-    ``state`` is ``[q, v]`` (measured positions, estimated velocities); until a message with
-    ``num_joints`` joints arrives it is ``[q_start, 0]``. ``utime`` is the last message's
-    [us], -1 before the first.
+    ``state`` is ``[q, v]`` (measured positions, estimated velocities). ``IiwaStatusReceiver``
+    reads all zeros until a message arrives, so while ``position_measured`` is all zeros this
+    system reads ``[q_start, 0]`` instead (no iiwa pose the start check accepts has every
+    joint at exactly zero). ``utime`` is the status's time [us], -1 before the first. The
+    message itself stays in C++: a Python message would be deep-copied at every update of its
+    subscriber, 200 times a second.
     """
 
     def __init__(self, q_start):
         super().__init__()
         self._q_start = finite_array(q_start, "q_start", (None,))
-        self._n = len(self._q_start)
-        self._message = self.DeclareAbstractInputPort("lcmt_iiwa_status",
-                                                      AbstractValue.Make(lcmt_iiwa_status()))
-        self.DeclareVectorOutputPort("state", 2 * self._n, self._calc_state)
+        self._n = n = len(self._q_start)
+        self._q = self.DeclareVectorInputPort("position_measured", n)
+        self._v = self.DeclareVectorInputPort("velocity_estimated", n)
+        self._t = self.DeclareVectorInputPort("time_measured", 1)
+        self.DeclareVectorOutputPort("state", 2 * n, self._calc_state)
         self.DeclareVectorOutputPort("utime", 1, self._calc_utime)
 
-    def _measured(self, context):
-        message = self._message.Eval(context)
-        return message, status_positions(message, self._n)
+    def _received(self, context):
+        q = self._q.Eval(context)
+        return q if np.any(q != 0.0) else None
 
     def _calc_state(self, context, output):
-        _, measured = self._measured(context)
-        if measured is None:
+        q = self._received(context)
+        if q is None:
             output.SetFromVector(np.r_[self._q_start, np.zeros(self._n)])
         else:
-            output.SetFromVector(np.r_[measured[0], measured[1]])
+            output.SetFromVector(np.r_[q, self._v.Eval(context)])
 
     def _calc_utime(self, context, output):
-        message, measured = self._measured(context)
-        output.SetFromVector([-1.0 if measured is None else float(message.utime)])
+        received = self._received(context) is not None
+        output.SetFromVector([round(self._t.Eval(context)[0] * 1e6) if received else -1.0])
 
 
 class IiwaCommandWriter(LeafSystem):
@@ -194,11 +201,14 @@ class LcmImageReader(LeafSystem):
         - frames
         - frame_time
 
-    ``color_image`` is the message's RGBA image (``width`` x ``height``), decoded once per new
-    message; before the first, or for a message that is not such an image, it is blank (every
-    feature then reads missing). Once a frame (``rate_hz``, ``offset``) it looks at the
-    message's time: a new frame adds one to the received count, and the frames skipped since
-    the last (their index from the time at ``rate_hz``) to the missed count. ``frames`` is
+    ``color_image`` is the message's RGBA image (``width`` x ``height``), decoded when it is
+    asked for, once per new message; before the first, or for a message that is not such an
+    image, it is blank (every feature then reads missing). Once a frame (``rate_hz``,
+    ``offset``) it looks at the message's time: a new frame adds one to the received count (or
+    to the bad count when its header is not a ``width`` x ``height`` RGBA image), and the
+    frames skipped since the last (their index from the time at ``rate_hz``) to the missed
+    count. The count reads the header only, so a camera whose image nothing asks for any more
+    (the teacher's, once the desired image is held) costs no decompression. ``frames`` is
     ``[received, missed, bad]``, this system's state. ``frame_time`` is the time the image was
     taken [s], by the sender's clock (the message's ``utime``; -1 before the first).
     """
@@ -249,7 +259,7 @@ class LcmImageReader(LeafSystem):
         index = frame_index(message.header.utime, self._rate)
         if index == last:
             return
-        if self._decode(message) is None:
+        if rgba_shape(message) != (self._height, self._width):  # the header alone: cheap
             bad += 1
         else:
             received += 1

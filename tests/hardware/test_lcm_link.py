@@ -7,6 +7,7 @@ import pytest
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image, lcmt_image_array
 from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
+from pydrake.manipulation import IiwaStatusReceiver
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmSubscriberSystem
@@ -107,9 +108,13 @@ def test_the_status_reader_holds_the_start_until_a_status_arrives():
     lcm = DrakeLcm("memq://")
     builder = DiagramBuilder()
     builder.AddSystem(LcmDrain(lcm, 1e-3))
-    subscriber = builder.AddSystem(LcmSubscriberSystem.Make("STATUS", lcmt_iiwa_status, lcm))
+    subscriber = builder.AddSystem(LcmSubscriberSystem.Make("STATUS", lcmt_iiwa_status, lcm,
+                                                            use_cpp_serializer=True))
+    receiver = builder.AddSystem(IiwaStatusReceiver(7))
+    builder.Connect(subscriber.get_output_port(), receiver.get_input_port())
     reader = builder.AddSystem(IiwaStatusReader(Q0))
-    builder.Connect(subscriber.get_output_port(), reader.get_input_port())
+    for name in ("position_measured", "velocity_estimated", "time_measured"):
+        builder.Connect(receiver.GetOutputPort(name), reader.GetInputPort(name))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     simulator.Initialize()

@@ -1,7 +1,7 @@
 """The station and the controller as two processes, over UDP multicast on loopback inside a
 network namespace of their own (``unshare --net``, lo up with multicast, ``224.0.0.0/4``
 routed to lo), so that no packet can leave it. Rendered images, real time: each test takes
-its scenario's duration and a few seconds (about 60 s together on 2 cores)."""
+its scenario's duration and a few seconds (about 75 s together on 2 cores)."""
 
 import json
 import subprocess
@@ -62,8 +62,7 @@ def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
 
 
 def test_a_run_converges_with_a_fifth_of_the_images_lost_and_counts_them(tmp_path):
-    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--drop", "0.2",
-                      "--scenario_text", "'{duration: 10.0}'")
+    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--drop", "0.2")
     assert report["run_rc"] == 0, report
     results = json.loads((tmp_path / "results.json").read_text())
     frames = results["link"]["onboard_camera"]
