@@ -163,7 +163,8 @@ def test_every_command_the_pages_show_runs_as_written_from_a_fresh_clone():
         words = shlex.split(command)
         synopsis = any(w == "..." or "..." in w or w.startswith("[") or "|" in w
                        or PLACEHOLDER.match(w) for w in words)
-        if len(words) == 1 or (len(words) == 2 and words[1] in ("diagram", "sweep", "upgrade")):
+        if len(words) == 1 or (len(words) == 2
+                               and words[1] in ("diagram", "sweep", "station", "upgrade")):
             continue  # the program's or a command's name in a sentence
         if words[0] == "make":
             assert re.search(rf"^{words[1]}:", makefile, flags=re.M), where
