@@ -316,3 +316,24 @@ def test_station_and_controller_on_one_bus_close_the_loop():
     assert frames["received"] >= 40 and frames["received"] + frames["missed"] >= 55
     assert frames["bad"] == 0 and report["held"] is False
     assert station.counts(station_sim.get_context())["iiwa_command"][0] >= 300
+
+
+def test_the_command_line_names_a_missing_arm_and_a_station_without_lcm(tmp_path, capsys):
+    from tbz_drake.app.cli import main
+
+    code = main(["run", "diagrams/teach_by_showing_lcm.yaml", "--out", str(tmp_path),
+                 "--scenario_text", "{arm: {lcm_url: 'memq://', start_timeout_s: 0.2}}"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1] == (
+        "tbz-drake: arm: no IIWA_STATUS on memq:// within 0.2 s; start the station "
+        "(tbz-drake station) or the driver first")
+    code = main(["station", "diagrams/teach_by_showing.yaml"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1].startswith(
+        "tbz-drake: bad scenario: arm: the station stands in for an arm over LCM; use arm: "
+        "!LcmIiwa {}")
+    code = main(["station", "diagrams/teach_by_showing_lcm.yaml", "--drop_images", "1.5"])
+    assert code == 2 and capsys.readouterr().err.strip() == (
+        "tbz-drake: --drop_images: must be from 0 to below 1, got 1.5")
+    code = main(["run", "diagrams/teach_by_showing_lcm.yaml", "--meshcat"])
+    assert code == 2 and "--meshcat: an arm over LCM has no scene" in capsys.readouterr().err
