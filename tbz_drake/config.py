@@ -87,6 +87,17 @@ def check_joints(values, name, count=7):
         raise ValueError(f"{name}: contains a non-finite value")
 
 
+def check_channels(config, first, second, name):
+    """Raise ``ValueError`` naming the field unless ``config``'s fields ``first`` and
+    ``second`` are two different channel names (non-empty strings)."""
+    for part in (first, second):
+        value = getattr(config, part)
+        if not isinstance(value, str) or not value:
+            raise ValueError(f"{name}.{part}: must be a channel name, got {value!r}")
+    if getattr(config, first) == getattr(config, second):
+        raise ValueError(f"{name}.{second}: must differ from {first}")
+
+
 class Registered:
     """A base whose subclasses register themselves with the nearest base that declares its own
     ``_registry`` list: the config types of one choice (controllers, camera models).

@@ -10,6 +10,7 @@ from pydrake.systems.lcm import LcmSubscriberSystem
 
 from tbz_drake.cameras.base import CameraModel, CameraPorts
 from tbz_drake.cameras.rendered import Detection, Klt, Rendered
+from tbz_drake.config import check_channels
 from tbz_drake.phases import Phase, phase_offset
 from tbz_drake.systems.lcm_link import LcmImageReader
 
@@ -43,12 +44,7 @@ class LcmImages(CameraModel):
         if not getattr(scenario.arm, "remote", False):
             raise ValueError(f"{name}: images over LCM go with an arm over LCM; use arm: "
                              f"!LcmIiwa {{}}, got !{type(scenario.arm).__name__}")
-        for part in ("onboard_channel", "teacher_channel"):
-            value = getattr(self, part)
-            if not isinstance(value, str) or not value:
-                raise ValueError(f"{name}.{part}: must be a channel name, got {value!r}")
-        if self.onboard_channel == self.teacher_channel:
-            raise ValueError(f"{name}.teacher_channel: must differ from onboard_channel")
+        check_channels(self, "onboard_channel", "teacher_channel", name)
 
     def rendered(self):
         """The station's camera model: ``!Rendered`` with this one's extractor and render

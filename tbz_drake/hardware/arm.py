@@ -29,6 +29,7 @@ from tbz_drake.arms import (
     check_arm_fields,
     mapper_image_bounds,
 )
+from tbz_drake.config import check_channels
 from tbz_drake.hardware.messages import status_positions
 from tbz_drake.scene import FLANGE, make_control_plant
 from tbz_drake.systems.lcm_link import IiwaCommandWriter, IiwaStatusReader, LcmDrain
@@ -91,12 +92,7 @@ class LcmIiwa:
         """Raise ``ValueError`` naming the first invalid field."""
         check_arm_fields(self, scenario, name)
         check_url(self.lcm_url, f"{name}.lcm_url")
-        for part in ("status_channel", "command_channel"):
-            value = getattr(self, part)
-            if not isinstance(value, str) or not value:
-                raise ValueError(f"{name}.{part}: must be a channel name, got {value!r}")
-        if self.status_channel == self.command_channel:
-            raise ValueError(f"{name}.command_channel: must differ from status_channel")
+        check_channels(self, "status_channel", "command_channel", name)
         for part, low, high in (("status_rate_hz", 1.0, 2000.0), ("command_rate_hz", 1.0, 2000.0),
                                 ("watchdog_s", 0.01, 60.0), ("start_timeout_s", 0.1, 600.0),
                                 ("start_tolerance", 1e-4, 1.0)):
