@@ -8,7 +8,10 @@ run with the arm's QP mapper (``arm: !Simulated {mapper: !Qp {}}``) beside the d
 mapper: target at most 1.10x. The runs are interleaved, a round of each in turn, and the QP's
 ratio is given best against best and per round. Whole runs vary by +-30% on a shared machine,
 so it also replays each mapper alone on the ticks of its own run (every ``solve`` call
-recorded) and prints what the QP's extra time a tick adds to the DLS run.
+recorded) and prints what the QP's extra time a tick adds to the DLS run. Last, the budget of
+the ideal path: timers around each Python system of the loop, in the default run and in the idle
+one, per control tick, with the rest (C++ and the framework) as the wall less the timed parts:
+where the default's extra cost over the idle diagram goes (target: at most 1.15x).
 
 Rendered cameras (``--camera rendered``): times the same TBZ run with Drake's VTK renderer at
 640x480 and 30 Hz (``--supersample`` to anti-alias), against the ideal-camera run as the peer.
@@ -83,19 +86,38 @@ BUDGET = {
 }
 
 
-class Timers:
-    """Wall-clock timers around the callbacks of :data:`BUDGET`, installed on the classes (so
-    systems built while installed are timed). Each row gets its own time only: a callback that
-    another one triggers (the extractor, evaluated when the estimator reads its pixels) is
-    taken out of the outer row."""
+#: The ideal path's rows: each Python system of the loop on its own.
+IDEAL_BUDGET = {
+    "homography estimator": [("tbz_drake.systems.homography_estimator", "HomographyEstimator",
+                              "_update")],
+    "rotation law (eq. 42)": [("tbz_drake.systems.rotation_controller", "RotationController",
+                               "_update")],
+    "translation law (eq. 60)": [("tbz_drake.systems.translation_controller",
+                                  "TranslationController", "_update")],
+    "precision stage": [("tbz_drake.systems.precision_stage", "PrecisionStageSystem",
+                         "_update")],
+    "desired-image recorder": [("tbz_drake.systems.desired_image", "DesiredImageRecorder",
+                                "_update")],
+    "twist to joints (mapper)": [("tbz_drake.systems.twist_to_joint_velocity",
+                                  "EndEffectorTwistToJointVelocity", "_calc")],
+    "ideal cameras": [("tbz_drake.systems.ideal_camera", "IdealPointCamera", "_update")],
+}
 
-    def __init__(self):
+
+class Timers:
+    """Wall-clock timers around the callbacks of ``budget`` (default :data:`BUDGET`), installed
+    on the classes (so systems built while installed are timed). Each row gets its own time
+    only: a callback that another one triggers (the extractor, evaluated when the estimator
+    reads its pixels) is taken out of the outer row."""
+
+    def __init__(self, budget=None):
         import importlib
 
-        self.totals = dict.fromkeys(BUDGET, 0.0)
+        self._budget = BUDGET if budget is None else budget
+        self.totals = dict.fromkeys(self._budget, 0.0)
         self._saved = []
         self._stack = []  # [row, time spent in nested timed calls]
-        for row, targets in BUDGET.items():
+        for row, targets in self._budget.items():
             for module, cls_name, method in targets:
                 cls = getattr(importlib.import_module(module), cls_name)
                 original = getattr(cls, method)
@@ -118,7 +140,7 @@ class Timers:
         return timed
 
     def reset(self):
-        self.totals = dict.fromkeys(BUDGET, 0.0)
+        self.totals = dict.fromkeys(self._budget, 0.0)
 
     def remove(self):
         for cls, method, original in self._saved:
@@ -136,6 +158,30 @@ def budget(rendered, idle, timers):
     parts = dict(timers.totals)
     parts["plant steps, arm control, logger, events (C++; idle run)"] = cpp_rest
     return wall, parts, rendered.duration * rendered.camera_rate_hz
+
+
+def ideal_budget(tbz, idle, rounds):
+    """Where the default run's time goes beyond the idle diagram's: each Python system's time
+    per control tick in both runs (best of ``rounds``, interleaved), and the rest (the C++ and
+    the framework), as ``{row: (default us, idle us)}`` and the two walls."""
+    timers = Timers(IDEAL_BUDGET)
+    best_rows, walls = {}, {}
+    try:
+        for _ in range(rounds):
+            for name, scenario in (("default", tbz), ("idle", idle)):
+                timers.reset()
+                wall = wall_time(scenario)
+                if wall < walls.get(name, np.inf):
+                    walls[name] = wall
+                    best_rows[name] = dict(timers.totals)
+                    best_rows[name]["rest (C++ plant, arm control, logger, framework)"] = (
+                        wall - sum(timers.totals.values()))
+    finally:
+        timers.remove()
+    ticks = tbz.duration * tbz.camera_rate_hz
+    rows = {row: (1e6 * best_rows["default"][row] / ticks, 1e6 * best_rows["idle"][row] / ticks)
+            for row in best_rows["default"]}
+    return rows, walls
 
 
 def frame_costs(scenario, frames=60):
@@ -239,6 +285,13 @@ def main():
         print(f"the mapper alone, replayed on its run's {ticks} ticks: DLS {dls_us:.0f} us, QP "
               f"{qp_us:.0f} us a tick;")
         print(f"  the QP adds {100 * added:.1f}% to the DLS run's wall time ({rows[0][1]:.2f} s)")
+        parts, walls = ideal_budget(tbz, idle, repeats)
+        print(f"where the default run's time goes, per control tick [us] (best of {repeats} "
+              f"timed runs each: default {walls['default']:.2f} s, idle {walls['idle']:.2f} s, "
+              f"{walls['default'] / walls['idle']:.2f}x; target at most 1.15x):")
+        print(f"  {'':50s} {'default':>8s} {'idle':>8s} {'extra':>8s}")
+        for row, (default_us, idle_us) in parts.items():
+            print(f"  {row:50s} {default_us:8.0f} {idle_us:8.0f} {default_us - idle_us:8.0f}")
         return
     repeats = args.repeats or 2
     rendered = merge_scenario(tbz, f"{{camera: !Rendered {{supersample: {args.supersample}}}}}")

@@ -49,7 +49,9 @@ def test_teach_by_showing_reaches_the_teach_pose_over_lcm(tmp_path):
     distance, angle = pose_error(np.array(results["final"]["X_WC"]),
                                  np.array(results["truth"]["X_WC_teach"]))
     assert distance < 2e-3 and np.degrees(angle) < 0.2, (distance, np.degrees(angle))
-    assert results["link"]["onboard_camera"]["received"] > 200
+    # Frames flowed the whole run (the station, behind real time, sends 0.6-0.85 of 300).
+    frames = results["link"]["onboard_camera"]
+    assert frames["received"] > 120 and frames["bad"] == 0, frames
     assert "commands" in report["station"] and " 0 ignored" in report["station"]
 
 
