@@ -287,8 +287,9 @@ def main():
         print(f"  the QP adds {100 * added:.1f}% to the DLS run's wall time ({rows[0][1]:.2f} s)")
         parts, walls = ideal_budget(tbz, idle, repeats)
         print(f"where the default run's time goes, per control tick [us] (best of {repeats} "
-              f"timed runs each: default {walls['default']:.2f} s, idle {walls['idle']:.2f} s, "
-              f"{walls['default'] / walls['idle']:.2f}x; target at most 1.15x):")
+              f"timed runs each:")
+        print(f"  default {walls['default']:.2f} s, idle {walls['idle']:.2f} s, "
+              f"{walls['default'] / walls['idle']:.2f}x; target at most 1.15x)")
         print(f"  {'':50s} {'default':>8s} {'idle':>8s} {'extra':>8s}")
         for row, (default_us, idle_us) in parts.items():
             print(f"  {row:50s} {default_us:8.0f} {idle_us:8.0f} {default_us - idle_us:8.0f}")
