@@ -268,6 +268,9 @@ def _sweep(args):
     if args.scenario is None:
         raise SystemExit("tbz-drake: sweep needs a scenario file (or --resume DIR)")
     scenario = _load(args)  # a clear one-line error for a bad file, before any worker starts
+    if scenario.arm.remote:
+        raise SystemExit("tbz-drake: sweep: an arm over LCM is one arm, in real time; sweep the "
+                         "simulated one (arm: !Simulated {})")
     variants = controller_variants()
     controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
     bad = [c for c in controllers if c not in variants]

@@ -337,3 +337,10 @@ def test_the_command_line_names_a_missing_arm_and_a_station_without_lcm(tmp_path
         "tbz-drake: --drop_images: must be from 0 to below 1, got 1.5")
     code = main(["run", "diagrams/teach_by_showing_lcm.yaml", "--meshcat"])
     assert code == 2 and "--meshcat: an arm over LCM has no scene" in capsys.readouterr().err
+    code = main(["sweep", "diagrams/teach_by_showing_lcm.yaml", "--runs", "2"])
+    assert code == 2 and capsys.readouterr().err.strip() == (
+        "tbz-drake: sweep: an arm over LCM is one arm, in real time; sweep the simulated one "
+        "(arm: !Simulated {})")
+    code = main(["run", "diagrams/teach_by_showing_lcm.yaml", "--camera", "rendered"])
+    assert code == 2 and capsys.readouterr().err.strip().startswith(
+        "tbz-drake: bad scenario: camera: an arm behind LCM has no plant")
