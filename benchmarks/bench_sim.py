@@ -63,29 +63,6 @@ def print_rows(rows, duration, peer):
         print(f"{name:46s} {wall:8.2f} {duration / wall:7.1f} {wall / peer:7.2f}")
 
 
-#: Budget rows -> ``(module, class, method)`` of the Python callbacks timed for each.
-BUDGET = {
-    "on-board render": [("tbz_drake.systems.rendered_camera", "OnboardRenderedCamera",
-                         "render")],
-    "fixed camera's renders (amortised)": [("tbz_drake.systems.rendered_camera",
-                                            "ZoomingRenderedCamera", "_update")],
-    "supersample + skew warp": [("tbz_drake.systems.rendered_camera", "OnboardRenderedCamera",
-                                 "finish")],
-    "marker extraction": [("tbz_drake.systems.marker_extractor", "MarkerFeatureExtractor",
-                           "_detect")],
-    "estimator and controllers": [
-        ("tbz_drake.systems.homography_estimator", "HomographyEstimator", "_update"),
-        ("tbz_drake.systems.rotation_controller", "RotationController", "_update"),
-        ("tbz_drake.systems.translation_controller", "TranslationController", "_update"),
-        ("tbz_drake.systems.precision_stage", "PrecisionStageSystem", "_update"),
-        ("tbz_drake.systems.desired_image", "DesiredImageRecorder", "_update")],
-    "twist to joints, cameras' poses (Python)": [
-        ("tbz_drake.systems.twist_to_joint_velocity", "EndEffectorTwistToJointVelocity",
-         "_calc"),
-        ("tbz_drake.systems.ideal_camera", "IdealPointCamera", "_update")],
-}
-
-
 #: The ideal path's rows: each Python system of the loop on its own.
 IDEAL_BUDGET = {
     "homography estimator": [("tbz_drake.systems.homography_estimator", "HomographyEstimator",
@@ -101,6 +78,26 @@ IDEAL_BUDGET = {
     "twist to joints (mapper)": [("tbz_drake.systems.twist_to_joint_velocity",
                                   "EndEffectorTwistToJointVelocity", "_calc")],
     "ideal cameras": [("tbz_drake.systems.ideal_camera", "IdealPointCamera", "_update")],
+}
+
+
+#: Budget rows of a rendered run -> ``(module, class, method)`` of the Python callbacks timed
+#: for each; the loop's own systems are :data:`IDEAL_BUDGET`'s, grouped.
+BUDGET = {
+    "on-board render": [("tbz_drake.systems.rendered_camera", "OnboardRenderedCamera",
+                         "render")],
+    "fixed camera's renders (amortised)": [("tbz_drake.systems.rendered_camera",
+                                            "ZoomingRenderedCamera", "_update")],
+    "supersample + skew warp": [("tbz_drake.systems.rendered_camera", "OnboardRenderedCamera",
+                                 "finish")],
+    "marker extraction": [("tbz_drake.systems.marker_extractor", "MarkerFeatureExtractor",
+                           "_detect")],
+    "estimator and controllers": [
+        target for row in ("homography estimator", "rotation law (eq. 42)",
+                           "translation law (eq. 60)", "precision stage",
+                           "desired-image recorder") for target in IDEAL_BUDGET[row]],
+    "twist to joints, cameras' poses (Python)": (IDEAL_BUDGET["twist to joints (mapper)"]
+                                                 + IDEAL_BUDGET["ideal cameras"]),
 }
 
 

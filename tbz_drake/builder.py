@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import MeshcatVisualizer
+from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
@@ -108,13 +109,15 @@ def _add_meshcat(builder, scene, meshcat):
     return visualizer
 
 
-def build_diagram(scenario, meshcat=None, lcm=None, start=None):
+def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
     """The named teach-by-zooming Diagram for ``scenario``; optional ``meshcat`` visualisation.
 
     With the arm behind LCM (``arm: !LcmIiwa``) the diagram holds no plant: it talks to the
     arm and the cameras over ``lcm`` (default a ``DrakeLcm`` on ``arm.lcm_url``), from the
     measured joints ``start`` (default: wait for the first status and check it against
     ``arm.q0``, :func:`tbz_drake.hardware.arm.wait_for_start`); ``meshcat`` is not used.
+    ``offline`` builds it on a bus of this process (``memq://``) from ``arm.q0``, waiting for
+    nothing: to draw or inspect the diagram.
 
     Returns a :class:`TbzDiagram`. Every subsystem is named: ``onboard_camera``, the teacher's
     camera (``fixed_camera`` in teach by zooming; ``teach_camera`` in teach by showing),
@@ -133,9 +136,12 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None):
     link = None
     if s.arm.remote:
         control_plant = make_control_plant()
-        check_geometry(s, control_plant, control_plant.GetBodyByName(FLANGE).model_instance())
+        arm_instance = control_plant.GetBodyByName(FLANGE).model_instance()
+        check_geometry(s, control_plant, arm_instance)
+        if offline:
+            lcm, start = DrakeLcm("memq://"), s.arm.q0
         scene = link = s.arm.open_link(s, lcm=lcm, start=start)
-        link.add_interface(builder)
+        link.add_drain(builder)
         rig = None
     else:
         scene = add_scene(builder, s)
@@ -186,9 +192,6 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None):
     diagram = builder.Build()
     diagram.set_name(s.teacher.diagram_name + ("_over_lcm" if link is not None else ""))
     if link is None:
-        plant, arm_instance = scene.plant, scene.arm
-    else:
-        plant = make_control_plant()
-        arm_instance = plant.GetBodyByName(FLANGE).model_instance()
-    return TbzDiagram(diagram, plant, arm_instance, logger, log_slices, controller,
+        control_plant, arm_instance = scene.plant, scene.arm
+    return TbzDiagram(diagram, control_plant, arm_instance, logger, log_slices, controller,
                       visualizer, link)

@@ -204,13 +204,9 @@ def test_meshcat_is_accepted():
 
 @pytest.mark.parametrize("path", sorted(DIAGRAMS.glob("*.yaml")), ids=lambda p: p.name)
 def test_every_scenario_file_in_diagrams_loads_and_builds(path):
-    from pydrake.lcm import DrakeLcm
-
     scenario = scenario_of(path=path)
     # An arm over LCM is built on a bus of this process, from its expected start.
-    offline = ({"lcm": DrakeLcm("memq://"), "start": scenario.arm.q0} if scenario.arm.remote
-               else {})
-    built = build_diagram(scenario, **offline)
+    built = build_diagram(scenario, offline=True)
     expected = {"teach_by_zooming": "fixed_camera", "teach_by_showing": "teach_camera"}
     assert built.diagram.HasSubsystemNamed(
         expected[built.diagram.get_name().removesuffix("_over_lcm")])

@@ -43,7 +43,6 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import StartMeshcat
-from pydrake.lcm import DrakeLcm
 
 from tbz_drake import schema
 from tbz_drake.app.figures import write_figures
@@ -248,11 +247,9 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=No
 def _diagram(args):
     scenario = _load(args)
     path = Path(args.out) if args.out else Path(args.scenario).with_suffix(".svg")
-    # An arm over LCM is drawn on a bus of this process, from its expected start: no waiting.
-    offline = ({"lcm": DrakeLcm("memq://"), "start": scenario.arm.q0} if scenario.arm.remote
-               else {})
     try:
-        built = build_diagram(scenario, **offline)
+        # An arm over LCM is drawn on a bus of this process, from its expected start.
+        built = build_diagram(scenario, offline=True)
     except ValueError as error:
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
     written, message = write_diagram_picture(built.diagram, path)

@@ -62,7 +62,7 @@ class LcmImages(CameraModel):
         s = link.scenario
         rate = s.camera_rate_hz
         subscriber = builder.AddNamedSystem(f"{name}_subscriber", LcmSubscriberSystem.Make(
-            channel, lcmt_image_array, link.interface))
+            channel, lcmt_image_array, link.lcm))
         reader = builder.AddNamedSystem(f"{name}_images", LcmImageReader(
             width=s.image_width, height=s.image_height, rate_hz=rate,
             offset=phase_offset(Phase.CAMERA, rate)))

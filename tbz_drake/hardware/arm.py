@@ -129,7 +129,7 @@ class LcmIiwa:
         ``link``."""
         control_plant = make_control_plant()
         subscriber = builder.AddNamedSystem("iiwa_status_subscriber", LcmSubscriberSystem.Make(
-            self.status_channel, lcmt_iiwa_status, link.interface, use_cpp_serializer=True))
+            self.status_channel, lcmt_iiwa_status, link.lcm, use_cpp_serializer=True))
         receiver = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(
             len(link.start)))
         builder.Connect(subscriber.get_output_port(), receiver.get_input_port())
@@ -158,23 +158,20 @@ class LcmIiwa:
 @dataclass
 class RemoteLink:
     """What a control diagram without a plant is built on: the scenario, the LCM bus and the
-    measured joints at the start (the stand-in for :class:`~tbz_drake.scene.Scene`).
-    ``interface`` is what the subscribers subscribe through (the bus, once
-    :meth:`add_interface` has added the system that hands them its messages)."""
+    measured joints at the start (the stand-in for :class:`~tbz_drake.scene.Scene`). The
+    subscribers subscribe to ``lcm`` itself; :meth:`add_drain` adds the system that hands them
+    its messages."""
 
     scenario: object
     lcm: object
     start: np.ndarray
-    interface: object = None
 
-    def add_interface(self, builder):
+    def add_drain(self, builder):
         """Add the :class:`~tbz_drake.systems.lcm_link.LcmDrain` that hands the bus's messages
         to the subscribers once a command period (``arm.command_rate_hz``), just before each
         command is computed: no extra simulator steps, and a status at most one period old."""
         period = 1.0 / self.scenario.arm.command_rate_hz
-        builder.AddNamedSystem("lcm", LcmDrain(self.lcm, period))
-        self.interface = self.lcm
-        return self.interface
+        return builder.AddNamedSystem("lcm", LcmDrain(self.lcm, period))
 
 
 

@@ -24,6 +24,7 @@ from tbz_drake.hardware.messages import (
     image_message,
     rgba_shape,
     status_message,
+    utime,
 )
 from tbz_drake.signals import NO, YES, is_yes
 
@@ -106,7 +107,7 @@ class IiwaStatusReader(LeafSystem):
 
     def _calc_utime(self, context, output):
         received = self._received(context) is not None
-        output.SetFromVector([round(self._t.Eval(context)[0] * 1e6) if received else -1.0])
+        output.SetFromVector([utime(self._t.Eval(context)[0]) if received else -1.0])
 
 
 class IiwaCommandWriter(LeafSystem):
@@ -159,9 +160,9 @@ class IiwaCommandWriter(LeafSystem):
     def _update(self, context, discrete_state):
         t = context.get_time()
         last, seen_at, held, holds, count = context.get_discrete_state(self._link).get_value()
-        utime = self._utime.Eval(context)[0]
-        if utime >= 0 and utime != last:
-            last, seen_at, count = utime, t, count + 1
+        stamp = self._utime.Eval(context)[0]
+        if stamp >= 0 and stamp != last:
+            last, seen_at, count = stamp, t, count + 1
         silent = t - seen_at
         if is_yes(held) or silent >= self._watchdog:
             if holds >= 2:
@@ -398,7 +399,7 @@ class LcmImagePublisher(LeafSystem):
             held["data"] = compress_image(self._image.Eval(context).data)
             held["rendered"] = rendered
         published, lost = context.get_discrete_state(self._counts).get_value()
-        index = frame_index(round(context.get_time() * 1e6), self._rate)
+        index = frame_index(utime(context.get_time()), self._rate)
         held["send"] = held["data"] is not None and not dropped(index, self._drop, self._seed)
         if held["send"]:
             published += 1
