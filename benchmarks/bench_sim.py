@@ -65,6 +65,8 @@ def print_rows(rows, duration, peer):
 
 #: The ideal path's rows: each Python system of the loop on its own.
 IDEAL_BUDGET = {
+    "fused controller (all of !Tbz, the default)": [("tbz_drake.systems.tbz_tick",
+                                                     "FusedTbzController", "_update")],
     "homography estimator": [("tbz_drake.systems.homography_estimator", "HomographyEstimator",
                               "_update")],
     "rotation law (eq. 42)": [("tbz_drake.systems.rotation_controller", "RotationController",
@@ -93,7 +95,8 @@ BUDGET = {
     "marker extraction": [("tbz_drake.systems.marker_extractor", "MarkerFeatureExtractor",
                            "_detect")],
     "estimator and controllers": [
-        target for row in ("homography estimator", "rotation law (eq. 42)",
+        target for row in ("fused controller (all of !Tbz, the default)",
+                           "homography estimator", "rotation law (eq. 42)",
                            "translation law (eq. 60)", "precision stage",
                            "desired-image recorder") for target in IDEAL_BUDGET[row]],
     "twist to joints, cameras' poses (Python)": (IDEAL_BUDGET["twist to joints (mapper)"]

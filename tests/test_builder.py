@@ -24,9 +24,13 @@ def test_every_subsystem_is_named():
         assert diagram.HasSubsystemNamed(name), name
     controller = diagram.GetSubsystemByName("controller")
     assert controller is built.controller.diagram
+    # The default !Tbz is one fused system, its outputs split in C++.
+    assert {s.get_name() for s in controller.GetSystems()} == {"tbz_controller", "tick_outputs"}
+    chain = build_diagram(scenario_of("{controller: !Tbz {structure: !Chain {}}}")).diagram
+    chain_controller = chain.GetSubsystemByName("controller")
     for name in ("homography_estimator", "rotation_controller", "translation_controller",
                  "precision_stage"):
-        assert controller.HasSubsystemNamed(name), name
+        assert chain_controller.HasSubsystemNamed(name), name
     tbs = build_diagram(scenario_of("{teacher: !Showing {}}")).diagram
     assert tbs.get_name() == "teach_by_showing"
     assert tbs.HasSubsystemNamed("teach_camera") and not tbs.HasSubsystemNamed("fixed_camera")

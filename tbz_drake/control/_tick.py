@@ -173,3 +173,34 @@ def rotation_log(R):
         return [0.0, 0.0, 0.0]
     k = math.atan2(s, c) / s
     return [vx * k, vy * k, vz * k]
+
+
+def rotation_command(R, R_EC, lambda_w):
+    """``(e_w, w_E)`` of eqs. (39) and (42) on floats: ``e_w = u theta`` of the rotation
+    estimate ``R`` and ``w_E = lambda_w R_EC e_w``; None near theta = pi (:func:`rotation_log`),
+    where the caller takes the general angle-axis."""
+    e_w = rotation_log(R)
+    if e_w is None:
+        return None
+    return e_w, rotate(R_EC, e_w, lambda_w)
+
+
+def rotate(R, v, scale=1.0):
+    """``scale R v`` for a 3x3 ``R`` (rows) and a 3-vector ``v``, as a list."""
+    v0, v1, v2 = v
+    return [scale * (r0 * v0 + r1 * v1 + r2 * v2) for r0, r1, r2 in R]
+
+
+def translation_command(m1, m1d, alpha_1, Z1_star, R_EC, k_n0, k_n1, k_n2):
+    """``(e_v, v_E)`` of eqs. (53) and (59)-(61) on floats: point 1's normalised coordinates
+    ``m1`` and ``m1d`` (current, desired), its depth ratio ``alpha_1 > 0`` (eq. 57) and the
+    desired depth ``Z1_star`` [m], so that ``Z1_hat = Z1_star / alpha_1`` (eq. 59)."""
+    x, y = m1[0], m1[1]
+    e0, e1, e2 = x - m1d[0], y - m1d[1], -math.log(alpha_1)
+    Z = Z1_star / alpha_1
+    Z2 = Z * Z
+    gain = (k_n0 + Z2 / (1.0 + x * x + y * y) + k_n1 * Z2
+            + k_n2 * Z2 * (e0 * e0 + e1 * e1 + e2 * e2))
+    # L_v^T e_v with L_v of eq. (55) at Z1_hat.
+    l0, l1, l2 = -e0 / Z, -e1 / Z, (x * e0 + y * e1 - e2) / Z
+    return [e0, e1, e2], rotate(R_EC, (l0, l1, l2), -gain)

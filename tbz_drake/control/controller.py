@@ -14,6 +14,8 @@ from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
 from tbz_drake.control import _tick
 from tbz_drake.control.rotation import rotation_error, rotation_law
 from tbz_drake.control.translation import translation_error, translation_law
+from tbz_drake.control.visibility import features_for_tick
+from tbz_drake.signals import STATUS, is_yes, yes_flags
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.decomposition import (
     decompose_homography,
@@ -35,6 +37,39 @@ NORMAL_POLICIES = ("prior", "first", "reestimate")
 
 STATUS_OK = "ok"
 STATUS_DEGENERATE = "degenerate"
+
+
+def rotation_tick(R, R_EC_rows, lambda_w):
+    """``(e_w, w_E)`` as lists: eqs. (38)-(42) on floats for the rotation estimate ``R`` (rows,
+    eq. 25) and ``R_EC_hat`` (rows), unchecked."""
+    rotation = _tick.rotation_command(R, R_EC_rows, lambda_w)
+    if rotation is None:  # theta near pi: the general angle-axis
+        e_w = rotation_error(np.array(R)).tolist()
+        rotation = e_w, _tick.rotate(R_EC_rows, e_w, lambda_w)
+    return rotation
+
+
+def translation_tick(m1, m1d, alpha_1, Z1_star, R_EC_rows, gains, scale=1.0):
+    """``(e_v, v_E)`` as lists: eqs. (53)-(61) on floats for point 1's normalised coordinates
+    ``m1``, ``m1d`` (eqs. 11, 13), its depth ratio ``alpha_1 > 0`` (eq. 57), the desired depth
+    ``Z1_star`` [m] (eq. 59) and ``R_EC_hat`` (rows), unchecked; ``v_E`` is scaled by
+    ``scale`` (the adaptive depth's caution). A depth ratio or depth that is not positive
+    (no estimate can give one) commands nothing: zeros."""
+    if not (alpha_1 > 0.0 and Z1_star > 0.0 and math.isfinite(alpha_1 * Z1_star)):
+        return [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    e_v, v_E = _tick.translation_command(m1, m1d, alpha_1, Z1_star, R_EC_rows, gains["k_n0"],
+                                         gains["k_n1"], gains["k_n2"])
+    return e_v, [scale * v for v in v_E]
+
+
+def tick_laws(R, m1, m1d, alpha_1, Z1_star, R_EC_rows, gains, scale=1.0):
+    """The laws of one tick on floats, ``(e_w, w_E, e_v, v_E)`` as lists:
+    :func:`rotation_tick` and :func:`translation_tick`, the one implementation that the
+    separate law systems, the fused tick and :meth:`TbzController.step` share; ``gains`` as
+    :data:`DEFAULT_GAINS`."""
+    e_w, w_E = rotation_tick(R, R_EC_rows, gains["lambda_w"])
+    e_v, v_E = translation_tick(m1, m1d, alpha_1, Z1_star, R_EC_rows, gains, scale)
+    return e_w, w_E, e_v, v_E
 
 
 def _G_from(H_n, A_hat):
@@ -328,24 +363,42 @@ class TbzController:
 
     def _laws_kernel(self, R, H_n, n, alpha_1, m1, m1d):
         """Eqs. (38)-(42) and (53)-(61) on floats, from :meth:`_estimate_kernel`'s output."""
-        e_w = _tick.rotation_log(R)
-        if e_w is None:  # theta near pi: the general angle-axis
-            e_w = rotation_error(np.array(R)).tolist()
-        x, y = m1[0], m1[1]
-        e_v = [x - m1d[0], y - m1d[1], -math.log(alpha_1)]
-        Z = self.Z1_star_hat / alpha_1
-        Z2 = Z * Z
-        g = self.gains
-        gain = (g["k_n0"] + Z2 / (1.0 + x * x + y * y) + g["k_n1"] * Z2
-                + g["k_n2"] * Z2 * (e_v[0] ** 2 + e_v[1] ** 2 + e_v[2] ** 2))
-        l0, l1, l2 = -e_v[0] / Z, -e_v[1] / Z, (x * e_v[0] + y * e_v[1] - e_v[2]) / Z
-        lw = g["lambda_w"]
-        ew0, ew1, ew2 = e_w
-        R_EC = self._R_rows
-        w_E = np.array([lw * (r0 * ew0 + r1 * ew1 + r2 * ew2) for r0, r1, r2 in R_EC])
-        v_E = np.array([-gain * (r0 * l0 + r1 * l1 + r2 * l2) for r0, r1, r2 in R_EC])
-        return w_E, v_E, TickDiagnostics(np.array(e_w), np.array(e_v), alpha_1, np.array(R),
-                                         np.array(n), H_n, STATUS_OK, "", self.A_hat)
+        e_w, w_E, e_v, v_E = tick_laws(R, m1, m1d, alpha_1, self.Z1_star_hat, self._R_rows,
+                                       self.gains)
+        return np.array(w_E), np.array(v_E), TickDiagnostics(
+            np.array(e_w), np.array(e_v), alpha_1, np.array(R), np.array(n), H_n, STATUS_OK, "",
+            self.A_hat)
+
+    def estimate_frame(self, pixels, valid, p_star, recorded, q=None, q_star=None,
+                       n_held=None):
+        """One frame's estimate from the loop's flattened signals: ``(status code, Estimate or
+        None, features in use)``. ``pixels``, ``p_star`` (2N), ``valid`` (N) flags,
+        ``recorded`` the recorder's yes/no; ``q``, ``q_star`` (3M) the vanishing points in
+        that mode; ``n_held`` as in :meth:`estimate`. The code is a
+        :data:`~tbz_drake.signals.STATUS` value; with more than 4 features the visible ones
+        are used (:func:`~tbz_drake.control.visibility.features_for_tick`). Keeps no state and
+        never raises on finite input of matching sizes."""
+        return self.estimate_frame_and_features(pixels, valid, p_star, recorded, q, q_star,
+                                                n_held)[:3]
+
+    def estimate_frame_and_features(self, pixels, valid, p_star, recorded, q=None, q_star=None,
+                                    n_held=None):
+        """:meth:`estimate_frame`, and fourth the features it ran on, ``(rows, p, p_star)`` of
+        :func:`~tbz_drake.control.visibility.features_for_tick` (None when it did not run), so
+        that a later stage of the same tick need not select them again."""
+        if not is_yes(recorded):
+            return STATUS["waiting_for_desired_image"], None, 0, None
+        p = np.asarray(pixels, dtype=float).reshape(-1, 2)
+        p_star = np.asarray(p_star, dtype=float).reshape(-1, 2)
+        use = features_for_tick(p, p_star, valid)
+        if isinstance(use, str):
+            return STATUS[use], None, 0, None
+        if q is not None:
+            q, q_star = np.reshape(q, (-1, 3)), np.reshape(q_star, (-1, 3))
+        est = self.estimate(use[1], use[2], q, q_star, n_held=n_held)
+        if est.status != STATUS_OK:
+            return STATUS["degenerate"], est, 0, None
+        return STATUS["ok"], est, int(np.sum(yes_flags(valid))), use
 
     def _estimate_numpy(self, p, p_star, q, q_star, n_held=None):
         """The general estimate: any N >= 4, both modes, exact error messages."""

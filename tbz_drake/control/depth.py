@@ -19,9 +19,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from tbz_drake._checks import finite_array, positive_scalar
+from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
 from tbz_drake.control._tick import rotation_log
 from tbz_drake.control.translation import L_vw, gain_function
+from tbz_drake.signals import YES, is_yes
 
 
 @dataclass
@@ -162,3 +163,54 @@ def direct_law_rate(e_v, m1, gains):
     s = 1.0 / gain_function(m1[0], m1[1]) + gains["k_n1"] + gains["k_n2"] * float(e_v @ e_v)
     r = M_of(m1).T @ e_v
     return s * float(r @ r)
+
+
+class DepthTracker:
+    """The adaptive depth one frame at a time, as the loop runs it, with its state in one vector
+    (``memory``) that a system keeps in its Context: :func:`depth_update` on the measurement
+    that point 1 of this frame and the last, and the end effector's measured motion between
+    them, give (:func:`camera_twist_from_poses`, :func:`depth_measurement`).
+
+    ``R_EC_hat`` and ``p_EC_hat`` are the camera's estimated pose in E, ``rate_hz`` the frame
+    rate. The memory is ``[theta, P, m1 (3), alpha_1, YES if the last frame was ok, X_WE (16)]``.
+    """
+
+    def __init__(self, *, R_EC_hat, p_EC_hat, Z1_star_hat, params=None, rate_hz=30.0):
+        self.X_EC = np.eye(4)
+        self.X_EC[:3, :3] = rotation_matrix(R_EC_hat, "R_EC_hat")
+        self.X_EC[:3, 3] = finite_array(p_EC_hat, "p_EC_hat", shape=(3,))
+        self.params = (params or DepthParams()).check()
+        self.dt = 1.0 / positive_scalar(rate_hz, "rate_hz")
+        self.prior = initial_estimate(Z1_star_hat, self.params)
+
+    def initial_memory(self):
+        """The memory at the start: the prior, and no last frame."""
+        return np.r_[self.prior.theta, self.prior.P, np.zeros(21)]
+
+    def outputs(self, memory):
+        """``(z1_star_hat [m], caution)`` of a memory (:func:`caution_factor`)."""
+        est = self.prior._replace(theta=memory[0], P=memory[1])
+        return est.z1_star_hat, caution_factor(est, self.params)
+
+    def frame(self, memory, ok, m1, alpha_1, X_WE):
+        """The memory after a frame whose estimate is ``ok`` (a bool), with point 1's ``m1``
+        (3) and ``alpha_1`` (eq. 57), and the end effector's measured pose ``X_WE`` (16,
+        row-major). A frame that is not ok, or follows one, leaves the estimate as it is.
+        Never raises on finite input."""
+        est = self.prior._replace(theta=memory[0], P=memory[1])
+        last = memory[2:]
+        m1 = np.asarray(m1, dtype=float)
+        X_WE = np.asarray(X_WE, dtype=float)
+        ok = bool(ok) and bool(np.all(np.isfinite(m1))) and np.isfinite(alpha_1) \
+            and alpha_1 > 0.0
+        if ok and is_yes(last[4]):
+            twist = camera_twist_from_poses(last[5:].reshape(4, 4), X_WE.reshape(4, 4),
+                                            self.X_EC, self.dt)
+            if twist is not None:
+                e_prev = np.array([last[0], last[1], -np.log(last[3])])
+                e_now = np.array([m1[0], m1[1], -np.log(alpha_1)])
+                y, phi = depth_measurement(e_prev, e_now, last[:3], m1, last[3], alpha_1,
+                                           *twist, self.dt)
+                est = depth_update(est, y, phi, self.params)
+        return np.r_[est.theta, est.P, (np.r_[m1, alpha_1, YES, X_WE] if ok
+                                        else np.zeros(21))]

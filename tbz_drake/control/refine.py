@@ -12,6 +12,7 @@ Pure numpy. The pieces:
 * :class:`PrecisionStage`: the switch with hysteresis and the gain schedule.
 """
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -21,6 +22,8 @@ from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
 from tbz_drake.control import _tick
 from tbz_drake.control.controller import TbzController
 from tbz_drake.control.interaction import interaction_blocks
+from tbz_drake.control.visibility import select_visible
+from tbz_drake.signals import STATUS, YES, is_yes, yes_flags
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.homography import estimate_homography
 
@@ -226,16 +229,40 @@ class PrecisionStage:
         self.params = (params or RefineParams()).check()
         self._A_hat_inv = np.linalg.inv(self.A_hat)
         self._layout_h = np.column_stack([self.layout, np.ones(len(self.layout))])
-        # A memo of a pure function of its key (the Jacobian at the desired image): it changes
-        # no result, only saves recomputing it every frame.
-        self._desired = (None, None)  # (p_star bytes, J at the desired image)
+        # A memo of a pure function of its key (the desired image's layout depths and the
+        # Jacobian there): it changes no result, only saves recomputing them every frame.
+        self._desired = (None, None, None)  # (key, Z*_i / Z*_1, J at the desired image)
 
-    def _desired_jacobian(self, p_star, Z1_star, layout_h):
+    def _desired_image(self, p_star, Z1_star, layout_h):
+        """``(Z*_i / Z*_1, J_hat at the desired image)`` for the features in use."""
         key = p_star.tobytes() + np.float64(Z1_star).tobytes() + layout_h.tobytes()
         if self._desired[0] != key:
-            Z = Z1_star * _layout_depths(p_star, layout_h)
-            self._desired = (key, _pixel_jacobian(p_star, Z, self.A_hat, self._A_hat_inv))
-        return self._desired[1]
+            ratios = _layout_depths(p_star, layout_h)
+            self._desired = (key, ratios, _pixel_jacobian(p_star, Z1_star * ratios, self.A_hat,
+                                                          self._A_hat_inv))
+        return self._desired[1], self._desired[2]
+
+    def current_depth_ratios(self, p, p_star, layout_h, g_row=None, Z1_star=None):
+        """``Z_i / Z_1`` (N,) of the features in the current image. With ``g_row``, the third
+        row of the tick's homography ``G`` (``p ~ G p*``, eq. 18), no second homography is
+        fitted: ``G[2] . p*_i`` is ``Z_i / Z*_i`` up to one scale, whatever the intrinsics
+        (the third rows of ``A`` and ``A*`` are ``[0, 0, 1]``), so
+        ``Z_i / Z_1 = (Z*_i / Z*_1) (G[2] . p*_i) / (G[2] . p*_1)`` with the desired image's
+        layout depths, computed once. Without it, :func:`layout_depths` of the current image
+        (docs/design.md section 10.2). Raises ``ValueError`` for a degenerate configuration or
+        a feature behind the camera."""
+        if g_row is None:
+            return _layout_depths(p, layout_h)
+        # Z1_star keys the memo only (the Jacobian beside the ratios), which step shares.
+        ratios = self._desired_image(p_star, Z1_star or self.Z1_star_hat, layout_h)[0]
+        g0, g1, g2 = g_row
+        d = p_star[:, 0] * g0 + p_star[:, 1] * g1 + g2
+        if not d[0] != 0.0:
+            raise ValueError("layout_depths: the features do not lie in front of the camera")
+        d = d / d[0]
+        if np.any(d <= 0.0) or not np.all(np.isfinite(d)):
+            raise ValueError("layout_depths: the features do not lie in front of the camera")
+        return ratios * d
 
     def gain(self, image_error_px):
         """The image law's ``lambda`` [1/s] at an RMS image error [px]."""
@@ -274,7 +301,7 @@ class PrecisionStage:
 
     def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None,
              prediction=None, noise_var=0.0, step_ms=0.0, frames_in_stage=0,
-             progress=NO_PROGRESS):
+             progress=NO_PROGRESS, g_row=None):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57), from the
         stage of the last frame ``stage`` (:data:`STAGES`; ``"tbz"`` at the start). The tick's
@@ -286,7 +313,9 @@ class PrecisionStage:
         error; ``noise_var`` the last tick's estimate of the noise variance (0 at first) and
         ``step_ms`` its predicted change's mean square; ``frames_in_stage`` how many frames the
         stage has been in its image stage before this one; ``progress`` the last tick's
-        ``progress`` (the stall detector, :meth:`next_stage`).
+        ``progress`` (the stall detector, :meth:`next_stage`); ``g_row`` the third row of the
+        tick's homography, for the current depths without a second homography
+        (:meth:`current_depth_ratios`).
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -294,18 +323,19 @@ class PrecisionStage:
         p = np.asarray(p, dtype=float)
         p_star = np.asarray(p_star, dtype=float)
         e = p - p_star
-        error = float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+        flat = e.ravel()
+        error = math.sqrt(float(flat @ flat) / len(e))
         q = self.params
         stage, progress = self.next_stage(stage, error, progress)
         if stage == "tbz":
             return np.asarray(w_tbz, float), np.asarray(v_tbz, float), RefineTick(
                 "tbz", error, "ok", progress=progress)
         zero = np.zeros(3)
-        if not (np.isfinite(alpha_1) and alpha_1 > 0.0):
+        if not (math.isfinite(alpha_1) and alpha_1 > 0.0):
             return zero, zero, RefineTick("image", error, "degenerate",
                                           "no depth ratio for this frame", progress=progress)
         Z1_star = self.Z1_star_hat if Z1_star_hat is None else float(Z1_star_hat)
-        if not (np.isfinite(Z1_star) and Z1_star > 0.0):
+        if not (math.isfinite(Z1_star) and Z1_star > 0.0):
             return zero, zero, RefineTick("image", error, "degenerate", "no depth for this frame",
                                           progress=progress)
         e_f = e
@@ -313,37 +343,109 @@ class PrecisionStage:
         if settled and prediction is not None and np.shape(prediction) == e.shape:
             miss = e - prediction
             a = min(1.0, self.period / q.noise_window_s)
-            unexplained = float(np.mean(miss * miss)) - q.model_miss ** 2 * step_ms
+            flat = miss.ravel()
+            unexplained = float(flat @ flat) / flat.size - q.model_miss ** 2 * step_ms
             noise_var = (1.0 - a) * noise_var + a * max(0.0, unexplained)
             k = self.filter_gain(noise_var)
             if k < 1.0:
                 e_f = prediction + k * miss
-        filtered = float(np.sqrt(np.mean(np.sum(e_f * e_f, axis=1))))
+        flat = e_f.ravel()
+        filtered = math.sqrt(float(flat @ flat) / len(e_f))
         try:
             how = q.interaction
             layout_h = self._layout_h if rows is None else self._layout_h[rows]
             if len(p) != len(layout_h):
                 raise ValueError(f"{len(p)} features for a layout of {len(layout_h)}")
             if how != "desired":
-                Z = (Z1_star / alpha_1) * _layout_depths(p, layout_h)
+                Z = (Z1_star / alpha_1) * self.current_depth_ratios(p, p_star, layout_h, g_row,
+                                                                       Z1_star)
                 J = _pixel_jacobian(p, Z, self.A_hat, self._A_hat_inv)
             if how != "current":
-                J_d = self._desired_jacobian(p_star, Z1_star, layout_h)
+                J_d = self._desired_image(p_star, Z1_star, layout_h)[1]
                 J = J_d if how == "desired" else 0.5 * (J + J_d)
-        except ValueError as error_:
+            # The least-squares twist through the normal equations (J has full column rank
+            # for 3 or more features off one line): a fifth of lstsq's cost.
+            twist = -self.gain(filtered) * np.linalg.solve(J.T @ J, J.T @ flat)
+        except (ValueError, np.linalg.LinAlgError) as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_),
                                           progress=progress)
-        twist = -self.gain(filtered) * np.linalg.lstsq(J, e_f.ravel(), rcond=None)[0]
-        step = self.period * (J @ twist).reshape(e_f.shape)
-        ahead = e_f + step
+        step = self.period * (J @ twist)
+        ahead = e_f + step.reshape(e_f.shape)
         w_E = self.R_EC_hat @ twist[3:]
         (a, b, c), (x, y, z) = w_E, self.p_EC_hat
         v_E = self.R_EC_hat @ twist[:3] - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
-        if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
+        if not math.isfinite(float(twist @ twist)):
             return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite",
                                           progress=progress)
         return w_E, v_E, RefineTick("image", error, "ok", "", ahead, noise_var,
-                                    float(np.mean(step * step)), progress)
+                                    float(step @ step) / step.size, progress)
+
+
+    @staticmethod
+    def memory_size(num_features):
+        """The length of :meth:`frame`'s memory for ``num_features`` features."""
+        return 2 * int(num_features) + 8
+
+    @staticmethod
+    def initial_memory(num_features):
+        """:meth:`frame`'s memory at the start: the paper's stage, no prediction, no noise
+        estimate, :data:`NO_PROGRESS`."""
+        memory = np.zeros(PrecisionStage.memory_size(num_features))
+        memory[-3:] = NO_PROGRESS
+        return memory
+
+    def frame(self, memory, status, pixels, valid, p_star, w_tbz, v_tbz, alpha_1, *,
+              Z1_star_hat=None, g_row=None, use=None):
+        """One frame as the loop runs it: ``(w_E, v_E, status code, memory)``.
+
+        ``memory`` is what the last frame returned (:meth:`initial_memory` at the start): the
+        stage, the filter's prediction, the noise estimate and the stall detector, as one
+        vector ``[stage, prediction (2N), held, noise_var, step_ms, frames, least, since,
+        release]``, so that a system can keep it in its Context. ``status`` is the estimate's
+        :data:`~tbz_drake.signals.STATUS` code for the frame: unless it is ok, the twist is
+        zero and the stage holds. ``pixels``, ``p_star`` (2N) and ``valid`` (N) are the loop's
+        signals; with some features hidden the visible ones are used, ``use`` (the
+        ``(rows, p, p_star)`` that the estimator of the same frame selected) or
+        :func:`~tbz_drake.control.visibility.select_visible`. ``g_row`` as in :meth:`step`.
+        Never raises on finite input of matching sizes."""
+        n2 = len(memory) - 8
+        stage = STAGES[int(memory[0])]
+        held = memory[1:n2 + 2]
+        noise_var, step_ms, frames = memory[n2 + 2:n2 + 5]
+        least, since, release = memory[n2 + 5:n2 + 8]
+        progress = (least, int(since), release)
+        w_E = v_E = np.zeros(3)
+        ahead = None
+        if status == STATUS["ok"]:
+            p = np.asarray(pixels, dtype=float).reshape(-1, 2)
+            p_star = np.asarray(p_star, dtype=float).reshape(-1, 2)
+            rows = prediction = None
+            if not np.all(yes_flags(valid)):
+                # The estimate is ok, so at least 4 are visible and they fix a homography: the
+                # same selection succeeds here.
+                rows, p, p_star = use if use is not None else select_visible(p, p_star, valid)
+            elif is_yes(held[-1]):
+                prediction = held[:-1].reshape(-1, 2)
+            w_E, v_E, tick = self.step(
+                p, p_star, w_tbz, v_tbz, alpha_1, stage=stage, Z1_star_hat=Z1_star_hat,
+                rows=rows, prediction=prediction, noise_var=noise_var, step_ms=step_ms,
+                frames_in_stage=int(frames), progress=progress, g_row=g_row)
+            progress = tick.progress
+            if tick.status == "ok":
+                noise_var, step_ms = tick.noise_var, tick.step_ms
+            status, stage = STATUS[tick.status], tick.stage
+            if rows is None and tick.prediction is not None:
+                ahead = np.asarray(tick.prediction).ravel()
+        frames = frames + 1 if stage == "image" else 0
+        out = np.empty(n2 + 8)
+        out[0] = STAGES.index(stage)
+        if ahead is not None:
+            out[1:n2 + 1], out[n2 + 1] = ahead, YES
+        else:
+            out[1:n2 + 2] = 0.0
+        out[n2 + 2:] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
+                        progress[2])
+        return w_E, v_E, status, out
 
 
 class RefinedTbzController:

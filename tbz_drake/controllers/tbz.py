@@ -13,10 +13,12 @@ from dataclasses import dataclass, field
 from typing import Union
 
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer
 
 from tbz_drake.config import Pose, check_positive
 from tbz_drake.control.controller import NORMAL_POLICIES
 from tbz_drake.control.depth import DepthParams
+from tbz_drake.control.fused import OUTPUTS
 from tbz_drake.control.refine import RefineParams
 from tbz_drake.controllers.base import ControllerConfig
 from tbz_drake.controllers.socket import export_socket
@@ -24,6 +26,7 @@ from tbz_drake.phases import Phase, phase_offset
 from tbz_drake.scene import VP_DIRECTIONS
 from tbz_drake.systems import (
     DepthEstimator,
+    FusedTbzController,
     HomographyEstimator,
     PrecisionStageSystem,
     RotationController,
@@ -115,6 +118,19 @@ class AdaptiveDepth(DepthParams):
 
 
 @dataclass
+class Fused:
+    """The whole controller as one system, one Python call a frame (the default): the same
+    math as ``!Chain``, with fewer crossings between systems (docs/design.md section 17)."""
+
+
+@dataclass
+class Chain:
+    """One system per stage, each reading the last one's ports: the homography estimator, the
+    adaptive depth, the rotation and translation laws and the precision stage, to study or to
+    replace one of them."""
+
+
+@dataclass
 class Tbz(ControllerConfig):
     """The paper's homography-based controller: the rotation law of eq. (42) and the composite
     translation law of eq. (60)."""
@@ -129,6 +145,8 @@ class Tbz(ControllerConfig):
     depth: Union[FixedDepth, AdaptiveDepth] = field(default_factory=FixedDepth)
     """``!FixedDepth {}`` (the constant ``Z1_star_hat``) or ``!AdaptiveDepth {...}`` (the
     online estimate's band, noise and caution)."""
+    structure: Union[Fused, Chain] = field(default_factory=Fused)
+    """``!Fused {}`` (one system) or ``!Chain {}`` (a system per stage); the same math."""
 
     order = 0
 
@@ -165,6 +183,49 @@ class Tbz(ControllerConfig):
         return isinstance(self.refine, NoRefine)
 
     def build(self, calibration):
+        if isinstance(self.structure, Fused):
+            return self._build_fused(calibration)
+        return self._build_chain(calibration)
+
+    def _build_fused(self, cal):
+        """One :class:`~tbz_drake.systems.FusedTbzController`, its ``tick`` split into the
+        socket's outputs by a Demultiplexer."""
+        planar = isinstance(self.rotation, Planar)
+        refine = isinstance(self.refine, ImageRefine)
+        adaptive = isinstance(self.depth, AdaptiveDepth)
+        builder = DiagramBuilder()
+        tick = builder.AddNamedSystem("tbz_controller", FusedTbzController(
+            num_markers=cal.num_markers, A_hat=cal.A_hat, R_EC_hat=cal.R_EC_hat,
+            p_EC_hat=cal.p_EC_hat, Z1_star_hat=cal.Z1_star_hat, gains=self.gains.as_dict(),
+            mode="planar" if planar else "vanishing_points",
+            num_directions=0 if planar else len(VP_DIRECTIONS),
+            refine=self.refine if refine else None,
+            layout=plane_layout(cal.markers_T) if refine else None,
+            depth=self.depth if adaptive else None, rate_hz=cal.rate_hz,
+            offset=phase_offset(Phase.ESTIMATE, cal.rate_hz),
+            **(dict(normal_policy=self.rotation.normal_policy,
+                    reestimate_threshold=self.rotation.reestimate_threshold) if planar else {})))
+        size = tick.get_output_port().size()
+        split = builder.AddNamedSystem("tick_outputs", Demultiplexer(
+            FusedTbzController.output_sizes(size)))
+        builder.Connect(tick.get_output_port(), split.get_input_port())
+        names = [name for name, _ in OUTPUTS]
+        wanted = ["w_E", "v_E", "e_w", "e_v", "status", "features_in_use"]
+        if refine:
+            wanted.append("stage")
+        if adaptive:
+            wanted += ["z1_star_hat", "caution"]
+        inputs = {port: [tick.GetInputPort(port)]
+                  for port in ("pixels", "valid", "p_star", "recorded")}
+        if not planar:
+            inputs.update({port: [tick.GetInputPort(port)]
+                           for port in ("vanishing_points", "q_star")})
+        if adaptive:
+            inputs["X_WE"] = [tick.GetInputPort("X_WE")]
+        outputs = {name: split.get_output_port(names.index(name)) for name in wanted}
+        return export_socket(builder, inputs=inputs, outputs=outputs)
+
+    def _build_chain(self, calibration):
         cal = calibration
         rate = cal.rate_hz
         n = cal.num_markers
@@ -205,6 +266,7 @@ class Tbz(ControllerConfig):
                 depth_input=adaptive))
             for source, sink in ((outputs["w_E"], "w_tbz"), (outputs["v_E"], "v_tbz"),
                                  (estimator.GetOutputPort("alpha_1"), "alpha_1"),
+                                 (estimator.GetOutputPort("G"), "G"),
                                  (outputs["status"], "tbz_status")):
                 builder.Connect(source, stage.GetInputPort(sink))
             for port in ("pixels", "valid", "p_star"):

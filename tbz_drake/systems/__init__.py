@@ -31,12 +31,14 @@ from tbz_drake.systems.rendered_camera import (
     make_onboard_camera,
 )
 from tbz_drake.systems.rotation_controller import RotationController
+from tbz_drake.systems.tbz_tick import FusedTbzController
 from tbz_drake.systems.translation_controller import TranslationController
 from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
 
 __all__ = [
     "BaselineServoController", "DepthEstimator", "DesiredImageRecorder",
-    "EndEffectorTwistToJointVelocity", "HomographyEstimator", "IdealPointCamera",
+    "EndEffectorTwistToJointVelocity", "FusedTbzController", "HomographyEstimator",
+    "IdealPointCamera",
     "IiwaCommandReader", "IiwaCommandWriter", "IiwaStatusPublisher", "IiwaStatusReader",
     "LcmImagePublisher", "LcmImageReader",
     "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor", "MeshcatOverlay",

@@ -5,8 +5,7 @@ from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control.controller import TbzController
-from tbz_drake.control.visibility import features_for_tick
-from tbz_drake.signals import NO, STATUS, YES, is_yes, yes_flags
+from tbz_drake.signals import NO, STATUS, YES, is_yes
 
 
 class HomographyEstimator(LeafSystem):
@@ -84,19 +83,9 @@ class HomographyEstimator(LeafSystem):
 
     def estimate(self, pixels, valid, p_star, recorded, q=None, q_star=None, n_held=None):
         """``(status, Estimate or None, features in use)`` for flattened inputs, with the plane
-        normal held so far ``n_held`` (``None`` before the first)."""
-        if not is_yes(recorded):
-            return STATUS["waiting_for_desired_image"], None, 0
-        p, p_star = pixels.reshape(-1, 2), p_star.reshape(-1, 2)
-        use = features_for_tick(p, p_star, valid)
-        if isinstance(use, str):
-            return STATUS[use], None, 0
-        _, p, p_star = use
-        if q is not None:
-            q, q_star = q.reshape(-1, 3), q_star.reshape(-1, 3)
-        est = self._ctrl.estimate(p, p_star, q, q_star, n_held=n_held)
-        return (STATUS["ok" if est.status == "ok" else "degenerate"], est,
-                int(np.sum(yes_flags(valid))))
+        normal held so far ``n_held`` (``None`` before the first):
+        :meth:`~tbz_drake.control.TbzController.estimate_frame`."""
+        return self._ctrl.estimate_frame(pixels, valid, p_star, recorded, q, q_star, n_held)
 
     def _update(self, context, discrete_state):
         q = q_star = None

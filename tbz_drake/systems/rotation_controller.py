@@ -3,8 +3,8 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from tbz_drake._checks import positive_scalar
-from tbz_drake.control.rotation import rotation_error, rotation_law
+from tbz_drake._checks import positive_scalar, rotation_matrix
+from tbz_drake.control.controller import rotation_tick
 
 
 class RotationController(LeafSystem):
@@ -27,8 +27,8 @@ class RotationController(LeafSystem):
 
     def __init__(self, *, R_EC_hat, lambda_w, rate_hz=30.0, offset=0.0):
         super().__init__()
-        self._R_EC_hat = np.asarray(R_EC_hat, dtype=float)
-        self._lambda_w = float(lambda_w)
+        self._R_rows = rotation_matrix(R_EC_hat, "R_EC_hat").tolist()
+        self._lambda_w = positive_scalar(lambda_w, "lambda_w")
         self._R_in = self.DeclareVectorInputPort("R_hat_d", 9)
         self._status_in = self.DeclareVectorInputPort("status", 1)
         self._e_w = self.DeclareDiscreteState(3)
@@ -42,7 +42,7 @@ class RotationController(LeafSystem):
         if self._status_in.Eval(context)[0] != 0.0:
             e_w = w_E = np.zeros(3)
         else:
-            e_w = rotation_error(self._R_in.Eval(context).reshape(3, 3))
-            w_E = rotation_law(e_w, self._R_EC_hat, self._lambda_w)
+            R = self._R_in.Eval(context).tolist()
+            e_w, w_E = rotation_tick([R[0:3], R[3:6], R[6:9]], self._R_rows, self._lambda_w)
         discrete_state.get_mutable_vector(self._e_w).SetFromVector(e_w)
         discrete_state.get_mutable_vector(self._w_E).SetFromVector(w_E)

@@ -3,8 +3,8 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from tbz_drake._checks import positive_scalar
-from tbz_drake.control.translation import translation_error, translation_law
+from tbz_drake._checks import positive_scalar, rotation_matrix
+from tbz_drake.control.controller import translation_tick
 
 
 class TranslationController(LeafSystem):
@@ -36,7 +36,7 @@ class TranslationController(LeafSystem):
     def __init__(self, *, R_EC_hat, Z1_star_hat, gains, rate_hz=30.0, offset=0.0,
                  depth_input=False):
         super().__init__()
-        self._R_EC_hat = np.asarray(R_EC_hat, dtype=float)
+        self._R_rows = rotation_matrix(R_EC_hat, "R_EC_hat").tolist()
         self._Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
         self._gains = dict(gains)
         self._m1_in = self.DeclareVectorInputPort("m1_hat", 3)
@@ -58,15 +58,13 @@ class TranslationController(LeafSystem):
         if self._status_in.Eval(context)[0] != 0.0:
             e_v = v_E = np.zeros(3)
         else:
-            alpha_1 = self._alpha_in.Eval(context)[0]
-            m1 = self._m1_in.Eval(context)
-            e_v = translation_error(m1, self._m1d_in.Eval(context), alpha_1)
-            g = self._gains
             Z1_star, scale = self._Z1_star_hat, 1.0
             if self._depth_in is not None:
                 Z1_star = self._depth_in.Eval(context)[0]
                 scale = self._caution_in.Eval(context)[0]
-            v_E = scale * translation_law(e_v, m1, Z1_star / alpha_1, self._R_EC_hat,
-                                          g["k_n0"], g["k_n1"], g["k_n2"])
+            e_v, v_E = translation_tick(
+                self._m1_in.Eval(context).tolist(), self._m1d_in.Eval(context).tolist(),
+                float(self._alpha_in.Eval(context)[0]), float(Z1_star), self._R_rows,
+                self._gains, float(scale))
         discrete_state.get_mutable_vector(self._e_v).SetFromVector(e_v)
         discrete_state.get_mutable_vector(self._v_E).SetFromVector(v_E)

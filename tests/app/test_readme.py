@@ -31,7 +31,7 @@ def test_the_build_and_change_a_gain_example(monkeypatch, capsys):
     out = capsys.readouterr().out
     value = float(re.search(r"\|e_w\| = (\S+) rad after 8 s", out).group(1))
     assert value < 1e-4  # twice the gain: converged well within 8 s
-    assert namespace["built"].controller.diagram.HasSubsystemNamed("rotation_controller")
+    assert namespace["built"].controller.diagram.HasSubsystemNamed("tbz_controller")
     assert namespace["scenario"].controller.gains.lambda_w == 2.0
 
 

@@ -279,15 +279,15 @@ def test_the_precision_stage_can_be_added_for_any_arm():
         markers_T=s.target.markers_T, A_hat=s.A_hat.matrix(), R_EC_hat=np.eye(3),
         Z1_star_hat=0.6, q0=s.arm.q0, p_EC_hat=[0.06, 0.0, 0.02])
     controller = ports.controller.diagram
-    assert controller.HasSubsystemNamed("precision_stage")
+    assert controller.HasSubsystemNamed("tbz_controller")  # the fused default
     assert ports.controller.outputs[-1] == "stage"
     diagram = builder.Build()
     assert diagram.HasSubsystemNamed("twist_to_joint_velocity")
-    # pixels and p_star feed both the estimator and the precision stage
+    # pixels and p_star feed the one fused system
     for port in ("pixels", "p_star"):
         index = controller.GetInputPort(port).get_index()
         fed = {system.get_name() for system, _ in controller.GetInputPortLocators(index)}
-        assert fed == {"homography_estimator", "precision_stage"}, port
+        assert fed == {"tbz_controller"}, port
 
 
 def test_the_filter_starts_off_and_weighs_noise_against_the_model_once_settled():

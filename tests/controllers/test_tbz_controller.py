@@ -7,7 +7,14 @@ from conftest import run_quietly, scenario_of
 
 from tbz_drake.controllers.base import Calibration
 from tbz_drake.controllers.socket import SOCKET
-from tbz_drake.controllers.tbz import AdaptiveDepth, FixedDepth, NoRefine, Tbz, VanishingPoints
+from tbz_drake.controllers.tbz import (
+    AdaptiveDepth,
+    Chain,
+    FixedDepth,
+    NoRefine,
+    Tbz,
+    VanishingPoints,
+)
 from tbz_drake.scenario import Scenario
 
 
@@ -43,15 +50,25 @@ def test_the_defaults_are_the_precision_stage_and_the_fixed_depth():
     assert Tbz(rotation=VanishingPoints()).vanishing_point_rig() == VanishingPoints().X_WV
 
 
+FUSED = {"tbz_controller", "tick_outputs"}
+
+
 @pytest.mark.parametrize("config, inputs, outputs, systems", [
-    (Tbz(), (), ("stage",), {"homography_estimator", "rotation_controller",
-                             "translation_controller", "precision_stage"}),
-    (Tbz(refine=NoRefine()), (), (), {"homography_estimator", "rotation_controller",
-                                      "translation_controller"}),
-    (Tbz(depth=AdaptiveDepth()), ("X_WE",), ("stage", "z1_star_hat", "caution"),
+    (Tbz(), (), ("stage",), FUSED),
+    (Tbz(refine=NoRefine()), (), (), FUSED),
+    (Tbz(depth=AdaptiveDepth()), ("X_WE",), ("stage", "z1_star_hat", "caution"), FUSED),
+    (Tbz(rotation=VanishingPoints(), refine=NoRefine()), ("vanishing_points", "q_star"), (),
+     FUSED),
+    (Tbz(structure=Chain()), (), ("stage",), {"homography_estimator", "rotation_controller",
+                                             "translation_controller", "precision_stage"}),
+    (Tbz(refine=NoRefine(), structure=Chain()), (), (),
+     {"homography_estimator", "rotation_controller", "translation_controller"}),
+    (Tbz(depth=AdaptiveDepth(), structure=Chain()), ("X_WE",),
+     ("stage", "z1_star_hat", "caution"),
      {"homography_estimator", "rotation_controller", "translation_controller",
       "precision_stage", "depth_estimator"}),
-    (Tbz(rotation=VanishingPoints(), refine=NoRefine()), ("vanishing_points", "q_star"), (),
+    (Tbz(rotation=VanishingPoints(), refine=NoRefine(), structure=Chain()),
+     ("vanishing_points", "q_star"), (),
      {"homography_estimator", "rotation_controller", "translation_controller"}),
 ])
 def test_each_choice_builds_one_named_diagram_with_the_sockets_ports(config, inputs, outputs,

@@ -1,0 +1,80 @@
+"""The whole ``!Tbz`` controller as one system (``structure: !Fused``; docs/design.md
+section 17)."""
+
+from pydrake.systems.framework import LeafSystem
+
+from tbz_drake._checks import positive_scalar
+from tbz_drake.control.fused import OUTPUTS, FusedTick
+from tbz_drake.signals import is_yes
+
+
+class FusedTbzController(LeafSystem):
+    """:meth:`~tbz_drake.control.fused.FusedTick.step` once a frame: the estimator, the
+    adaptive depth, the rotation and translation laws (eqs. 42, 60) and the precision stage in
+    one update, with the same math as the chain of systems
+    (:class:`~tbz_drake.systems.HomographyEstimator` ...
+    :class:`~tbz_drake.systems.PrecisionStageSystem`).
+
+    .. pydrake_system::
+
+        name: FusedTbzController
+        input_ports:
+        - pixels
+        - valid
+        - p_star
+        - recorded
+        - vanishing_points (only with num_directions > 0)
+        - q_star (only with num_directions > 0)
+        - X_WE (only with the adaptive depth)
+        output_ports:
+        - tick
+
+    ``tick`` is the whole state: first the outputs of
+    :data:`~tbz_drake.control.fused.OUTPUTS` (``w_E``, ``v_E``, ``e_w``, ``e_v``, ``status``,
+    ``features_in_use``, ``stage``, ``z1_star_hat``, ``caution``), then the memory (the held
+    normal, the precision stage's filter and stall detector, the depth estimate). A
+    Demultiplexer splits it in C++ (:meth:`tbz_drake.controllers.tbz.Tbz.build`), so one
+    Python call a frame does the whole controller. ``fused_tick_kwargs`` go to
+    :class:`~tbz_drake.control.fused.FusedTick`.
+    """
+
+    def __init__(self, *, rate_hz=30.0, offset=0.0, num_directions=0, **fused_tick_kwargs):
+        super().__init__()
+        rate = positive_scalar(rate_hz, "rate_hz")
+        self.tick = FusedTick(rate_hz=rate, **fused_tick_kwargs)
+        n = self.tick.num_markers
+        self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
+        self._valid_in = self.DeclareVectorInputPort("valid", n)
+        self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
+        self._recorded_in = self.DeclareVectorInputPort("recorded", 1)
+        self._q_in = self._q_star_in = self._pose_in = None
+        if num_directions:
+            self._q_in = self.DeclareVectorInputPort("vanishing_points", 3 * num_directions)
+            self._q_star_in = self.DeclareVectorInputPort("q_star", 3 * num_directions)
+        if self.tick.depth is not None:
+            self._pose_in = self.DeclareVectorInputPort("X_WE", 16)
+        self._state = self.DeclareDiscreteState(self.tick.initial_state())
+        self.DeclareStateOutputPort("tick", self._state)
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate, offset, self._update)
+
+    @staticmethod
+    def output_sizes(state_size):
+        """The Demultiplexer's sizes for the ``tick`` port: :data:`OUTPUTS`, then the
+        memory."""
+        sizes = [size for _, size in OUTPUTS]
+        return sizes + [state_size - sum(sizes)]
+
+    def _update(self, context, discrete_state):
+        recorded = self._recorded_in.Eval(context)[0]
+        state = context.get_discrete_state(self._state).get_value()
+        pixels = valid = p_star = q = q_star = X_WE = None
+        if is_yes(recorded):
+            pixels = self._pixels_in.Eval(context)
+            valid = self._valid_in.Eval(context)
+            p_star = self._p_star_in.Eval(context)
+            if self._q_in is not None:
+                q, q_star = self._q_in.Eval(context), self._q_star_in.Eval(context)
+        if self._pose_in is not None:
+            X_WE = self._pose_in.Eval(context)
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            self.tick.step(state, pixels, valid, p_star, recorded, q, q_star, X_WE))
