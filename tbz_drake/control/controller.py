@@ -398,7 +398,7 @@ class TbzController:
         est = self.estimate(use[1], use[2], q, q_star, n_held=n_held)
         if est.status != STATUS_OK:
             return STATUS["degenerate"], est, 0, None
-        return STATUS["ok"], est, int(np.sum(yes_flags(valid))), use
+        return STATUS["ok"], est, int(yes_flags(valid).sum()), use
 
     def _estimate_numpy(self, p, p_star, q, q_star, n_held=None):
         """The general estimate: any N >= 4, both modes, exact error messages."""

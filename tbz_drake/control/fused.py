@@ -15,6 +15,8 @@ estimator's held plane normal, then the precision stage's and the adaptive depth
 (when they are in use).
 """
 
+import math
+
 import numpy as np
 
 from tbz_drake.control.controller import DEFAULT_GAINS, TbzController, tick_laws
@@ -119,8 +121,9 @@ class FusedTick:
         status, est, in_use, use = self.controller.estimate_frame_and_features(
             pixels, valid, p_star, recorded, q, q_star, n_held)
         ok = status == STATUS["ok"]
-        if ok and np.all(np.isfinite(est.n)):
-            new[self._normal] = np.r_[est.n, YES]
+        if ok and math.isfinite(float(est.n.sum())):
+            start = self._normal.start
+            new[start:start + 3], new[start + 3] = est.n, YES
         Z1_star, caution = self._Z1_star_hat, 1.0
         if self.depth is not None:
             memory = self.depth.frame(state[self._depth_memory], ok,

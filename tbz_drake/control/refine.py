@@ -75,6 +75,19 @@ def _layout_depths(p, layout_h):
     return w / w[0]
 
 
+def _ratios_from_homography(ratios_star, p_star, g_row):
+    """``Z_i / Z_1`` from the desired image's ``Z*_i / Z*_1`` and the third row ``g_row`` of
+    ``G`` (``p ~ G p*``): :meth:`PrecisionStage.current_depth_ratios`."""
+    g = np.asarray(g_row, dtype=float)
+    d = p_star @ g[:2] + g[2]
+    if not (d[0] > 0.0 or d[0] < 0.0):
+        raise ValueError("layout_depths: the features do not lie in front of the camera")
+    d = d / d[0]
+    if not (d.min() > 0.0 and math.isfinite(d.sum())):
+        raise ValueError("layout_depths: the features do not lie in front of the camera")
+    return ratios_star * d
+
+
 def pixel_interaction_matrix(p, Z, A_hat):
     """``(2N, 6)`` image Jacobian ``d p / d [v_C; w_C]`` of pixels ``p`` (N, 2) at depths ``Z``
     (N,) [m], through the estimated intrinsics ``A_hat``: ``A_hat``'s upper 2x2 block times the
@@ -253,16 +266,8 @@ class PrecisionStage:
         a feature behind the camera."""
         if g_row is None:
             return _layout_depths(p, layout_h)
-        # Z1_star keys the memo only (the Jacobian beside the ratios), which step shares.
         ratios = self._desired_image(p_star, Z1_star or self.Z1_star_hat, layout_h)[0]
-        g0, g1, g2 = g_row
-        d = p_star[:, 0] * g0 + p_star[:, 1] * g1 + g2
-        if not d[0] != 0.0:
-            raise ValueError("layout_depths: the features do not lie in front of the camera")
-        d = d / d[0]
-        if np.any(d <= 0.0) or not np.all(np.isfinite(d)):
-            raise ValueError("layout_depths: the features do not lie in front of the camera")
-        return ratios * d
+        return _ratios_from_homography(ratios, p_star, g_row)
 
     def gain(self, image_error_px):
         """The image law's ``lambda`` [1/s] at an RMS image error [px]."""
@@ -356,12 +361,13 @@ class PrecisionStage:
             layout_h = self._layout_h if rows is None else self._layout_h[rows]
             if len(p) != len(layout_h):
                 raise ValueError(f"{len(p)} features for a layout of {len(layout_h)}")
+            ratios_star, J_d = self._desired_image(p_star, Z1_star, layout_h)
             if how != "desired":
-                Z = (Z1_star / alpha_1) * self.current_depth_ratios(p, p_star, layout_h, g_row,
-                                                                       Z1_star)
-                J = _pixel_jacobian(p, Z, self.A_hat, self._A_hat_inv)
+                ratios = (_layout_depths(p, layout_h) if g_row is None
+                          else _ratios_from_homography(ratios_star, p_star, g_row))
+                J = _pixel_jacobian(p, (Z1_star / alpha_1) * ratios, self.A_hat,
+                                    self._A_hat_inv)
             if how != "current":
-                J_d = self._desired_image(p_star, Z1_star, layout_h)[1]
                 J = J_d if how == "desired" else 0.5 * (J + J_d)
             # The least-squares twist through the normal equations (J has full column rank
             # for 3 or more features off one line): a fifth of lstsq's cost.
@@ -420,7 +426,7 @@ class PrecisionStage:
             p = np.asarray(pixels, dtype=float).reshape(-1, 2)
             p_star = np.asarray(p_star, dtype=float).reshape(-1, 2)
             rows = prediction = None
-            if not np.all(yes_flags(valid)):
+            if not yes_flags(valid).all():
                 # The estimate is ok, so at least 4 are visible and they fix a homography: the
                 # same selection succeeds here.
                 rows, p, p_star = use if use is not None else select_visible(p, p_star, valid)
