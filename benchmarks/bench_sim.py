@@ -11,7 +11,9 @@ so it also replays each mapper alone on the ticks of its own run (every ``solve`
 recorded) and prints what the QP's extra time a tick adds to the DLS run. Last, the budget of
 the ideal path: timers around each Python system of the loop, in the default run and in the idle
 one, per control tick, with the rest (C++ and the framework) as the wall less the timed parts:
-where the default's extra cost over the idle diagram goes (target: at most 1.15x).
+where the default's extra cost over the idle diagram goes (target: at most 1.15x). Since whole
+runs vary, the fused controller's frame (``FusedTick.step``) is also replayed alone on the
+ticks of both runs, and its extra is given as a share of the idle run's wall time.
 
 Rendered cameras (``--camera rendered``): times the same TBZ run with Drake's VTK renderer at
 640x480 and 30 Hz (``--supersample`` to anti-alias), against the ideal-camera run as the peer.
@@ -213,31 +215,48 @@ def frame_costs(scenario, frames=60):
     return {name: 1e3 * float(np.min(values)) for name, values in costs.items()}
 
 
-def mapper_ticks(scenario):
-    """``(mapper, inputs)``: the run's mapper and the arguments of every call of its ``solve``,
-    recorded while the run simulates."""
-    from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
-
-    calls, original = [], EndEffectorTwistToJointVelocity.solve
+def recorded_calls(scenario, cls, method):
+    """The arguments of every call of ``cls.method`` while ``scenario`` simulates, as
+    ``[(instance, args)]`` (copies: the state a call is given is the Context's)."""
+    calls, original = [], getattr(cls, method)
 
     def recording(self, *args):
         calls.append((self, [None if a is None else np.array(a) for a in args]))
         return original(self, *args)
 
-    EndEffectorTwistToJointVelocity.solve = recording
+    setattr(cls, method, recording)
     try:
         wall_time(scenario)
     finally:
-        EndEffectorTwistToJointVelocity.solve = original
+        setattr(cls, method, original)
     return calls
 
 
-def replay_us(calls):
-    """Mean wall time [us] of one ``solve`` over the recorded ``calls``."""
+def mapper_ticks(scenario):
+    """``[(mapper, inputs)]``: the arguments of every call of the run's mapper's ``solve``."""
+    from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
+
+    return recorded_calls(scenario, EndEffectorTwistToJointVelocity, "solve")
+
+
+def replay_us(calls, method="solve"):
+    """Mean wall time [us] of one call of ``method`` over the recorded ``calls``."""
     start = time.perf_counter()
-    for mapper, args in calls:
-        mapper.solve(*args)
+    for instance, args in calls:
+        getattr(instance, method)(*args)
     return (time.perf_counter() - start) / len(calls) * 1e6
+
+
+def controller_cost(tbz, idle, rounds):
+    """The fused controller's frame (``FusedTick.step``) alone, replayed on the ticks of the
+    default run and of the idle one (interleaved ``rounds`` times, the best of each):
+    ``(default us, idle us, ticks)``."""
+    from tbz_drake.control.fused import FusedTick
+
+    default = recorded_calls(tbz, FusedTick, "step")
+    idle_calls = recorded_calls(idle, FusedTick, "step")
+    times = [(replay_us(default, "step"), replay_us(idle_calls, "step")) for _ in range(rounds)]
+    return min(t[0] for t in times), min(t[1] for t in times), len(default)
 
 
 def mapper_cost(dls, qp, rounds):
@@ -285,6 +304,12 @@ def main():
         print(f"the mapper alone, replayed on its run's {ticks} ticks: DLS {dls_us:.0f} us, QP "
               f"{qp_us:.0f} us a tick;")
         print(f"  the QP adds {100 * added:.1f}% to the DLS run's wall time ({rows[0][1]:.2f} s)")
+        ctrl_us, idle_us, ticks = controller_cost(tbz, idle, repeats)
+        added = (ctrl_us - idle_us) * 1e-6 * ticks / rows[2][1]
+        print(f"the controller alone (FusedTick.step), replayed on its run's {ticks} ticks: "
+              f"default {ctrl_us:.0f} us, idle {idle_us:.0f} us a tick;")
+        print(f"  the default's extra is {100 * added:.1f}% of the idle run's wall time "
+              f"({rows[2][1]:.2f} s; target: the whole run at most 15%)")
         parts, walls = ideal_budget(tbz, idle, repeats)
         print(f"where the default run's time goes, per control tick [us] (best of {repeats} "
               f"timed runs each:")
@@ -292,6 +317,8 @@ def main():
               f"{walls['default'] / walls['idle']:.2f}x; target at most 1.15x)")
         print(f"  {'':50s} {'default':>8s} {'idle':>8s} {'extra':>8s}")
         for row, (default_us, idle_us) in parts.items():
+            if default_us == idle_us == 0.0:
+                continue  # a system this structure does not have (the chain's, when fused)
             print(f"  {row:50s} {default_us:8.0f} {idle_us:8.0f} {default_us - idle_us:8.0f}")
         return
     repeats = args.repeats or 2

@@ -237,6 +237,7 @@ class PrecisionStage:
         self.period = positive_scalar(period, "period")
         self.R_EC_hat = rotation_matrix(R_EC_hat, "R_EC_hat")
         self.p_EC_hat = finite_array(p_EC_hat, "p_EC_hat", shape=(3,))
+        self._p_EC_list = self.p_EC_hat.tolist()
         self.layout = finite_array(layout, "layout", shape=(None, 2))
         self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
         self.params = (params or RefineParams()).check()
@@ -377,9 +378,10 @@ class PrecisionStage:
                                           progress=progress)
         step = self.period * (J @ twist)
         ahead = e_f + step.reshape(e_f.shape)
-        w_E = self.R_EC_hat @ twist[3:]
-        (a, b, c), (x, y, z) = w_E, self.p_EC_hat
-        v_E = self.R_EC_hat @ twist[:3] - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
+        # w_E = R_EC_hat w_C and v_E = R_EC_hat v_C - w_E x p_EC_hat, in one product.
+        v_R, w_E = (self.R_EC_hat @ twist.reshape(2, 3).T).T
+        (a, b, c), (x, y, z) = w_E.tolist(), self._p_EC_list
+        v_E = v_R - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
         if not math.isfinite(float(twist @ twist)):
             return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite",
                                           progress=progress)
@@ -416,9 +418,8 @@ class PrecisionStage:
         Never raises on finite input of matching sizes."""
         n2 = len(memory) - 8
         stage = STAGES[int(memory[0])]
-        held = memory[1:n2 + 2]
-        noise_var, step_ms, frames = memory[n2 + 2:n2 + 5]
-        least, since, release = memory[n2 + 5:n2 + 8]
+        # Python floats: a tick's scalar arithmetic on numpy scalars costs several times more.
+        noise_var, step_ms, frames, least, since, release = memory[n2 + 2:].tolist()
         progress = (least, int(since), release)
         w_E = v_E = np.zeros(3)
         ahead = None
@@ -430,8 +431,8 @@ class PrecisionStage:
                 # The estimate is ok, so at least 4 are visible and they fix a homography: the
                 # same selection succeeds here.
                 rows, p, p_star = use if use is not None else select_visible(p, p_star, valid)
-            elif is_yes(held[-1]):
-                prediction = held[:-1].reshape(-1, 2)
+            elif is_yes(memory[n2 + 1]):
+                prediction = memory[1:n2 + 1].reshape(-1, 2)
             w_E, v_E, tick = self.step(
                 p, p_star, w_tbz, v_tbz, alpha_1, stage=stage, Z1_star_hat=Z1_star_hat,
                 rows=rows, prediction=prediction, noise_var=noise_var, step_ms=step_ms,
