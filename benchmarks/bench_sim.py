@@ -16,14 +16,18 @@ runs vary, the fused controller's frame (``FusedTick.step``) is also replayed al
 ticks of both runs, and its extra is given as a share of the idle run's wall time.
 
 Rendered cameras (``--camera rendered``): times the same TBZ run with Drake's VTK renderer at
-640x480 and 30 Hz (``--supersample`` to anti-alias), against the ideal-camera run as the peer.
-Then the per-frame budget, measured inside a run: timers around every Python callback of the
-diagram (the on-board render, the fixed camera's renders, the skew warp, extraction, the
-estimator and controllers, the twist-to-joints mapping), and, for what is C++ only (the plant
-steps, the arm's controller, the logger and the framework's events), the wall time of the same
-diagram with ideal cameras and the controllers idle, less its own Python callbacks. The parts
-are printed per on-board frame with what they leave unexplained, which should stay within 10%
-of the wall time. Target: RTF >= 2, where rendering is the bottleneck.
+640x480 and 30 Hz (``--supersample`` to anti-alias), rendering the camera-in-hand in its own
+process (the default) and in the loop, against the ideal-camera run as the peer.
+Then the per-frame budget, measured inside a run rendering in the loop: timers around every
+Python callback of the diagram (the on-board render, the fixed camera's renders, the skew
+warp, extraction, the estimator and controllers, the twist-to-joints mapping), and, for what
+is C++ only (the plant steps, the arm's controller, the logger and the framework's events),
+the wall time of the same diagram with ideal cameras and the controllers idle, less its own
+Python callbacks. The parts are printed per on-board frame with what they leave unexplained,
+which should stay within 10%
+of the wall time. Last, the CPU time of a frame, all threads, in the loop's process and in the
+render process: RTF 2 on 2 cores allows 33.3 core-ms a frame, however the work is split.
+Target: RTF >= 2, where rendering is the bottleneck.
 
 Each figure is the best of ``--repeats`` runs (rounds, for the ideal cameras): the machine is
 shared, and single runs vary by +-30%.
@@ -32,6 +36,8 @@ shared, and single runs vary by +-30%.
 """
 
 import argparse
+import os
+import resource
 import time
 
 import numpy as np
@@ -90,6 +96,8 @@ IDEAL_BUDGET = {
 BUDGET = {
     "on-board render": [("tbz_drake.systems.rendered_camera", "OnboardRenderedCamera",
                          "render")],
+    "on-board camera: waiting for the render process": [
+        ("tbz_drake.systems.render_process", "ProcessRenderedCamera", "_update")],
     "fixed camera's renders (amortised)": [("tbz_drake.systems.rendered_camera",
                                             "ZoomingRenderedCamera", "_update")],
     "supersample + skew warp": [("tbz_drake.systems.rendered_camera", "OnboardRenderedCamera",
@@ -147,6 +155,33 @@ class Timers:
     def remove(self):
         for cls, method, original in self._saved:
             setattr(cls, method, original)
+
+
+def process_cpu_s(pid):
+    """User and system CPU time [s] of process ``pid`` and its threads so far (Linux)."""
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def cpu_per_frame(scenario):
+    """``(wall s, {part: CPU ms per on-board frame})`` of one run of ``scenario`` with the
+    render process: the loop's process (all its threads) and the render process."""
+    from tbz_drake.systems.render_process import ProcessRenderedCamera
+
+    built = build_diagram(scenario)
+    worker = next(s for s in built.diagram.GetSubsystemByName("onboard_camera").GetSystems()
+                  if isinstance(s, ProcessRenderedCamera)).process
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    main0, worker0 = resource.getrusage(resource.RUSAGE_SELF), process_cpu_s(worker.pid)
+    start = time.perf_counter()
+    simulator.AdvanceTo(scenario.duration)
+    wall = time.perf_counter() - start
+    main1, worker1 = resource.getrusage(resource.RUSAGE_SELF), process_cpu_s(worker.pid)
+    frames = scenario.duration * scenario.camera_rate_hz
+    main = (main1.ru_utime + main1.ru_stime) - (main0.ru_utime + main0.ru_stime)
+    return wall, {"the loop's process": 1e3 * main / frames,
+                  "the render process": 1e3 * (worker1 - worker0) / frames}
 
 
 def budget(rendered, idle, timers):
@@ -326,9 +361,11 @@ def main():
     label = f"TBZ run, rendered {rendered.image_width}x{rendered.image_height} " \
             f"{rendered.camera_rate_hz:g} Hz" + (f" x{args.supersample}"
                                                  if args.supersample > 1 else "")
-    rows = [(label, best(lambda: wall_time(rendered), repeats)),
+    in_loop = merge_scenario(rendered, "{camera: !Rendered {render: !InLoop {}}}")
+    rows = [(label + ", render process", best(lambda: wall_time(rendered), repeats)),
+            (label + ", in the loop", best(lambda: wall_time(in_loop), repeats)),
             ("TBZ run, ideal cameras (peer)", best(lambda: wall_time(tbz), max(repeats, 3)))]
-    print_rows(rows, args.duration, rows[1][1])
+    print_rows(rows, args.duration, rows[2][1])
     frames = args.duration * rendered.camera_rate_hz
     print(f"\none on-board frame (best of 60, alone), ms; the run renders {frames:.0f} "
           "on-board frames and 31 fixed-camera frames")
@@ -336,11 +373,13 @@ def main():
         print(f"  {name:22s} {ms:6.2f}")
     timers = Timers()
     try:
-        wall, parts, frames = budget(rendered, idle, timers)
+        # In the loop's own process, where every part is the loop's: with the render process
+        # its threads take the loop's cores too, which no timer in the loop can see.
+        wall, parts, frames = budget(in_loop, idle, timers)
     finally:
         timers.remove()
-    print(f"\nthe budget of one frame, inside a run ({wall:.2f} s, RTF {args.duration / wall:.2f}),"
-          " ms per on-board frame:")
+    print(f"\nthe budget of one frame, inside a run rendering in the loop ({wall:.2f} s, RTF "
+          f"{args.duration / wall:.2f}), ms per on-board frame:")
     for name, seconds in parts.items():
         print(f"  {name:58s} {1e3 * seconds / frames:6.2f}")
     explained = sum(parts.values())
@@ -349,6 +388,15 @@ def main():
     print(f"  {'unexplained':58s} {1e3 * (wall - explained) / frames:6.2f} "
           f"({(wall - explained) / wall:+.1%} of the wall time)")
     print(f"  RTF 2 needs {1e3 / (2 * rendered.camera_rate_hz):.2f} ms a frame")
+    wall, cpu = cpu_per_frame(rendered)
+    print(f"\nCPU time per on-board frame [ms], all threads (a run of {wall:.2f} s, RTF "
+          f"{args.duration / wall:.2f}):")
+    for name, ms in cpu.items():
+        print(f"  {name:58s} {ms:6.2f}")
+    cores = os.cpu_count()
+    print(f"  {'sum':58s} {sum(cpu.values()):6.2f}")
+    print(f"  RTF 2 on {cores} cores allows {cores * 1e3 / (2 * rendered.camera_rate_hz):.2f} "
+          "core-ms a frame, however the work is split")
     print("target: RTF >= 2 for the rendered TBZ run")
 
 

@@ -122,8 +122,10 @@ def test_klt_tracking_follows_the_markers_between_detections():
     camera = built.diagram.GetSubsystemByName("onboard_camera")
     tracker = camera.GetSubsystemByName("features")
     errors = []
-    for k in range(1, 60, 3):  # the first two seconds, while the arm moves fastest
-        simulator.AdvanceTo(k / 30.0 - 1e-7)  # the (discrete) plant state the frame will see
+    for k in range(2, 60, 3):  # the first two seconds, while the arm moves fastest
+        # The (discrete) plant state that frame k's image shows: the camera has one frame of
+        # latency, so the state the frame before saw.
+        simulator.AdvanceTo((k - 1) / 30.0 - 1e-7)
         X_WC = camera_pose(built.plant, built.arm, built.plant.GetPositions(plant_context,
                                                                              built.arm),
                            s.X_EC.matrix())

@@ -19,6 +19,8 @@ from tbz_drake.systems import (
     make_fixed_camera,
     make_onboard_camera,
 )
+from tbz_drake.systems.render_process import RenderWorker
+from tbz_drake.systems.rendered_camera import check_latency
 from tbz_drake.targets import Discs
 from tbz_drake.vision.markers import plane_layout
 
@@ -73,6 +75,17 @@ class Klt:
 
 
 @dataclass
+class RenderProcess:
+    """Render the camera-in-hand in a process of its own, one frame behind the loop, so that
+    the render overlaps the rest of the frame (the default; docs/cameras.md)."""
+
+
+@dataclass
+class InLoop:
+    """Render the camera-in-hand in the loop's own process, at its frame."""
+
+
+@dataclass
 class Rendered(CameraModel):
     """Rendered images of the scene and a feature extractor on their pixels; the same outputs
     as the ideal camera, so everything downstream is unchanged."""
@@ -86,6 +99,13 @@ class Rendered(CameraModel):
     render cost (docs/cameras.md)."""
     backend: str = ""
     """``RenderEngineVtkParams.backend``: ``""`` (Drake chooses), ``EGL`` or ``GLX``."""
+    latency_frames: int = 1
+    """The camera-in-hand's latency in frames: with 1 (the default), the image of a frame shows
+    the scene a frame before, as a real camera's readout does; 0 shows it at its own frame
+    (only with ``render: !InLoop {}``)."""
+    render: Union[RenderProcess, InLoop] = field(default_factory=RenderProcess)
+    """Where the camera-in-hand renders: ``!RenderProcess {}`` (the default: a process of its
+    own, pipelined one frame behind) or ``!InLoop {}`` (the loop's own process)."""
 
     order = 1
     renders = True
@@ -105,20 +125,34 @@ class Rendered(CameraModel):
             raise ValueError("controller.rotation: rendered cameras detect the target's "
                              "markers only; use !Planar (or camera: !Ideal)")
         self.extractor.check(scenario, f"{name}.extractor")
+        check_latency(self.latency_frames, f"{name}.latency_frames")
+        if self.latency_frames == 0 and isinstance(self.render, RenderProcess):
+            raise ValueError(f"{name}.latency_frames: 0 needs render: !InLoop {{}}; the render "
+                             "process is one frame behind the loop")
 
     def prepare(self, scene_graph):
         """Add the VTK renderer (raises ``RendererUnavailable`` where it cannot start)."""
         add_renderer(scene_graph, self.backend)
 
-    def _onboard(self, builder, scene, name, extractor):
+    def _onboard(self, builder, scene, name, extractor, live=True):
+        """The camera-in-hand; ``live`` for the loop's (its latency and render choice), else
+        one still image rendered in this process at its own frame."""
         s = scene.scenario
+        process = None
+        if live and isinstance(self.render, RenderProcess):
+            process = RenderWorker(s, supersample=self.supersample, backend=self.backend)
         camera = builder.AddNamedSystem(name, make_onboard_camera(
             parent_frame_id=scene.plant.GetBodyFrameIdOrThrow(scene.flange),
             X_PC=s.X_EC.transform(), A=s.A.matrix(), width=s.image_width,
             height=s.image_height, rate_hz=s.camera_rate_hz, supersample=self.supersample,
-            extractor=extractor))
-        builder.Connect(scene.scene_graph.get_query_output_port(),
-                        camera.GetInputPort("query_object"))
+            extractor=extractor, latency_frames=self.latency_frames if live else 0,
+            process=process, num_positions=scene.plant.num_positions(scene.arm)))
+        if process is None:
+            builder.Connect(scene.scene_graph.get_query_output_port(),
+                            camera.GetInputPort("query_object"))
+        else:
+            builder.Connect(scene.plant.get_state_output_port(scene.arm),
+                            camera.GetInputPort("arm_state"))
         return camera
 
     def add_onboard(self, builder, scene):
@@ -157,7 +191,7 @@ class Rendered(CameraModel):
         scene = add_scene(builder, scenario)
         self.prepare(scene.scene_graph)
         plant, arm = scene.plant, scene.arm
-        camera = self._onboard(builder, scene, "camera", Detection().make(scenario))
+        camera = self._onboard(builder, scene, "camera", Detection().make(scenario), live=False)
         diagram = builder.Build()
         simulator = Simulator(diagram)
         context = simulator.get_mutable_context()

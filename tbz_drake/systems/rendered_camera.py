@@ -28,7 +28,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
 from tbz_drake._checks import positive_scalar
-from tbz_drake.signals import is_yes
+from tbz_drake.signals import YES, is_yes
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.skew import apply_skew, box_downsample, render_geometry, supersampled
@@ -161,6 +161,30 @@ class ZoomingRenderedCamera(LeafSystem):
         count.SetFromVector(count.get_value() + 1.0)
 
 
+class OnboardView:
+    """How the camera-in-hand renders: the skew-free ``CameraInfo`` of
+    :func:`~tbz_drake.vision.skew.render_geometry` for ``A``, ``supersample`` times finer, at
+    ``X_PC`` on the geometry frame ``parent_frame_id`` (the flange), and the skew warp after.
+    One instance serves the in-loop camera and the render process alike."""
+
+    def __init__(self, *, parent_frame_id, X_PC, A, width=640, height=480, supersample=1):
+        self.A = check_intrinsics(A, "A")
+        self.width, self.height = int(width), int(height)
+        self.supersample = int(supersample)
+        self.geometry, info = camera_info(self.A, self.width, self.height, supersample)
+        self.camera = color_camera(info)
+        self.parent = parent_frame_id
+        self.X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+
+    def render(self, query):
+        """The raw ``(H', W', 4)`` uint8 render through ``query``, before :meth:`finish`."""
+        return query.RenderColorImage(self.camera, self.parent, self.X_PC).data
+
+    def finish(self, raw):
+        """The camera's ``(height, width, 4)`` image from a raw render (:func:`finish_image`)."""
+        return finish_image(raw, self.A, self.width, self.geometry, self.supersample)
+
+
 class OnboardRenderedCamera(LeafSystem):
     """The camera-in-hand's image: one render a frame through
     ``QueryObject.RenderColorImage``, finished by :func:`finish_image` in the same update.
@@ -177,46 +201,64 @@ class OnboardRenderedCamera(LeafSystem):
     Each frame (a periodic update at ``rate_hz``, held between frames) it renders the scene from
     ``X_PC`` on the geometry frame ``parent_frame_id`` (the flange) with the skew-free
     intrinsics of :func:`~tbz_drake.vision.skew.render_geometry` for ``A``, ``supersample``
-    times finer, and stores the skewed ``width x height`` image. It does what an ``RgbdSensor``,
-    a ``ZeroOrderHold`` of its image and a skew warp would do, with one image copy a frame in
-    place of three and two fewer systems (docs/benchmarks.md, the rendered budget).
-    ``frames_rendered`` counts the frames it rendered (for tests and benchmarks).
+    times finer, and stores the skewed ``width x height`` image (:class:`OnboardView`). It does
+    what an ``RgbdSensor``, a ``ZeroOrderHold`` of its image and a skew warp would do, with one
+    image copy a frame in place of three and two fewer systems (docs/benchmarks.md, the
+    rendered budget). With ``latency_frames=1`` the image of a frame is the scene as it was a
+    frame before (at the first frame, as it is): a real camera's readout delay
+    (docs/cameras.md). ``frames_rendered`` counts the frames it rendered (for tests and
+    benchmarks).
     """
 
     def __init__(self, *, parent_frame_id, X_PC, A, width=640, height=480, rate_hz=30.0,
-                 supersample=1):
+                 supersample=1, latency_frames=0):
         super().__init__()
-        self._A = check_intrinsics(A, "A")
-        self._width, self._height = int(width), int(height)
-        self._supersample = int(supersample)
-        self._geometry, info = camera_info(self._A, self._width, self._height, supersample)
-        self._camera = color_camera(info)
-        self._parent = parent_frame_id
-        self._X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+        self._view = OnboardView(parent_frame_id=parent_frame_id, X_PC=X_PC, A=A, width=width,
+                                 height=height, supersample=supersample)
+        self._latency = check_latency(latency_frames)
         period = 1.0 / positive_scalar(rate_hz, "rate_hz")
         self._query = self.DeclareAbstractInputPort("query_object",
                                                     AbstractValue.Make(QueryObject()))
-        self._image = self.DeclareAbstractState(
-            AbstractValue.Make(ImageRgba8U(self._width, self._height)))
-        self._count = self.DeclareDiscreteState([0.0])
+        blank = AbstractValue.Make(ImageRgba8U(self._view.width, self._view.height))
+        self._image = self.DeclareAbstractState(blank)
+        # The frame rendered but not shown yet (latency 1), and YES once it holds one.
+        self._next = self.DeclareAbstractState(blank) if self._latency else None
+        self._count = self.DeclareDiscreteState([0.0, 0.0])
         self.DeclareStateOutputPort("color_image", self._image)
-        self.DeclareStateOutputPort("frames_rendered", self._count)
+        self.DeclareVectorOutputPort("frames_rendered", 1, self._calc_count,
+                                     {self.discrete_state_ticket(self._count)})
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
 
     def render(self, query):
         """The raw ``(H', W', 4)`` uint8 render of this frame, before :meth:`finish`."""
-        return query.RenderColorImage(self._camera, self._parent, self._X_PC).data
+        return self._view.render(query)
 
     def finish(self, raw):
         """The camera's image from a raw render (:func:`finish_image`)."""
-        return finish_image(raw, self._A, self._width, self._geometry, self._supersample)
+        return self._view.finish(raw)
+
+    def _calc_count(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._count).get_value()[:1])
 
     def _update(self, context, state):
         image = self.finish(self.render(self._query.Eval(context)))
         held = state.get_mutable_abstract_state(int(self._image)).get_mutable_value()
-        held.mutable_data[:] = image
         count = state.get_mutable_discrete_state(int(self._count))
-        count.SetFromVector(count.get_value() + 1.0)
+        rendered, holding = count.get_value()
+        if self._latency:
+            pending = state.get_mutable_abstract_state(int(self._next)).get_mutable_value()
+            held.mutable_data[:] = pending.data if is_yes(holding) else image
+            pending.mutable_data[:] = image
+        else:
+            held.mutable_data[:] = image
+        count.SetFromVector([rendered + 1.0, YES])
+
+
+def check_latency(latency_frames, name="latency_frames"):
+    """``latency_frames`` as an int, 0 or 1; raises ``ValueError`` naming it otherwise."""
+    if latency_frames not in (0, 1) or isinstance(latency_frames, bool):
+        raise ValueError(f"{name}: must be 0 or 1 (frames), got {latency_frames!r}")
+    return int(latency_frames)
 
 
 def _extractor(builder, extractor, features_from):
@@ -228,21 +270,34 @@ def _extractor(builder, extractor, features_from):
 
 
 def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate_hz=30.0,
-                        supersample=1, extractor=None):
+                        supersample=1, extractor=None, latency_frames=0, process=None,
+                        num_positions=None):
     """The rendered camera-in-hand, as a Diagram: an :class:`OnboardRenderedCamera` at ``X_PC``
     on the geometry frame ``parent_frame_id`` (the flange), rendering once a frame at
-    ``rate_hz``, and ``extractor`` (default: a :class:`~tbz_drake.systems.MarkerFeatureExtractor`
-    for the target's colours).
+    ``rate_hz`` with ``latency_frames`` (0 or 1), and ``extractor`` (default: a
+    :class:`~tbz_drake.systems.MarkerFeatureExtractor` for the target's colours). With
+    ``process`` (a :class:`~tbz_drake.systems.render_process.RenderWorker`), a
+    :class:`~tbz_drake.systems.render_process.ProcessRenderedCamera` renders in that process
+    instead, one frame behind, from the arm's ``num_positions`` joint angles.
 
-    Input ``query_object``; outputs ``pixels``, ``valid``, ``reason``, ``intrinsics`` (``A``)
-    and ``color_image``. The scene graph needs :func:`add_renderer` first.
+    Input ``query_object`` (in the loop) or ``arm_state`` (the arm's ``[q, v]``, with a
+    process); outputs ``pixels``, ``valid``, ``reason``, ``intrinsics`` (``A``) and
+    ``color_image``. The scene graph needs :func:`add_renderer` first.
     """
     A = check_intrinsics(A, "A")
     builder = DiagramBuilder()
-    camera = builder.AddNamedSystem("camera", OnboardRenderedCamera(
-        parent_frame_id=parent_frame_id, X_PC=X_PC, A=A, width=width, height=height,
-        rate_hz=rate_hz, supersample=supersample))
-    builder.ExportInput(camera.get_input_port(), "query_object")
+    if process is None:
+        camera = builder.AddNamedSystem("camera", OnboardRenderedCamera(
+            parent_frame_id=parent_frame_id, X_PC=X_PC, A=A, width=width, height=height,
+            rate_hz=rate_hz, supersample=supersample, latency_frames=latency_frames))
+        builder.ExportInput(camera.get_input_port(), "query_object")
+    else:
+        from tbz_drake.systems.render_process import ProcessRenderedCamera  # it imports this
+
+        camera = builder.AddNamedSystem("camera", ProcessRenderedCamera(
+            process=process, num_positions=num_positions, width=width, height=height,
+            rate_hz=rate_hz))
+        builder.ExportInput(camera.get_input_port(), "arm_state")
     image = camera.GetOutputPort("color_image")
     _extractor(builder, extractor or MarkerFeatureExtractor(), image)
     intrinsics = builder.AddNamedSystem("intrinsics", ConstantVectorSource(A.ravel()))
