@@ -223,7 +223,8 @@ def ideal_budget(tbz, idle, rounds):
 
 def frame_costs(scenario, frames=60):
     """Milliseconds per frame (best of ``frames``) of rendering, the warp and extraction, for
-    the on-board camera at the start pose (the arm is folded out of the view)."""
+    the on-board camera at the start pose (the arm is folded out of the view), and the mean CPU
+    time of the three a frame, over all threads (the renderer's own among them)."""
     renderer = TargetRenderer()
     A = scenario.A.matrix()
     plant = make_control_plant()
@@ -235,6 +236,8 @@ def frame_costs(scenario, frames=60):
     camera = color_camera(info)
     world = renderer.query.inspector().world_frame_id()
     costs = {"render (VTK)": [], "supersample + skew warp": [], "marker extraction": []}
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    cpu0 = usage.ru_utime + usage.ru_stime
     for k in range(frames):
         X = X_WC.copy()
         X[0, 3] += 1e-4 * k  # a new pose every frame, as in a run
@@ -247,7 +250,11 @@ def frame_costs(scenario, frames=60):
         t3 = time.perf_counter()
         for name, cost in zip(costs, (t1 - t0, t2 - t1, t3 - t2)):
             costs[name].append(cost)
-    return {name: 1e3 * float(np.min(values)) for name, values in costs.items()}
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    result = {name: 1e3 * float(np.min(values)) for name, values in costs.items()}
+    result["all three, CPU time (mean, all threads)"] = (
+        1e3 * (usage.ru_utime + usage.ru_stime - cpu0) / frames)
+    return result
 
 
 def recorded_calls(scenario, cls, method):
@@ -370,7 +377,7 @@ def main():
     print(f"\none on-board frame (best of 60, alone), ms; the run renders {frames:.0f} "
           "on-board frames and 31 fixed-camera frames")
     for name, ms in frame_costs(rendered).items():
-        print(f"  {name:22s} {ms:6.2f}")
+        print(f"  {name:42s} {ms:6.2f}")
     timers = Timers()
     try:
         # In the loop's own process, where every part is the loop's: with the render process

@@ -10,6 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from tbz_drake.cameras.base import CameraModel, CameraPorts
+from tbz_drake.cameras.render_worker import RenderWorker
 from tbz_drake.phases import Phase, phase_offset
 from tbz_drake.scene import add_scene
 from tbz_drake.systems import (
@@ -19,7 +20,6 @@ from tbz_drake.systems import (
     make_fixed_camera,
     make_onboard_camera,
 )
-from tbz_drake.systems.render_process import RenderWorker
 from tbz_drake.systems.rendered_camera import check_latency
 from tbz_drake.targets import Discs
 from tbz_drake.vision.markers import plane_layout

@@ -22,7 +22,7 @@ from tbz_drake.systems.lcm_link import (
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
 from tbz_drake.systems.meshcat_overlay import MeshcatOverlay
 from tbz_drake.systems.precision_stage import PrecisionStageSystem
-from tbz_drake.systems.render_process import ProcessRenderedCamera, RenderWorker
+from tbz_drake.systems.render_process import ProcessRenderedCamera
 from tbz_drake.systems.rendered_camera import (
     OnboardRenderedCamera,
     RendererUnavailable,
@@ -44,7 +44,7 @@ __all__ = [
     "LcmImagePublisher", "LcmImageReader",
     "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor", "MeshcatOverlay",
     "OnboardRenderedCamera", "PrecisionStageSystem", "ProcessRenderedCamera",
-    "RenderWorker", "RendererUnavailable",
+    "RendererUnavailable",
     "RotationController", "TranslationController", "ZoomSchedule", "ZoomingRenderedCamera",
     "add_renderer", "make_fixed_camera", "make_onboard_camera",
 ]

@@ -30,6 +30,7 @@ from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 from tbz_drake._checks import positive_scalar
 from tbz_drake.signals import YES, is_yes
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
+from tbz_drake.systems.render_process import ProcessRenderedCamera
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.skew import apply_skew, box_downsample, render_geometry, supersampled
 
@@ -276,7 +277,7 @@ def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate
     on the geometry frame ``parent_frame_id`` (the flange), rendering once a frame at
     ``rate_hz`` with ``latency_frames`` (0 or 1), and ``extractor`` (default: a
     :class:`~tbz_drake.systems.MarkerFeatureExtractor` for the target's colours). With
-    ``process`` (a :class:`~tbz_drake.systems.render_process.RenderWorker`), a
+    ``process`` (a :class:`~tbz_drake.cameras.render_worker.RenderWorker`), a
     :class:`~tbz_drake.systems.render_process.ProcessRenderedCamera` renders in that process
     instead, one frame behind, from the arm's ``num_positions`` joint angles.
 
@@ -292,8 +293,6 @@ def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate
             rate_hz=rate_hz, supersample=supersample, latency_frames=latency_frames))
         builder.ExportInput(camera.get_input_port(), "query_object")
     else:
-        from tbz_drake.systems.render_process import ProcessRenderedCamera  # it imports this
-
         camera = builder.AddNamedSystem("camera", ProcessRenderedCamera(
             process=process, num_positions=num_positions, width=width, height=height,
             rate_hz=rate_hz))

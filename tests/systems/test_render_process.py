@@ -10,9 +10,9 @@ from conftest import run_quietly, scenario_of
 from pydrake.systems.analysis import Simulator
 
 from tbz_drake.builder import build_diagram
+from tbz_drake.cameras.render_worker import MAX_RUNNING, RenderProcessError, RenderWorker
 from tbz_drake.cameras.rendered import InLoop, RenderProcess
 from tbz_drake.systems import ProcessRenderedCamera, RendererUnavailable
-from tbz_drake.systems.render_process import MAX_RUNNING, RenderProcessError, RenderWorker
 
 SHORT_TBS = "{teacher: !Showing {}, duration: 2.0, camera: !Rendered {%s}}"
 
