@@ -15,11 +15,12 @@ def saturate_twist(w, v, max_angular, max_linear):
     return w, v
 
 
-def damped_least_squares(J, V, damping):
+def damped_least_squares(J, V, damping, JJt=None):
     """``qdot = J^T (J J^T + damping^2 I)^-1 V``: the joint velocity whose twist ``J qdot`` is
-    closest to ``V``, with the motion near singularities damped."""
+    closest to ``V``, with the motion near singularities damped. ``JJt`` is ``J J^T`` when the
+    caller has it already."""
     J = np.asarray(J, dtype=float)
-    JJt = J @ J.T
+    JJt = J @ J.T if JJt is None else JJt
     return J.T @ np.linalg.solve(JJt + damping**2 * np.eye(len(JJt)), np.asarray(V, float))
 
 
@@ -73,15 +74,20 @@ def joint_centering_velocity(q, q_lower, q_upper, gain):
     return -float(gain) * (q - 0.5 * (q_upper + q_lower)) / half
 
 
-def null_space_motion(J, V, q, q_lower, q_upper, null_gain, active_twist=0.05):
+def null_space_motion(J, V, q, q_lower, q_upper, null_gain, active_twist=0.05, JJt=None):
     """``s (I - J^+ J) z``: joint centering (:func:`joint_centering_velocity`) in the
     Jacobian's null space, faded by ``s = min(1, |V| / active_twist)`` so that an arm whose loop
-    has converged or paused (zero twist ``V``) holds still. ``J`` maps it to nothing."""
+    has converged or paused (zero twist ``V``) holds still. ``J`` maps it to nothing. ``JJt``
+    is ``J J^T`` when the caller has it already."""
     scale = min(1.0, float(np.linalg.norm(V)) / active_twist) if active_twist > 0 else 1.0
     if null_gain <= 0.0 or scale <= 0.0:
         return np.zeros(np.asarray(J).shape[1])
-    return scale * (null_space_projector(J) @ joint_centering_velocity(q, q_lower, q_upper,
-                                                                       null_gain))
+    z = joint_centering_velocity(q, q_lower, q_upper, null_gain)
+    J = np.asarray(J, dtype=float)
+    try:  # (I - J^+ J) z = z - J^T (J J^T)^-1 J z, without forming the n x n projector
+        return scale * (z - J.T @ np.linalg.solve(J @ J.T if JJt is None else JJt, J @ z))
+    except np.linalg.LinAlgError:
+        return scale * (null_space_projector(J) @ z)
 
 
 def redundant_joint_velocity(J, V, q, q_lower, q_upper, damping, null_gain, active_twist=0.05):

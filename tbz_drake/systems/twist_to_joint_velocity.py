@@ -211,13 +211,14 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         J = self._plant.CalcJacobianSpatialVelocity(
             self._plant_context, JacobianWrtVariable.kV, self._E, np.zeros(3), world, self._E)
         V = np.concatenate([w_E, v_E])
-        x_null = null_space_motion(J, V, q, self._lower, self._upper, self._null_gain)
+        JJt = J @ J.T
+        x_null = null_space_motion(J, V, q, self._lower, self._upper, self._null_gain, JJt=JJt)
         if self._qp is not None:
             v = np.zeros(self._nq) if v is None else np.asarray(v, dtype=float)
             return self._qp.solve(J, V, q, v, self._lower, self._upper, self._v_max, x_null,
                                   damping=self._damping, margin=self._margin, pixels=pixels,
                                   valid=valid)
-        qdot = damped_least_squares(J, V, self._damping) + x_null
+        qdot = damped_least_squares(J, V, self._damping, JJt) + x_null
         qdot, blocked = stop_at_limits(qdot, q, self._lower, self._upper, self._margin)
         qdot, scaled = scale_to_limits(qdot, self._v_max)
         flags[0], flags[1] = bool(blocked.any()), scaled
