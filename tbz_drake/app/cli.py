@@ -71,7 +71,8 @@ from tbz_drake.systems import RendererUnavailable
 
 #: ``--camera`` names -> camera model types.
 CAMERA_NAMES = {cls.__name__.lower(): cls for cls in CAMERA_TYPES}
-#: The exit status of a run whose link to the arm failed (the watchdog stopped it).
+#: The exit status of a run that its diagram stopped early: the link to the arm failed (the
+#: watchdog stopped it), or the camera's render process died.
 LINK_FAILED = 3
 
 

@@ -10,6 +10,7 @@ from pydrake.systems.analysis import Simulator
 from tbz_drake.app.interrupt import Interrupted
 from tbz_drake.app.provenance import provenance
 from tbz_drake.builder import build_diagram
+from tbz_drake.cameras.render_worker import RenderProcessError
 from tbz_drake.control import beta0
 from tbz_drake.control.joint_qp import CONSTRAINTS
 from tbz_drake.control.refine import STAGES
@@ -262,13 +263,16 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     simulator.Initialize()
     start = time.perf_counter()
     interrupted = None
-    stopped = None  # why the diagram itself ended the run early (the link's watchdog)
+    # Why the diagram itself ended the run early (the link's watchdog, a dead render process).
+    stopped = None
     try:
         status = simulator.AdvanceTo(scenario.duration)
         if status.reason() == status.ReturnReason.kReachedTerminationCondition:
             stopped = " ".join(status.message().split())
     except Interrupted as error:  # SIGINT or SIGTERM under tbz_drake.app.interrupt
         interrupted = error
+    except RenderProcessError as error:  # the camera's render process died: keep what ran
+        stopped = " ".join(str(error).split())
     wall = time.perf_counter() - start
     if recording:
         built.visualizer.StopRecording()

@@ -79,6 +79,26 @@ def test_a_render_process_that_dies_stops_the_run_with_one_line():
     assert isinstance(err.value, RendererUnavailable)  # the command line prints it in one line
 
 
+def test_a_run_whose_render_process_dies_keeps_what_ran(tmp_path):
+    from pydrake.systems.framework import EventStatus
+
+    built = built_or_skip(SHORT_TBS % "")
+    _, worker = onboard_worker(built)
+    killed = []
+
+    def kill_once(context):
+        if context.get_time() > 0.3 and not killed:
+            killed.append(context.get_time())
+            os.kill(worker.pid, signal.SIGKILL)
+        return EventStatus.Succeeded()
+
+    results = run_quietly(scenario_of(SHORT_TBS % ""), built=built, monitor=kill_once)
+    final = results["final"]
+    assert killed and not final["converged"]
+    assert final["stopped"].startswith("the render process stopped (exit code")
+    assert 0.3 < results["t"][-1] < 0.5 and final["verdict"].startswith("stopped at")
+
+
 def test_at_most_two_processes_run_and_a_stopped_one_starts_again():
     s = scenario_of("{camera: !Rendered {}}")
     built_or_skip("{camera: !Rendered {render: !InLoop {}}}")  # skips without a renderer
