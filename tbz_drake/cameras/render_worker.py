@@ -17,6 +17,7 @@ import sys
 import weakref
 from multiprocessing import resource_tracker, shared_memory
 from multiprocessing.connection import Connection
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,6 +25,22 @@ from tbz_drake.systems.rendered_camera import RendererUnavailable
 
 #: How long the loop waits for the render process to start or to answer [s].
 TIMEOUT_S = 120.0
+
+
+class Ready(NamedTuple):
+    """The render process's first reply: it has built its scene."""
+
+
+class StartFailed(NamedTuple):
+    """The render process's first reply when it could not build its scene."""
+
+    reason: str
+
+
+class Rendered(NamedTuple):
+    """The reply to a request: its image is in the shared block."""
+
+    request_id: int
 
 
 class RenderProcessError(RendererUnavailable):
@@ -57,9 +74,9 @@ def _serve(conn, scenario, supersample, backend, memory_name, shape):
                            width=scenario.image_width, height=scenario.image_height,
                            supersample=supersample)
     except Exception as error:  # noqa: BLE001 -- reported to the loop in one line
-        conn.send(("error", " ".join(f"{type(error).__name__}: {error}".split())))
+        conn.send(StartFailed(" ".join(f"{type(error).__name__}: {error}".split())))
         return
-    conn.send(("ready", None))
+    conn.send(Ready())
     while True:
         try:
             request = conn.recv()
@@ -70,7 +87,7 @@ def _serve(conn, scenario, supersample, backend, memory_name, shape):
         request_id, q = request
         plant.SetPositions(plant_context, arm, q)
         image[:] = view.finish(view.render(query_port.Eval(scene_context)))
-        conn.send(("done", request_id))
+        conn.send(Rendered(request_id))
     memory.close()
 
 
@@ -137,13 +154,13 @@ class RenderWorker:
         if not self._conn.poll(TIMEOUT_S):
             raise RenderProcessError(f"the render process did not answer in {TIMEOUT_S:g} s")
         try:
-            kind, value = self._conn.recv()
+            reply = self._conn.recv()
         except (EOFError, OSError):
             raise RenderProcessError(
                 f"the render process stopped (exit code {self._process.poll()})") from None
-        if kind == "error":
-            raise RenderProcessError(f"the render process could not start: {value}")
-        return kind, value
+        if isinstance(reply, StartFailed):
+            raise RenderProcessError(f"the render process could not start: {reply.reason}")
+        return reply
 
     @property
     def pid(self):
@@ -177,7 +194,7 @@ class RenderWorker:
         if not self.running or request_id not in self._in_flight:
             return None
         while True:
-            _, done = self._receive()
+            done = self._receive().request_id
             self._in_flight.remove(done)
             if done == request_id:
                 self.renders += 1
@@ -221,4 +238,8 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    # Run the imported module's main, not this __main__ copy's, so that the replies pickle as
+    # tbz_drake.cameras.render_worker's classes, which the loop's process can read.
+    from tbz_drake.cameras.render_worker import main as module_main
+
+    module_main()

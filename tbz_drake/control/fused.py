@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from tbz_drake.control.controller import DEFAULT_GAINS, TbzController, tick_laws
+from tbz_drake.control.controller import TbzController, tick_laws
 from tbz_drake.control.depth import DepthTracker
 from tbz_drake.control.refine import PrecisionStage
 from tbz_drake.signals import NO, STATUS, YES, is_yes
@@ -62,7 +62,7 @@ class FusedTick:
                                         Z1_star_hat=Z1_star_hat, gains=gains, mode=mode,
                                         normal_policy=normal_policy,
                                         reestimate_threshold=reestimate_threshold)
-        self.gains = dict(DEFAULT_GAINS, **(gains or {}))
+        self.gains = self.controller.gains  # checked, with the defaults filled in
         self._R_rows = self.controller.R_EC_hat.tolist()
         self._Z1_star_hat = self.controller.Z1_star_hat
         self._A_inv = self.controller._A_hat_inv.tolist()

@@ -76,8 +76,12 @@ def _layout_depths(p, layout_h):
 
 
 def _ratios_from_homography(ratios_star, p_star, g_row):
-    """``Z_i / Z_1`` from the desired image's ``Z*_i / Z*_1`` and the third row ``g_row`` of
-    ``G`` (``p ~ G p*``): :meth:`PrecisionStage.current_depth_ratios`."""
+    """``Z_i / Z_1`` (N,) of the features in the current image, from the desired image's layout
+    depths ``Z*_i / Z*_1`` and the third row ``g_row`` of the tick's homography ``G``
+    (``p ~ G p*``, eq. 18), with no second homography fitted: ``G[2] . p*_i`` is
+    ``Z_i / Z*_i`` up to one scale, whatever the intrinsics (the third rows of ``A`` and ``A*``
+    are ``[0, 0, 1]``), so ``Z_i / Z_1 = (Z*_i / Z*_1) (G[2] . p*_i) / (G[2] . p*_1)``.
+    Raises ``ValueError`` for a feature behind the camera."""
     g = np.asarray(g_row, dtype=float)
     d = p_star @ g[:2] + g[2]
     if not (d[0] > 0.0 or d[0] < 0.0):
@@ -256,20 +260,6 @@ class PrecisionStage:
                                                           self._A_hat_inv))
         return self._desired[1], self._desired[2]
 
-    def current_depth_ratios(self, p, p_star, layout_h, g_row=None, Z1_star=None):
-        """``Z_i / Z_1`` (N,) of the features in the current image. With ``g_row``, the third
-        row of the tick's homography ``G`` (``p ~ G p*``, eq. 18), no second homography is
-        fitted: ``G[2] . p*_i`` is ``Z_i / Z*_i`` up to one scale, whatever the intrinsics
-        (the third rows of ``A`` and ``A*`` are ``[0, 0, 1]``), so
-        ``Z_i / Z_1 = (Z*_i / Z*_1) (G[2] . p*_i) / (G[2] . p*_1)`` with the desired image's
-        layout depths, computed once. Without it, :func:`layout_depths` of the current image
-        (docs/design.md section 10.2). Raises ``ValueError`` for a degenerate configuration or
-        a feature behind the camera."""
-        if g_row is None:
-            return _layout_depths(p, layout_h)
-        ratios = self._desired_image(p_star, Z1_star or self.Z1_star_hat, layout_h)[0]
-        return _ratios_from_homography(ratios, p_star, g_row)
-
     def gain(self, image_error_px):
         """The image law's ``lambda`` [1/s] at an RMS image error [px]."""
         q = self.params
@@ -321,7 +311,8 @@ class PrecisionStage:
         stage has been in its image stage before this one; ``progress`` the last tick's
         ``progress`` (the stall detector, :meth:`next_stage`); ``g_row`` the third row of the
         tick's homography, for the current depths without a second homography
-        (:meth:`current_depth_ratios`).
+        (:func:`_ratios_from_homography`; without it, :func:`layout_depths` of the
+        current image).
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.

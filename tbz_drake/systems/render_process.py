@@ -39,10 +39,10 @@ class ProcessRenderedCamera(LeafSystem):
         period = 1.0 / positive_scalar(rate_hz, "rate_hz")
         self._state_in = self.DeclareVectorInputPort("arm_state", 2 * self._nq)
         self._image = self.DeclareAbstractState(AbstractValue.Make(ImageRgba8U(width, height)))
-        # [frames rendered, the request in flight (-1: none), its joint angles (nq)]
-        self._flight = self.DeclareDiscreteState(np.r_[0.0, -1.0, np.zeros(self._nq)])
-        self.DeclareVectorOutputPort("frames_rendered", 1, self._calc_count,
-                                     {self.discrete_state_ticket(self._flight)})
+        self._count = self.DeclareDiscreteState([0.0])
+        # [the request in flight (-1: none), its joint angles (nq)]
+        self._flight = self.DeclareDiscreteState(np.r_[-1.0, np.zeros(self._nq)])
+        self.DeclareStateOutputPort("frames_rendered", self._count)
         self.DeclareStateOutputPort("color_image", self._image)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         # The simulation starts once the process has built its scene.
@@ -53,17 +53,13 @@ class ProcessRenderedCamera(LeafSystem):
         """The :class:`~tbz_drake.cameras.render_worker.RenderWorker` it renders with."""
         return self._process
 
-    def _calc_count(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._flight).get_value()[:1])
-
     def _start(self, context, state):
         self._process.wait_ready()
 
     def _update(self, context, state):
         flight = state.get_mutable_discrete_state(int(self._flight))
-        count, pending, *q_pending = flight.get_value()
+        pending, *q_pending = flight.get_value()
         q = self._state_in.Eval(context)[:self._nq]
-        image = None
         if pending >= 0:
             image = self._process.collect(int(pending))
             if image is None:  # collected by another simulation: render those angles again
@@ -72,5 +68,7 @@ class ProcessRenderedCamera(LeafSystem):
             image = self._process.collect(self._process.request(q))
         held = state.get_mutable_abstract_state(int(self._image)).get_mutable_value()
         held.mutable_data[:] = image
-        flight.SetFromVector(np.r_[count + 1.0, self._process.request(q), q])
+        flight.SetFromVector(np.r_[self._process.request(q), q])
+        count = state.get_mutable_discrete_state(int(self._count))
+        count.SetFromVector(count.get_value() + 1.0)
 

@@ -28,7 +28,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
 from tbz_drake._checks import positive_scalar
-from tbz_drake.signals import YES, is_yes
+from tbz_drake.signals import is_yes
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
 from tbz_drake.systems.render_process import ProcessRenderedCamera
 from tbz_drake.vision.camera import check_intrinsics
@@ -222,12 +222,12 @@ class OnboardRenderedCamera(LeafSystem):
                                                     AbstractValue.Make(QueryObject()))
         blank = AbstractValue.Make(ImageRgba8U(self._view.width, self._view.height))
         self._image = self.DeclareAbstractState(blank)
-        # The frame rendered but not shown yet (latency 1), and YES once it holds one.
+        # The frame rendered but not shown yet (latency 1); it holds one once a frame was
+        # rendered.
         self._next = self.DeclareAbstractState(blank) if self._latency else None
-        self._count = self.DeclareDiscreteState([0.0, 0.0])
+        self._count = self.DeclareDiscreteState([0.0])
         self.DeclareStateOutputPort("color_image", self._image)
-        self.DeclareVectorOutputPort("frames_rendered", 1, self._calc_count,
-                                     {self.discrete_state_ticket(self._count)})
+        self.DeclareStateOutputPort("frames_rendered", self._count)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
 
     def render(self, query):
@@ -238,21 +238,18 @@ class OnboardRenderedCamera(LeafSystem):
         """The camera's image from a raw render (:func:`finish_image`)."""
         return self._view.finish(raw)
 
-    def _calc_count(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._count).get_value()[:1])
-
     def _update(self, context, state):
         image = self.finish(self.render(self._query.Eval(context)))
         held = state.get_mutable_abstract_state(int(self._image)).get_mutable_value()
         count = state.get_mutable_discrete_state(int(self._count))
-        rendered, holding = count.get_value()
+        rendered = count.get_value()[0]
         if self._latency:
             pending = state.get_mutable_abstract_state(int(self._next)).get_mutable_value()
-            held.mutable_data[:] = pending.data if is_yes(holding) else image
+            held.mutable_data[:] = pending.data if rendered > 0 else image
             pending.mutable_data[:] = image
         else:
             held.mutable_data[:] = image
-        count.SetFromVector([rendered + 1.0, YES])
+        count.SetFromVector([rendered + 1.0])
 
 
 def check_latency(latency_frames, name="latency_frames"):
