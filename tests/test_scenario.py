@@ -168,8 +168,8 @@ def test_every_choice_has_its_default_first_and_the_names_come_from_the_types():
     assert CONTROLLER_TYPES[0] is Tbz and CAMERA_TYPES[0] is Ideal
     assert set(CONTROLLER_TYPES) == set(ControllerConfig._registry)
     variants = controller_variants()
-    assert list(variants) == ["tbz", "tbz_paper", "tbz_adaptive", "tbz_paper_adaptive", "ibvs",
-                              "ibvs_layout", "pbvs", "hbvs"]
+    assert list(variants) == ["tbz", "tbz_paper", "tbz_model", "tbz_adaptive",
+                              "tbz_paper_adaptive", "ibvs", "ibvs_layout", "pbvs", "hbvs"]
     for name, config in variants.items():
         assert isinstance(config, CONTROLLER_TYPES), name
     assert Zooming().label == "teach by zooming"

@@ -49,14 +49,16 @@ class FusedTick:
     ``Z1_star_hat``, ``gains``, ``mode``, ``normal_policy``, ``reestimate_threshold``), with
     ``refine`` the precision stage's :class:`~tbz_drake.control.refine.RefineParams` (None:
     the paper's laws alone), ``layout`` (N, 2) the features' plane coordinates (for the
-    precision stage), ``depth`` the adaptive depth's
+    precision stage), ``jacobian`` the precision stage's
+    :class:`~tbz_drake.control.measured_jacobian.MeasuredJacobianParams` (None: the model's
+    Jacobian), ``depth`` the adaptive depth's
     :class:`~tbz_drake.control.depth.DepthParams` (None: the constant ``Z1_star_hat``), and
     ``p_EC_hat`` the camera's estimated position in E.
     """
 
     def __init__(self, *, num_markers, A_hat, R_EC_hat, p_EC_hat, Z1_star_hat, gains=None,
                  mode="planar", normal_policy="prior", reestimate_threshold=0.02, refine=None,
-                 layout=None, depth=None, rate_hz=30.0):
+                 layout=None, depth=None, rate_hz=30.0, jacobian=None):
         self.num_markers = int(num_markers)
         self.controller = TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat,
                                         Z1_star_hat=Z1_star_hat, gains=gains, mode=mode,
@@ -73,7 +75,7 @@ class FusedTick:
                                  "points")
             self.stage = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                         layout=layout, Z1_star_hat=Z1_star_hat, params=refine,
-                                        period=1.0 / rate_hz)
+                                        period=1.0 / rate_hz, jacobian=jacobian)
         self.depth = None
         if depth is not None:
             self.depth = DepthTracker(R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
@@ -84,7 +86,7 @@ class FusedTick:
         start += 4
         self._stage_memory = None
         if self.stage is not None:
-            size = PrecisionStage.memory_size(self.num_markers)
+            size = self.stage.memory_size()
             self._stage_memory = slice(start, start + size)
             start += size
         self._depth_memory = None
@@ -92,6 +94,9 @@ class FusedTick:
             self._depth_memory = slice(start, start + 23)
             start += 23
         self.size = start
+        #: Whether :meth:`step` needs the flange's measured pose ``X_WE``.
+        self.needs_pose = self.depth is not None or (self.stage is not None
+                                                     and self.stage.fit is not None)
 
     def initial_state(self):
         """The state at the start: no desired image yet, the prior normal not held, the
@@ -102,7 +107,7 @@ class FusedTick:
         state[self._out["caution"]] = 1.0
         state[self._normal] = np.r_[self.controller.n_prior, NO]
         if self.stage is not None:
-            state[self._stage_memory] = PrecisionStage.initial_memory(self.num_markers)
+            state[self._stage_memory] = self.stage.initial_memory()
         if self.depth is not None:
             memory = self.depth.initial_memory()
             state[self._depth_memory] = memory
@@ -113,7 +118,8 @@ class FusedTick:
     def step(self, state, pixels, valid, p_star, recorded, q=None, q_star=None, X_WE=None):
         """The state after one frame: ``pixels``, ``p_star`` (2N), ``valid`` (N), ``recorded``
         (the recorder's yes/no), ``q``, ``q_star`` (3M, vanishing-point mode) and ``X_WE`` (16,
-        with the adaptive depth). Never raises on finite input of matching sizes."""
+        with the adaptive depth or the measured Jacobian: :attr:`needs_pose`). Never raises on
+        finite input of matching sizes."""
         out = self._out
         new = np.array(state, dtype=float)
         normal = state[self._normal]
@@ -150,7 +156,7 @@ class FusedTick:
             w_E, v_E, status, memory = self.stage.frame(
                 state[self._stage_memory], status, pixels, valid, p_star, w_E, v_E,
                 est.alpha_1 if ok else 0.0, Z1_star_hat=Z1_star if self.depth else None,
-                g_row=g_row, use=use)
+                g_row=g_row, use=use, X_WE=X_WE)
             new[self._stage_memory] = memory
             new[out["stage"]] = memory[0]
         new[out["w_E"]], new[out["v_E"]] = w_E, v_E

@@ -22,6 +22,7 @@ from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
 from tbz_drake.control import _tick
 from tbz_drake.control.controller import TbzController
 from tbz_drake.control.interaction import interaction_blocks
+from tbz_drake.control.measured_jacobian import JacobianFit, flange_to_camera
 from tbz_drake.control.visibility import select_visible
 from tbz_drake.signals import STATUS, YES, is_yes, yes_flags
 from tbz_drake.vision.camera import check_intrinsics
@@ -215,6 +216,9 @@ class RefineTick(NamedTuple):
     least RMS image error of the paper's stage so far [px], the frames since it last fell by
     ``stall_fraction``, and the error above which the image stage goes back [px] (0: the
     parameters' ``release_px``)."""
+    fit_memory: object = None
+    """The measured Jacobian's memory after this frame (the probe started, or None: as it
+    came), with ``jacobian`` at construction."""
 
 
 class PrecisionStage:
@@ -236,7 +240,7 @@ class PrecisionStage:
     """
 
     def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None,
-                 period=1.0 / 30.0):
+                 period=1.0 / 30.0, jacobian=None):
         self.A_hat = check_intrinsics(A_hat, "A_hat")
         self.period = positive_scalar(period, "period")
         self.R_EC_hat = rotation_matrix(R_EC_hat, "R_EC_hat")
@@ -250,6 +254,10 @@ class PrecisionStage:
         # A memo of a pure function of its key (the desired image's layout depths and the
         # Jacobian there): it changes no result, only saves recomputing them every frame.
         self._desired = (None, None, None)  # (key, Z*_i / Z*_1, J at the desired image)
+        # With ``jacobian`` (MeasuredJacobianParams) the law uses the Jacobian measured from
+        # the flange's motion (tbz_drake.control.measured_jacobian), in E's coordinates.
+        self.fit = None if jacobian is None else JacobianFit(len(self.layout), jacobian)
+        self._M = flange_to_camera(self.R_EC_hat, self.p_EC_hat)
 
     def _desired_image(self, p_star, Z1_star, layout_h):
         """``(Z*_i / Z*_1, J_hat at the desired image)`` for the features in use."""
@@ -297,7 +305,7 @@ class PrecisionStage:
 
     def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None,
              prediction=None, noise_var=0.0, step_ms=0.0, frames_in_stage=0,
-             progress=NO_PROGRESS, g_row=None):
+             progress=NO_PROGRESS, g_row=None, fit_memory=None):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57), from the
         stage of the last frame ``stage`` (:data:`STAGES`; ``"tbz"`` at the start). The tick's
@@ -312,7 +320,9 @@ class PrecisionStage:
         ``progress`` (the stall detector, :meth:`next_stage`); ``g_row`` the third row of the
         tick's homography, for the current depths without a second homography
         (:func:`_ratios_from_homography`; without it, :func:`layout_depths` of the
-        current image).
+        current image). ``fit_memory`` is the :class:`~tbz_drake.control.measured_jacobian.
+        JacobianFit`'s memory of this frame when the stage measures its Jacobian: the law then
+        uses the measured one and commands the flange's twist directly.
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -361,40 +371,64 @@ class PrecisionStage:
                                     self._A_hat_inv)
             if how != "current":
                 J = J_d if how == "desired" else 0.5 * (J + J_d)
+            probe, measured = None, False
+            if fit_memory is not None:
+                # The measured Jacobian, in the flange's coordinates [w_E; v_E], and the probe
+                # that measures it (docs/design.md section 18).
+                J_m = J @ self._M
+                fit = self.fit
+                if (rows is None and settled and 2.0 * step_ms < fit.params.settle_px ** 2
+                        and error > fit.params.probe_px and fit.may_probe(fit_memory)):
+                    fit_memory = fit.start_probe(fit_memory, J_m)
+                probe = fit.probe_twist(fit_memory, self.period)
+                measured = fit.measured(fit_memory)
+                J = fit.jacobian(fit_memory, J_m, rows) if measured else J_m
             # The least-squares twist through the normal equations (J has full column rank
-            # for 3 or more features off one line): a fifth of lstsq's cost.
-            twist = -self.gain(filtered) * np.linalg.solve(J.T @ J, J.T @ flat)
+            # for 3 or more features off one line): a fifth of lstsq's cost. With a measured
+            # Jacobian and no noise the gain stays at its high value to the goal.
+            gain = q.gain if measured else self.gain(filtered)
+            twist = (probe if probe is not None
+                     else -gain * np.linalg.solve(J.T @ J, J.T @ flat))
         except (ValueError, np.linalg.LinAlgError) as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_),
                                           progress=progress)
         step = self.period * (J @ twist)
         ahead = e_f + step.reshape(e_f.shape)
-        # w_E = R_EC_hat w_C and v_E = R_EC_hat v_C - w_E x p_EC_hat, in one product.
-        v_R, w_E = (self.R_EC_hat @ twist.reshape(2, 3).T).T
-        (a, b, c), (x, y, z) = w_E.tolist(), self._p_EC_list
-        v_E = v_R - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
+        if fit_memory is not None:
+            w_E, v_E = twist[:3], twist[3:]
+        else:
+            # w_E = R_EC_hat w_C and v_E = R_EC_hat v_C - w_E x p_EC_hat, in one product.
+            v_R, w_E = (self.R_EC_hat @ twist.reshape(2, 3).T).T
+            (a, b, c), (x, y, z) = w_E.tolist(), self._p_EC_list
+            v_E = v_R - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
         if not math.isfinite(float(twist @ twist)):
             return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite",
                                           progress=progress)
         return w_E, v_E, RefineTick("image", error, "ok", "", ahead, noise_var,
-                                    float(step @ step) / step.size, progress)
+                                    float(step @ step) / step.size, progress, fit_memory)
 
 
-    @staticmethod
-    def memory_size(num_features):
-        """The length of :meth:`frame`'s memory for ``num_features`` features."""
-        return 2 * int(num_features) + 8
+    def memory_size(self):
+        """The length of :meth:`frame`'s memory."""
+        return 2 * len(self.layout) + 8 + (0 if self.fit is None else self.fit.size)
 
-    @staticmethod
-    def initial_memory(num_features):
+    def initial_memory(self):
         """:meth:`frame`'s memory at the start: the paper's stage, no prediction, no noise
-        estimate, :data:`NO_PROGRESS`."""
-        memory = np.zeros(PrecisionStage.memory_size(num_features))
-        memory[-3:] = NO_PROGRESS
+        estimate, :data:`NO_PROGRESS`, no measured motion."""
+        n2 = 2 * len(self.layout)
+        memory = np.zeros(self.memory_size())
+        memory[n2 + 5:n2 + 8] = NO_PROGRESS
         return memory
 
+    def _fit_frame(self, memory, stage, p, p_star, visible, X_WE):
+        """The measured Jacobian's memory after this frame's pixels and flange pose, with
+        every feature visible (docs/design.md section 18)."""
+        if not visible or X_WE is None:
+            return self.fit.update(memory, None, None)
+        return self.fit.update(memory, p.ravel(), X_WE)
+
     def frame(self, memory, status, pixels, valid, p_star, w_tbz, v_tbz, alpha_1, *,
-              Z1_star_hat=None, g_row=None, use=None):
+              Z1_star_hat=None, g_row=None, use=None, X_WE=None):
         """One frame as the loop runs it: ``(w_E, v_E, status code, memory)``.
 
         ``memory`` is what the last frame returned (:meth:`initial_memory` at the start): the
@@ -406,42 +440,55 @@ class PrecisionStage:
         signals; with some features hidden the visible ones are used, ``use`` (the
         ``(rows, p, p_star)`` that the estimator of the same frame selected) or
         :func:`~tbz_drake.control.visibility.select_visible`. ``g_row`` as in :meth:`step`.
+        ``X_WE`` (16, row-major) is the flange's measured pose, for the measured Jacobian
+        (``jacobian`` at construction; after the stage's memory comes the
+        :class:`~tbz_drake.control.measured_jacobian.JacobianFit`'s).
         Never raises on finite input of matching sizes."""
-        n2 = len(memory) - 8
+        n2 = 2 * len(self.layout)
         stage = STAGES[int(memory[0])]
         # Python floats: a tick's scalar arithmetic on numpy scalars costs several times more.
-        noise_var, step_ms, frames, least, since, release = memory[n2 + 2:].tolist()
+        noise_var, step_ms, frames, least, since, release = memory[n2 + 2:n2 + 8].tolist()
         progress = (least, int(since), release)
         w_E = v_E = np.zeros(3)
-        ahead = None
+        ahead = fit = None
         if status == STATUS["ok"]:
             p = np.asarray(pixels, dtype=float).reshape(-1, 2)
             p_star = np.asarray(p_star, dtype=float).reshape(-1, 2)
             rows = prediction = None
-            if not yes_flags(valid).all():
+            visible = yes_flags(valid).all()
+            if not visible:
                 # The estimate is ok, so at least 4 are visible and they fix a homography: the
                 # same selection succeeds here.
                 rows, p, p_star = use if use is not None else select_visible(p, p_star, valid)
             elif is_yes(memory[n2 + 1]):
                 prediction = memory[1:n2 + 1].reshape(-1, 2)
+            if self.fit is not None:
+                fit = self._fit_frame(memory[n2 + 8:], stage, p, p_star, visible, X_WE)
             w_E, v_E, tick = self.step(
                 p, p_star, w_tbz, v_tbz, alpha_1, stage=stage, Z1_star_hat=Z1_star_hat,
                 rows=rows, prediction=prediction, noise_var=noise_var, step_ms=step_ms,
-                frames_in_stage=int(frames), progress=progress, g_row=g_row)
+                frames_in_stage=int(frames), progress=progress, g_row=g_row,
+                fit_memory=fit)
             progress = tick.progress
+            if tick.fit_memory is not None:
+                fit = tick.fit_memory
             if tick.status == "ok":
                 noise_var, step_ms = tick.noise_var, tick.step_ms
             status, stage = STATUS[tick.status], tick.stage
             if rows is None and tick.prediction is not None:
                 ahead = np.asarray(tick.prediction).ravel()
+        elif self.fit is not None:
+            fit = self.fit.update(memory[n2 + 8:], None, None)
         frames = frames + 1 if stage == "image" else 0
-        out = np.empty(n2 + 8)
+        out = np.empty(len(memory))
+        if fit is not None:
+            out[n2 + 8:] = fit
         out[0] = STAGES.index(stage)
         if ahead is not None:
             out[1:n2 + 1], out[n2 + 1] = ahead, YES
         else:
             out[1:n2 + 2] = 0.0
-        out[n2 + 2:] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
+        out[n2 + 2:n2 + 8] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
                         progress[2])
         return w_E, v_E, status, out
 

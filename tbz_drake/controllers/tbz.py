@@ -19,6 +19,7 @@ from tbz_drake.config import Pose, check_positive
 from tbz_drake.control.controller import NORMAL_POLICIES
 from tbz_drake.control.depth import DepthParams
 from tbz_drake.control.fused import OUTPUTS
+from tbz_drake.control.measured_jacobian import MeasuredJacobianParams
 from tbz_drake.control.refine import RefineParams
 from tbz_drake.controllers.base import ControllerConfig
 from tbz_drake.controllers.socket import export_socket
@@ -95,10 +96,38 @@ class VanishingPoints:
 
 
 @dataclass
+class MeasuredJacobian(MeasuredJacobianParams):
+    """The image law's Jacobian measured from the flange's motion near the goal, with the
+    model's as a weak prior: its fixed point no longer depends on the calibration
+    (docs/design.md section 18)."""
+
+
+@dataclass
+class ModelJacobian:
+    """The image law's Jacobian from the model: ``A_hat``, ``R_EC_hat`` and the layout's
+    depths (docs/design.md section 10.3). Its fixed point moves with the calibration error."""
+
+
+@dataclass
 class ImageRefine(RefineParams):
     """The precision stage (the default): the paper's laws for the large motion, then a
     pixel-space image law on all the features that lands where the image error is least
     (beyond the paper; docs/design.md section 10)."""
+
+    jacobian: Union[MeasuredJacobian, ModelJacobian] = field(
+        default_factory=MeasuredJacobian)
+    """The image law's Jacobian: ``!MeasuredJacobian {...}`` (from the flange's measured
+    motion) or ``!ModelJacobian {}`` (from the calibration estimates alone)."""
+
+    def check(self, prefix="refinement"):
+        super().check(prefix)
+        if isinstance(self.jacobian, MeasuredJacobian):
+            self.jacobian.check(f"{prefix}.jacobian")
+        return self
+
+    def measured_jacobian(self):
+        """The measured Jacobian's parameters, or None for the model's."""
+        return self.jacobian if isinstance(self.jacobian, MeasuredJacobian) else None
 
 
 @dataclass
@@ -153,6 +182,7 @@ class Tbz(ControllerConfig):
     @classmethod
     def variants(cls):
         return {"tbz": cls(), "tbz_paper": cls(refine=NoRefine()),
+                "tbz_model": cls(refine=ImageRefine(jacobian=ModelJacobian())),
                 "tbz_adaptive": cls(depth=AdaptiveDepth()),
                 "tbz_paper_adaptive": cls(refine=NoRefine(), depth=AdaptiveDepth())}
 
@@ -202,6 +232,7 @@ class Tbz(ControllerConfig):
             refine=self.refine if refine else None,
             layout=plane_layout(cal.markers_T) if refine else None,
             depth=self.depth if adaptive else None, rate_hz=cal.rate_hz,
+            jacobian=self.refine.measured_jacobian() if refine else None,
             offset=phase_offset(Phase.ESTIMATE, cal.rate_hz),
             **(dict(normal_policy=self.rotation.normal_policy,
                     reestimate_threshold=self.rotation.reestimate_threshold) if planar else {})))
@@ -220,7 +251,7 @@ class Tbz(ControllerConfig):
         if not planar:
             inputs.update({port: [tick.GetInputPort(port)]
                            for port in ("vanishing_points", "q_star")})
-        if adaptive:
+        if tick.tick.needs_pose:
             inputs["X_WE"] = [tick.GetInputPort("X_WE")]
         outputs = {name: split.get_output_port(names.index(name)) for name in wanted}
         return export_socket(builder, inputs=inputs, outputs=outputs)
@@ -263,7 +294,9 @@ class Tbz(ControllerConfig):
                 num_markers=n, A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                 layout=plane_layout(cal.markers_T), Z1_star_hat=cal.Z1_star_hat,
                 params=self.refine, rate_hz=rate, offset=phase_offset(Phase.REFINE, rate),
-                depth_input=adaptive))
+                depth_input=adaptive, jacobian=self.refine.measured_jacobian()))
+            if stage.HasInputPort("X_WE"):
+                inputs.setdefault("X_WE", []).append(stage.GetInputPort("X_WE"))
             for source, sink in ((outputs["w_E"], "w_tbz"), (outputs["v_E"], "v_tbz"),
                                  (estimator.GetOutputPort("alpha_1"), "alpha_1"),
                                  (estimator.GetOutputPort("G"), "G"),
@@ -279,7 +312,7 @@ class Tbz(ControllerConfig):
                 params=self.depth, rate_hz=rate, offset=phase_offset(Phase.DEPTH, rate)))
             for port in ("m1_hat", "alpha_1", "status"):
                 builder.Connect(estimator.GetOutputPort(port), depth.GetInputPort(port))
-            inputs["X_WE"] = [depth.GetInputPort("X_WE")]
+            inputs.setdefault("X_WE", []).append(depth.GetInputPort("X_WE"))
             z_hat = depth.GetOutputPort("z1_star_hat")
             builder.Connect(z_hat, translation.GetInputPort("z1_star_hat"))
             builder.Connect(depth.GetOutputPort("caution"), translation.GetInputPort("caution"))

@@ -23,6 +23,8 @@ class PrecisionStageSystem(LeafSystem):
         - alpha_1
         - tbz_status
         - G
+        - z1_star_hat (only with depth_input)
+        - X_WE (only with the measured Jacobian)
         output_ports:
         - w_E
         - v_E
@@ -42,18 +44,22 @@ class PrecisionStageSystem(LeafSystem):
     ``ok``. Sample and hold at ``rate_hz``, ``offset`` after the laws.
 
     With ``depth_input=True`` it has the input ``z1_star_hat`` (1), the depth to use in place
-    of the constant ``Z1_star_hat`` (docs/design.md section 12).
+    of the constant ``Z1_star_hat`` (docs/design.md section 12). With ``jacobian`` (a
+    :class:`~tbz_drake.control.measured_jacobian.MeasuredJacobianParams`) it has the input
+    ``X_WE`` (16, the flange's measured pose, row-major) and the image law uses the Jacobian
+    measured from the flange's motion (docs/design.md section 18).
     """
 
     def __init__(self, *, num_markers, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat,
-                 params=None, rate_hz=30.0, offset=0.0, depth_input=False):
+                 params=None, rate_hz=30.0, offset=0.0, depth_input=False, jacobian=None):
         super().__init__()
         n = int(num_markers)
         if len(layout) != n:
             raise ValueError(f"layout: {len(layout)} points for {n} markers")
         self._stage = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                      layout=layout, Z1_star_hat=Z1_star_hat, params=params,
-                                     period=1.0 / positive_scalar(rate_hz, "rate_hz"))
+                                     period=1.0 / positive_scalar(rate_hz, "rate_hz"),
+                                     jacobian=jacobian)
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
@@ -69,7 +75,9 @@ class PrecisionStageSystem(LeafSystem):
         self._stage_state = self.DeclareDiscreteState(1)
         # The stage, the filter's prediction, the noise estimate and the stall detector
         # (PrecisionStage.frame's memory; docs/design.md sections 10.4, 10.7 and 15).
-        self._memory = self.DeclareDiscreteState(PrecisionStage.initial_memory(n))
+        self._memory = self.DeclareDiscreteState(self._stage.initial_memory())
+        self._pose_in = (self.DeclareVectorInputPort("X_WE", 16) if jacobian is not None
+                         else None)
         self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
         for name, index in (("w_E", self._w), ("v_E", self._v), ("stage", self._stage_state),
                             ("status", self._status)):
@@ -87,7 +95,8 @@ class PrecisionStageSystem(LeafSystem):
                 self._v_in.Eval(context), self._alpha_in.Eval(context)[0],
                 Z1_star_hat=None if self._depth_in is None else self._depth_in.Eval(context)[0],
                 g_row=(self._G_in.Eval(context)[6:9] if self._G_in.HasValue(context)
-                       else None))
+                       else None),
+                X_WE=None if self._pose_in is None else self._pose_in.Eval(context))
         else:
             w_E, v_E, status, memory = self._stage.frame(
                 memory, status, None, None, None, None, None, None)

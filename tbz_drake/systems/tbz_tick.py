@@ -25,7 +25,7 @@ class FusedTbzController(LeafSystem):
         - recorded
         - vanishing_points (only with num_directions > 0)
         - q_star (only with num_directions > 0)
-        - X_WE (only with the adaptive depth)
+        - X_WE (only with the adaptive depth or the measured Jacobian)
         output_ports:
         - tick
 
@@ -51,7 +51,7 @@ class FusedTbzController(LeafSystem):
         if num_directions:
             self._q_in = self.DeclareVectorInputPort("vanishing_points", 3 * num_directions)
             self._q_star_in = self.DeclareVectorInputPort("q_star", 3 * num_directions)
-        if self.tick.depth is not None:
+        if self.tick.needs_pose:
             self._pose_in = self.DeclareVectorInputPort("X_WE", 16)
         self._state = self.DeclareDiscreteState(self.tick.initial_state())
         self.DeclareStateOutputPort("tick", self._state)

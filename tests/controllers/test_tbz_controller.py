@@ -11,6 +11,9 @@ from tbz_drake.controllers.tbz import (
     AdaptiveDepth,
     Chain,
     FixedDepth,
+    ImageRefine,
+    MeasuredJacobian,
+    ModelJacobian,
     NoRefine,
     Tbz,
     VanishingPoints,
@@ -36,6 +39,13 @@ from tbz_drake.scenario import Scenario
      r"controller\.rotation: !VanishingPoints is invalid in teach by zooming"),
     ("{controller: {depth: adaptive}}",
      r"controller\.depth: expected one of !FixedDepth or !AdaptiveDepth"),
+    ("{controller: !Tbz {refine: !ImageRefine {jacobian: !MeasuredJacobian {probe_px: 0}}}}",
+     r"controller\.refine\.jacobian\.probe_px: must be a positive finite number"),
+    ("{controller: !Tbz {refine: !ImageRefine {jacobian: !MeasuredJacobian {probes: 0}}}}",
+     r"controller\.refine\.jacobian\.probes: must be a whole number >= 1"),
+    ("{controller: !Tbz {refine: !ImageRefine {jacobian: !Guess {}}}}",
+     r"controller\.refine\.jacobian: unknown type !Guess; choose from !MeasuredJacobian or "
+     r"!ModelJacobian"),
 ])
 def test_bad_tbz_settings_are_named(text, match):
     with pytest.raises(ValueError, match=match):
@@ -45,22 +55,31 @@ def test_bad_tbz_settings_are_named(text, match):
 def test_the_defaults_are_the_precision_stage_and_the_fixed_depth():
     c = Scenario().controller
     assert isinstance(c, Tbz) and isinstance(c.depth, FixedDepth)
+    assert isinstance(c.refine, ImageRefine) and isinstance(c.refine.jacobian, MeasuredJacobian)
+    assert c.refine.measured_jacobian() is c.refine.jacobian
+    assert ImageRefine(jacobian=ModelJacobian()).measured_jacobian() is None
     assert not c.verdict_by_errors and c.vanishing_point_rig() is None
     assert Tbz(refine=NoRefine()).verdict_by_errors
     assert Tbz(rotation=VanishingPoints()).vanishing_point_rig() == VanishingPoints().X_WV
 
 
 FUSED = {"tbz_controller", "tick_outputs"}
+MODEL = ImageRefine(jacobian=ModelJacobian())
 
 
 @pytest.mark.parametrize("config, inputs, outputs, systems", [
-    (Tbz(), (), ("stage",), FUSED),
+    (Tbz(), ("X_WE",), ("stage",), FUSED),
+    (Tbz(refine=MODEL), (), ("stage",), FUSED),
     (Tbz(refine=NoRefine()), (), (), FUSED),
     (Tbz(depth=AdaptiveDepth()), ("X_WE",), ("stage", "z1_star_hat", "caution"), FUSED),
     (Tbz(rotation=VanishingPoints(), refine=NoRefine()), ("vanishing_points", "q_star"), (),
      FUSED),
-    (Tbz(structure=Chain()), (), ("stage",), {"homography_estimator", "rotation_controller",
-                                             "translation_controller", "precision_stage"}),
+    (Tbz(structure=Chain()), ("X_WE",), ("stage",),
+     {"homography_estimator", "rotation_controller", "translation_controller",
+      "precision_stage"}),
+    (Tbz(refine=MODEL, structure=Chain()), (), ("stage",),
+     {"homography_estimator", "rotation_controller", "translation_controller",
+      "precision_stage"}),
     (Tbz(refine=NoRefine(), structure=Chain()), (), (),
      {"homography_estimator", "rotation_controller", "translation_controller"}),
     (Tbz(depth=AdaptiveDepth(), structure=Chain()), ("X_WE",),

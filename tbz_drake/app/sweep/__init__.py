@@ -25,10 +25,11 @@ Each trial's goal -- the teach pose, or in teach by zooming the pose that best r
 zoomed image -- is checked with Drake's ``InverseKinematics`` from the start; a trial whose goal
 the arm cannot reach is marked ``reachable = False`` and counted apart, not as a controller
 failure. The controller names are the controller types' variants
-(:func:`tbz_drake.controllers.controller_variants`): ``tbz``, ``tbz_paper`` (``refine:
-!NoRefine {}``), ``tbz_adaptive``, ``tbz_paper_adaptive`` (``depth: !AdaptiveDepth {}``),
-``ibvs``, ``ibvs_layout``, ``pbvs``, ``hbvs``. Each is merged over the scenario's controller, so
-the rest of a controller of the same type is kept.
+(:func:`tbz_drake.controllers.controller_variants`): ``tbz``, ``tbz_model`` (``refine:
+!ImageRefine {jacobian: !ModelJacobian {}}``), ``tbz_paper`` (``refine: !NoRefine {}``),
+``tbz_adaptive``, ``tbz_paper_adaptive`` (``depth: !AdaptiveDepth {}``), ``ibvs``,
+``ibvs_layout``, ``pbvs``, ``hbvs``. Each is merged over the scenario's controller, so the rest
+of a controller of the same type is kept.
 
 Every controller runs on the same trials. The scenario is resolved once (file and
 ``--scenario_text``, the same deep merge as ``tbz-drake run``) and sent to the workers as YAML;
