@@ -180,11 +180,12 @@ def test_the_tutorial_notebook_ran_on_the_site_and_its_text_holds(site):
                                  r"\s+(\S+) s$", text, flags=re.M)}
     assert set(rows) == {"TBZ (default)", "IBVS", "PBVS"}, rows
     tbz, ibvs, pbvs = rows["TBZ (default)"], rows["IBVS"], rows["PBVS"]
-    # "all three reach the goal ... TBZ gets there first ... IBVS lands nearly as precisely ...
-    # PBVS stops further from the best image"
-    assert all(r[0] == "True" for r in rows.values())
-    assert tbz[3] < min(ibvs[3], pbvs[3])
-    assert abs(ibvs[2] / tbz[2] - 1.0) < 0.05 and pbvs[2] > 1.1 * max(tbz[2], ibvs[2])
+    # "all three reach the goal ... TBZ gets there first and lands at the best image ... IBVS
+    # ... lands above it ... PBVS stops further still"
+    assert all(r[0] == "True" for r in rows.values()), rows
+    assert tbz[3] < min(ibvs[3], pbvs[3]), rows
+    assert tbz[2] < 1.01 and ibvs[2] > 1.05 * tbz[2], rows
+    assert pbvs[2] > 1.1 * max(tbz[2], ibvs[2]), rows
 
 
 WIDTH_PROBE = """<script>

@@ -47,7 +47,7 @@ class MeasuredJacobianParams:
     probe_m: float = 0.001
     """The most that a probe's motion moves the flange [m]: along the model's weakest image
     directions ``probe_px`` would take a large motion, whose image is no longer linear."""
-    probe_frames: int = 2
+    probe_frames: int = 1
     """The probe's motion along each direction: out for this many frames, back through the
     start for twice as many, and out again for as many (so ``4 probe_frames`` a direction)."""
     probes: int = 3

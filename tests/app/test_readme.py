@@ -85,15 +85,24 @@ def test_what_the_pages_say_of_the_demo_is_what_the_demo_does(tmp_path, capsys):
         for line in block.splitlines():
             if not re.match(r"\s*(wall time|real-time factor)|wrote into", line):
                 assert line in printed, line
-    # "by 3 s they level off (dotted) at 3.3e-2 rad and 3.7e-3" (Figs. 3 and 4)
+    # "they level off by 3 s at 3.4e-2 rad and 3.6e-3 ... probes at 4.6 and 6.5 s ... e_w and
+    # e_v end at 5.1e-2 rad and 6.0e-3" (Figs. 3-5)
     results = json.loads((tmp_path / "demo" / "results.json").read_text())
     t = np.asarray(results["t"])
-    level = _claim(r"by 3 s they level off \(dotted\) at (\S+) rad and (\S+?):", *pages)
-    for key, claimed in zip(("e_w", "e_v"), level):
+    level = _claim(r"level off by 3 s at (\S+) rad and (\d\.\de-\d)", *pages)
+    end = _claim(r"`e_w` and `e_v` end at (\S+) rad and (\d\.\de-\d)", *pages)
+    for key, at_3, at_end in zip(("e_w", "e_v"), level, end):
         norm = np.linalg.norm(np.asarray(results[key]), axis=1)
-        assert f"{norm[-1]:.1e}" == f"{claimed:.1e}", key
-        assert abs(norm[np.searchsorted(t, 3.0)] / norm[-1] - 1.0) < 0.05, key
+        assert f"{norm[-1]:.1e}" == f"{at_end:.1e}", key
+        assert f"{norm[np.searchsorted(t, 3.0)]:.1e}" == f"{at_3:.1e}", key
+        # level: flat from 3 s until the first probe
+        assert abs(norm[np.searchsorted(t, 4.5)] / norm[np.searchsorted(t, 3.0)] - 1) < 0.05, key
         assert norm[np.searchsorted(t, 1.1)] > 3.0 * norm[-1], key
+    w = np.linalg.norm(np.asarray(results["w_E"]), axis=1)
+    for start in _claim(r"probes at (\S+) and (\S+) s", *pages):
+        # the twist has nearly died out before a probe and is back during it (0.8 s)
+        during = w[(t >= start) & (t <= start + 0.8)]
+        assert during.max() > 5.0 * w[np.searchsorted(t, start - 0.05)]
     # "With the paper's laws alone both keep falling, to 4e-10 and 1.4e-10 at 20 s, |e_w| in a
     # straight line on the log scale"
     assert main(["run", "--out", str(tmp_path / "paper"), "--no-replay", "--no-figures",

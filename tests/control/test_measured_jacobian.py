@@ -83,7 +83,7 @@ def test_the_probe_measures_the_jacobian_and_returns_to_its_start():
     fit = JacobianFit(4)
     camera = LinearCamera(J)
     memory, frames = run_probe(fit, camera, J_model)
-    assert frames == fit.probe_length == 48
+    assert frames == fit.probe_length == 24
     assert np.allclose(camera.x, 0.0, atol=1e-15)  # each probe ends where it began
     assert fit.measured(memory)
     measured = fit.jacobian(memory, J_model)
