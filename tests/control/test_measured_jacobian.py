@@ -67,6 +67,13 @@ def true_and_model(seed=1):
     return J, J * (1.0 + 0.2 * rng.normal(size=J.shape))
 
 
+def setup():
+    """``(J, J_model, fit, camera)``: a true Jacobian, a model 20% off, an empty fit and a
+    linear camera."""
+    J, J_model = true_and_model()
+    return J, J_model, JacobianFit(4), LinearCamera(J)
+
+
 def run_probe(fit, camera, J_model, period=1.0 / 30.0):
     memory = fit.update(fit.initial_memory(), camera.pixels(), camera.X.ravel())
     memory = fit.start_probe(memory, J_model)
@@ -79,9 +86,7 @@ def run_probe(fit, camera, J_model, period=1.0 / 30.0):
 
 
 def test_the_probe_measures_the_jacobian_and_returns_to_its_start():
-    J, J_model = true_and_model()
-    fit = JacobianFit(4)
-    camera = LinearCamera(J)
+    J, J_model, fit, camera = setup()
     memory, frames = run_probe(fit, camera, J_model)
     assert frames == fit.probe_length == 24
     assert np.allclose(camera.x, 0.0, atol=1e-15)  # each probe ends where it began
@@ -128,9 +133,7 @@ def test_the_noise_estimate_reads_white_noise_and_not_smooth_motion():
 def test_a_pixelised_camera_keeps_the_model():
     """Features rounded to a 0.05 px grid (a rendered camera's pixelisation is a few hundredths
     of a pixel): the probe's motions are as small, the fit misses, the model stays."""
-    J, J_model = true_and_model()
-    fit = JacobianFit(4)
-    camera = LinearCamera(J)
+    J, J_model, fit, camera = setup()
     exact, _ = run_probe(fit, camera, J_model)
     assert fit.fit_residual(exact) < 1e-6
 
@@ -145,9 +148,7 @@ def test_a_pixelised_camera_keeps_the_model():
 
 
 def test_under_noise_the_jacobian_is_the_model():
-    J, J_model = true_and_model()
-    fit = JacobianFit(4)
-    camera = LinearCamera(J)
+    J, J_model, fit, camera = setup()
     memory, _ = run_probe(fit, camera, J_model)
     memory[fit._noise] = (2 * fit.params.noise_px) ** 2
     assert not fit.measured(memory)
@@ -155,9 +156,7 @@ def test_under_noise_the_jacobian_is_the_model():
 
 
 def test_a_hidden_feature_drops_the_held_frame():
-    J, J_model = true_and_model()
-    fit = JacobianFit(4)
-    camera = LinearCamera(J)
+    J, J_model, fit, camera = setup()
     memory = fit.update(fit.initial_memory(), camera.pixels(), camera.X.ravel())
     assert memory[0] == 1.0
     assert fit.update(memory, None, None)[0] == 0.0
