@@ -71,8 +71,8 @@ class MeasuredJacobianParams:
     Jacobian."""
     noise_px: float = 0.02
     """The pixel noise [px], estimated from the pixels' second differences, above which the
-    stage keeps the model's Jacobian and does not probe: under noise the loop's own answer to
-    it biases the sums, and the probe's small motions drown."""
+    stage does not probe: the probe's small motions would drown (and the fit's ``residual``
+    would reject them)."""
 
     def check(self, prefix="jacobian"):
         for name in ("probe_px", "probe_rad", "probe_m", "settle_px", "prior_px", "residual",
@@ -132,7 +132,7 @@ class JacobianFit:
     moves the flange along six directions in turn, the right singular vectors of the model's
     Jacobian, each scaled to move the image by ``probe_px``: out, back through the start and
     out again, so that each ends where it began and its mean pose is the start. The sums start
-    afresh with the probe and take every frame after it; from its end the law uses the
+    afresh with each probe and take every frame after it; from its end the law uses the
     measured Jacobian. Each probe is symmetric about the start, so the change of the Jacobian
     along it, and the second-order terms of the image motion, cancel to first order.
 
@@ -141,7 +141,8 @@ class JacobianFit:
     differences of the pixels, ``dp - dp_prev``, whose variance is ``6 sigma^2`` per coordinate
     for white noise and nearly zero for the smooth motion of a settling loop; no model enters
     it, so a wrong calibration does not read as noise. Above ``noise_px`` the stage does not
-    probe and keeps the model's Jacobian.
+    probe. A probe under noise would not count anyway: its fit misses by more than
+    ``residual``.
     """
 
     def __init__(self, num_features, params=None):
@@ -221,9 +222,11 @@ class JacobianFit:
         return math.sqrt(min(1.0, max(0.0, 1.0 - explained / S_pp)))
 
     def measured(self, memory):
-        """Whether the law uses the measured Jacobian: the probe is over, the noise estimate
-        is under ``noise_px`` and the fit explains the motion to within ``residual``."""
-        return (self.probe_frame(memory) > self.probe_length and self.quiet(memory)
+        """Whether the law uses the measured Jacobian: a probe has ended and the fit explains
+        the motion since its start to within ``residual``. Noise fails the second test: a
+        probe's motions are hundredths of a pixel. (During a probe the probe's twist replaces
+        the law's.)"""
+        return (self.probe_frame(memory) > self.probe_length
                 and self.fit_residual(memory) < self.params.residual)
 
     def start_probe(self, memory, J_model):
@@ -240,7 +243,8 @@ class JacobianFit:
                            np.linalg.norm(legs[3:], axis=0) / q.probe_m)
         legs = legs / np.maximum(1.0, scale)
         out[self._at["B"]] = (legs / q.probe_frames).ravel()
-        out[self._at["S_dd"]] = out[self._at["S_pd"]] = out[self._at["S_pp"]] = 0.0
+        for name in ("S_dd", "S_pd", "S_pp"):
+            out[self._at[name]] = 0.0
         out[self._probe] = 1.0
         out[self._at["probes"]] += 1.0
         X = np.column_stack([memory[1:10].reshape(3, 3), memory[10:13]])

@@ -148,9 +148,11 @@ def test_a_pixelised_camera_keeps_the_model():
 
 
 def test_under_noise_the_jacobian_is_the_model():
-    J, J_model, fit, camera = setup()
-    memory, _ = run_probe(fit, camera, J_model)
-    memory[fit._noise] = (2 * fit.params.noise_px) ** 2
+    """A probe's motions are hundredths of a pixel: under 0.5 px of noise its fit misses by
+    far more than ``residual``, and the model stays."""
+    J, J_model, fit, _ = setup()
+    memory, _ = run_probe(fit, LinearCamera(J, seed=5, noise_px=0.5), J_model)
+    assert fit.fit_residual(memory) > 2 * fit.params.residual
     assert not fit.measured(memory)
     assert fit.jacobian(memory, J_model) is J_model
 
