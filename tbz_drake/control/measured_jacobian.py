@@ -116,6 +116,14 @@ def flange_to_camera(R_EC, p_EC):
     return M
 
 
+def _pose(values):
+    """``X`` (4, 4) from 12 values: the rotation row-major, then the position."""
+    X = np.eye(4)
+    X[:3, :3] = values[:9].reshape(3, 3)
+    X[:3, 3] = values[9:12]
+    return X
+
+
 class JacobianFit:
     """The probe and the measured Jacobian's statistics, one :meth:`update` a frame.
 
@@ -125,8 +133,8 @@ class JacobianFit:
     :mod:`this module <tbz_drake.control.measured_jacobian>`, whether the last frame's image
     motion ``dp_prev`` is held, the estimate of the pixel noise's variance [px^2], the probe's
     frame (0 before it, then counting), its six flange displacements per frame (the columns
-    of ``B``), the number of probes so far, the flange's pose where the last one started (3x4,
-    row-major) and ``S_pp = sum |dp|^2``.
+    of ``B``), the number of probes so far, the flange's pose where the last one started (as
+    ``X_prev``) and ``S_pp = sum |dp|^2``.
 
     **The probe.** Once the image law has nearly settled at the model's fixed point, the stage
     moves the flange along six directions in turn, the right singular vectors of the model's
@@ -198,12 +206,8 @@ class JacobianFit:
             return True
         if frame <= self.probe_length + 30 or memory[self._at["probes"]][0] >= self.params.probes:
             return False
-        X_probe = np.eye(4)
-        X_probe[:3, :4] = memory[self._at["X_probe"]].reshape(3, 4)
-        X = np.eye(4)
-        X[:3, :3] = memory[1:10].reshape(3, 3)
-        X[:3, 3] = memory[10:13]
-        delta = flange_displacement(X_probe, X)
+        delta = flange_displacement(_pose(memory[self._at["X_probe"]]),
+                                    _pose(memory[self._at["X"]]))
         return (np.linalg.norm(delta[:3]) > 10.0 * self.params.probe_rad
                 or np.linalg.norm(delta[3:]) > 10.0 * self.params.probe_m)
 
@@ -216,7 +220,8 @@ class JacobianFit:
         if not S_pp > 0.0:
             return 1.0
         try:
-            explained = float(np.trace(S_pd @ np.linalg.solve(S_dd, S_pd.T)))
+            # trace(S_pd S_dd^-1 S_pd^T), without the 2N x 2N product
+            explained = float(np.sum(S_pd.T * np.linalg.solve(S_dd, S_pd.T)))
         except np.linalg.LinAlgError:
             return 1.0
         return math.sqrt(min(1.0, max(0.0, 1.0 - explained / S_pp)))
@@ -247,8 +252,7 @@ class JacobianFit:
             out[self._at[name]] = 0.0
         out[self._probe] = 1.0
         out[self._at["probes"]] += 1.0
-        X = np.column_stack([memory[1:10].reshape(3, 3), memory[10:13]])
-        out[self._at["X_probe"]] = X.ravel()
+        out[self._at["X_probe"]] = memory[self._at["X"]]
         return out
 
     def probe_twist(self, memory, period):
@@ -262,11 +266,12 @@ class JacobianFit:
         sign = 1.0 if (j < m or j >= 3 * m) else -1.0
         return sign * memory[self._at["B"]].reshape(6, 6)[:, k] / period
 
-    def update(self, memory, pixels, X_WE):
+    def update(self, memory, pixels, X_WE, counts=True):
         """The memory after a frame with all ``pixels`` (2N) visible and the flange at ``X_WE``
         (16, row-major): the noise estimate takes the frame's second difference, the motion
-        from the held frame is added to the sums from the probe's start on, the probe's frame
-        counts on, and this frame is held for the next. ``pixels`` or ``X_WE`` None drops the
+        from the held frame is added to the sums from the probe's start on while ``counts``
+        (the caller's: the image law ran since the held frame), the probe's frame counts on,
+        and this frame is held for the next. ``pixels`` or ``X_WE`` None drops the
         held frame (a hidden feature, no pose, no estimate). Never raises on finite input."""
         at = self._at
         out = np.array(memory, dtype=float)
@@ -291,27 +296,26 @@ class JacobianFit:
                 out[self._noise] = ((1.0 - a) * memory[self._noise]
                                     + a * float(d2 @ d2) / (6.0 * len(d2)))
             out[at["dp"]], out[self._moved] = dp, 1.0
-            if probing:
-                X_prev = np.eye(4)
-                X_prev[:3, :3] = memory[1:10].reshape(3, 3)
-                X_prev[:3, 3] = memory[10:13]
-                delta = flange_displacement(X_prev, X)
+            if probing and counts:
+                delta = flange_displacement(_pose(memory[at["X"]]), X)
                 out[at["S_dd"]] += np.outer(delta, delta).ravel()
                 out[at["S_pd"]] += np.outer(dp, delta).ravel()
                 out[at["S_pp"]] += float(dp @ dp)
         out[0] = 1.0
-        out[1:10] = X[:3, :3].ravel()
-        out[10:13] = X[:3, 3]
+        out[at["X"]] = np.r_[X[:3, :3].ravel(), X[:3, 3]]
         out[at["p"]] = p
         return out
 
     def jacobian(self, memory, J_model, rows=None):
-        """``J_E`` (2N', 6): once :meth:`measured`, the measured Jacobian blended with the
-        model ``J_model`` (2N', 6, in the flange's coordinates) as in :mod:`this module
-        <tbz_drake.control.measured_jacobian>`, else the model; ``rows`` the features in use
-        when they are a subset. Raises ``numpy.linalg.LinAlgError`` for a singular model."""
-        if not self.measured(memory):
-            return J_model
+        """``J_E`` (2N', 6): once :meth:`measured`, :meth:`blend`, else the model
+        ``J_model``."""
+        return self.blend(memory, J_model, rows) if self.measured(memory) else J_model
+
+    def blend(self, memory, J_model, rows=None):
+        """The measured Jacobian blended with the model ``J_model`` (2N', 6, in the flange's
+        coordinates) as in :mod:`this module <tbz_drake.control.measured_jacobian>`; ``rows``
+        the features in use when they are a subset. Raises ``numpy.linalg.LinAlgError`` for a
+        singular model."""
         S_dd, S_pd = self.samples(memory)
         if rows is not None:
             S_pd = S_pd.reshape(self.n, 2, 6)[rows].reshape(-1, 6)

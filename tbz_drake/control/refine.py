@@ -382,7 +382,7 @@ class PrecisionStage:
                     fit_memory = fit.start_probe(fit_memory, J_m)
                 probe = fit.probe_twist(fit_memory, self.period)
                 measured = fit.measured(fit_memory)
-                J = fit.jacobian(fit_memory, J_m, rows) if measured else J_m
+                J = fit.blend(fit_memory, J_m, rows) if measured else J_m
             # The least-squares twist through the normal equations (J has full column rank
             # for 3 or more features off one line): a fifth of lstsq's cost. With a measured
             # Jacobian and no noise the gain stays at its high value to the goal.
@@ -420,12 +420,13 @@ class PrecisionStage:
         memory[n2 + 5:n2 + 8] = NO_PROGRESS
         return memory
 
-    def _fit_frame(self, memory, stage, p, p_star, visible, X_WE):
+    def _fit_frame(self, memory, stage, p, visible, X_WE):
         """The measured Jacobian's memory after this frame's pixels and flange pose, with
-        every feature visible (docs/design.md section 18)."""
+        every feature visible; the motion counts when the last frame was in the image stage
+        (docs/design.md section 18)."""
         if not visible or X_WE is None:
             return self.fit.update(memory, None, None)
-        return self.fit.update(memory, p.ravel(), X_WE)
+        return self.fit.update(memory, p.ravel(), X_WE, counts=stage == "image")
 
     def frame(self, memory, status, pixels, valid, p_star, w_tbz, v_tbz, alpha_1, *,
               Z1_star_hat=None, g_row=None, use=None, X_WE=None):
@@ -463,7 +464,7 @@ class PrecisionStage:
             elif is_yes(memory[n2 + 1]):
                 prediction = memory[1:n2 + 1].reshape(-1, 2)
             if self.fit is not None:
-                fit = self._fit_frame(memory[n2 + 8:], stage, p, p_star, visible, X_WE)
+                fit = self._fit_frame(memory[n2 + 8:], stage, p, visible, X_WE)
             w_E, v_E, tick = self.step(
                 p, p_star, w_tbz, v_tbz, alpha_1, stage=stage, Z1_star_hat=Z1_star_hat,
                 rows=rows, prediction=prediction, noise_var=noise_var, step_ms=step_ms,
