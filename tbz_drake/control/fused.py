@@ -58,7 +58,7 @@ class FusedTick:
 
     def __init__(self, *, num_markers, A_hat, R_EC_hat, p_EC_hat, Z1_star_hat, gains=None,
                  mode="planar", normal_policy="prior", reestimate_threshold=0.02, refine=None,
-                 layout=None, depth=None, rate_hz=30.0, jacobian=None):
+                 layout=None, depth=None, rate_hz=30.0, jacobian=None, teach_frames=1):
         self.num_markers = int(num_markers)
         self.controller = TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat,
                                         Z1_star_hat=Z1_star_hat, gains=gains, mode=mode,
@@ -75,7 +75,8 @@ class FusedTick:
                                  "points")
             self.stage = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                         layout=layout, Z1_star_hat=Z1_star_hat, params=refine,
-                                        period=1.0 / rate_hz, jacobian=jacobian)
+                                        period=1.0 / rate_hz, jacobian=jacobian,
+                                        teach_frames=teach_frames)
         self.depth = None
         if depth is not None:
             self.depth = DepthTracker(R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,

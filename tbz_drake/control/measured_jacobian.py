@@ -128,13 +128,15 @@ class JacobianFit:
     """The probe and the measured Jacobian's statistics, one :meth:`update` a frame.
 
     The memory is one vector ``[held, X_prev (12), p_prev (2N), S_dd (36), S_pd (12N), moved,
-    dp_prev (2N), noise_var, probe, B (36), probes, X_probe (12), S_pp]``: whether a previous frame
+    dp_prev (2N), noise_var, probe, B (36), probes, X_probe (12), S_pp, has_d2, d2_prev (2N),
+    white_var]``: whether a previous frame
     is held, its flange pose (rotation row-major, then position) and pixels, the sums of
     :mod:`this module <tbz_drake.control.measured_jacobian>`, whether the last frame's image
     motion ``dp_prev`` is held, the estimate of the pixel noise's variance [px^2], the probe's
     frame (0 before it, then counting), its six flange displacements per frame (the columns
     of ``B``), the number of probes so far, the flange's pose where the last one started (as
-    ``X_prev``) and ``S_pp = sum |dp|^2``.
+    ``X_prev``), ``S_pp = sum |dp|^2``, and for the white-noise estimate the last second
+    difference (whether it is held, and its value) and the estimate [px^2].
 
     **The probe.** Once the image law has nearly settled at the model's fixed point, the stage
     moves the flange along six directions in turn, the right singular vectors of the model's
@@ -151,6 +153,12 @@ class JacobianFit:
     it, so a wrong calibration does not read as noise. Above ``noise_px`` the stage does not
     probe. A probe under noise would not count anyway: its fit misses by more than
     ``residual``.
+
+    **White noise** (:meth:`white_noise_var`, for the image law's damping): a fast motion's
+    accelerations read as noise in that estimate (over 1 px while a noise-free arm turns fast).
+    Successive second differences of white noise correlate negatively, ``E[d2_k d2_k+1] =
+    -4 sigma^2``, and those of a smooth motion positively; so ``-E[d2_k d2_k+1] / 4`` is the
+    noise's variance without motion, and less, never more, while the image moves.
     """
 
     def __init__(self, num_features, params=None):
@@ -160,7 +168,7 @@ class JacobianFit:
         sizes = (("held", 1), ("X", 12), ("p", n2), ("S_dd", 36), ("S_pd", 6 * n2),
                  ("moved", 1), ("dp", n2), ("noise_var", 1), ("probe", 1), ("B", 36),
                  ("probes", 1), ("X_probe", 12),
-                 ("S_pp", 1))
+                 ("S_pp", 1), ("has_d2", 1), ("d2", n2), ("white_var", 1))
         self._at, start = {}, 0
         for name, size in sizes:
             self._at[name] = slice(start, start + size)
@@ -168,6 +176,7 @@ class JacobianFit:
         self.size = start
         self._noise, self._moved = self._at["noise_var"].start, self._at["moved"].start
         self._probe = self._at["probe"].start
+        self._has_d2, self._white = self._at["has_d2"].start, self._at["white_var"].start
         #: The probe's length [frames]: four legs of ``probe_frames`` along each direction.
         self.probe_length = 24 * self.params.probe_frames
         #: The noise estimate's weight on each frame: a time constant of 15 frames.
@@ -181,6 +190,12 @@ class JacobianFit:
         """``(S_dd (6, 6), S_pd (2N, 6))`` from the memory."""
         return (memory[self._at["S_dd"]].reshape(6, 6),
                 memory[self._at["S_pd"]].reshape(2 * self.n, 6))
+
+    def white_noise_var(self, memory):
+        """The variance of the pixels' white noise [px^2] (per coordinate), from successive
+        second differences: never above the noise's while the image moves (the class's
+        **White noise**)."""
+        return max(0.0, float(memory[self._white]))
 
     def noise_px(self, memory):
         """The estimated pixel noise [px] (standard deviation per coordinate)."""
@@ -281,7 +296,7 @@ class JacobianFit:
             if not (np.isfinite(p).all() and np.isfinite(X).all()):
                 pixels = None
         if pixels is None or X_WE is None:
-            out[0] = out[self._moved] = 0.0
+            out[0] = out[self._moved] = out[self._has_d2] = 0.0
             return out
         out[self._moved] = 0.0
         probing = memory[self._probe] >= 1.0
@@ -295,6 +310,12 @@ class JacobianFit:
                 a = self.noise_weight
                 out[self._noise] = ((1.0 - a) * memory[self._noise]
                                     + a * float(d2 @ d2) / (6.0 * len(d2)))
+                if memory[self._has_d2] > 0.5:
+                    cov = -float(d2 @ memory[at["d2"]]) / (4.0 * len(d2))
+                    out[self._white] = max(0.0, (1.0 - a) * memory[self._white] + a * cov)
+                out[at["d2"]], out[self._has_d2] = d2, 1.0
+            else:
+                out[self._has_d2] = 0.0
             out[at["dp"]], out[self._moved] = dp, 1.0
             if probing and counts:
                 delta = flange_displacement(_pose(memory[at["X"]]), X)

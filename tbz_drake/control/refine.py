@@ -147,6 +147,17 @@ class RefineParams:
     """The fraction of a frame's predicted change of the image error that the prediction may
     miss with no noise at all (the calibration error and the arm's lag); that much of a miss
     does not count as noise."""
+    noise_damping: float = 200.0
+    """With a noisy desired image the image law is damped (Levenberg-Marquardt):
+    ``J_hat^T J_hat`` gains ``mu^2 I``, ``mu = noise_damping sqrt(s^2 / K - floor^2)`` with
+    ``s`` the pixels' noise [px] (the measured Jacobian's second-difference estimate), ``K``
+    the frames the desired image averages (the teacher's ``teach_frames``) and ``floor`` the
+    ``noise_floor_px`` below which nothing changes (docs/design.md section 19). A direction of
+    the Jacobian whose singular value is well under ``mu`` (the tilt of a small target, which
+    the image barely shows) then hardly moves, so the desired image's noise cannot lead the
+    arm along it into a joint limit, and no direction answers a pixel of noise with more than
+    ``gain / (2 noise_damping)`` of twist [rad/s, m/s]. 0 turns it off. It needs the measured
+    Jacobian's noise estimate: with ``!ModelJacobian`` the law is undamped, as before."""
     noise_after_s: float = 1.0
     """The noise is estimated only after this long in the image stage [s], once the hand-over's
     transient (the arm still moving as the paper's laws drove it) has passed."""
@@ -182,6 +193,9 @@ class RefineParams:
         if self.gain_near > self.gain:
             raise ValueError(f"{prefix}.gain_near: must not exceed gain ({self.gain:g}), got "
                              f"{self.gain_near:g}")
+        if not np.isfinite(self.noise_damping) or self.noise_damping < 0:
+            raise ValueError(f"{prefix}.noise_damping: must be a finite number >= 0, got "
+                             f"{self.noise_damping}")
         for name in ("model_error_px", "noise_window_s", "model_miss", "noise_after_s"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
@@ -240,8 +254,12 @@ class PrecisionStage:
     """
 
     def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None,
-                 period=1.0 / 30.0, jacobian=None):
+                 period=1.0 / 30.0, jacobian=None, teach_frames=1):
         self.A_hat = check_intrinsics(A_hat, "A_hat")
+        if (isinstance(teach_frames, bool) or not isinstance(teach_frames, (int, np.integer))
+                or teach_frames < 1):
+            raise ValueError(f"teach_frames: must be a whole number >= 1, got {teach_frames!r}")
+        self.teach_frames = int(teach_frames)
         self.period = positive_scalar(period, "period")
         self.R_EC_hat = rotation_matrix(R_EC_hat, "R_EC_hat")
         self.p_EC_hat = finite_array(p_EC_hat, "p_EC_hat", shape=(3,))
@@ -385,10 +403,19 @@ class PrecisionStage:
                 J = fit.blend(fit_memory, J_m, rows) if measured else J_m
             # The least-squares twist through the normal equations (J has full column rank
             # for 3 or more features off one line): a fifth of lstsq's cost. With a measured
-            # Jacobian and no noise the gain stays at its high value to the goal.
+            # Jacobian and no noise the gain stays at its high value to the goal. With noise
+            # the normal equations are damped by it (RefineParams.noise_damping).
             gain = q.gain if measured else self.gain(filtered)
-            twist = (probe if probe is not None
-                     else -gain * np.linalg.solve(J.T @ J, J.T @ flat))
+            if probe is None:
+                N = J.T @ J
+                if fit_memory is not None and q.noise_damping > 0.0:
+                    excess = (self.fit.white_noise_var(fit_memory) / self.teach_frames
+                              - q.noise_floor_px ** 2)
+                    if excess > 0.0:
+                        N[np.diag_indices(6)] += q.noise_damping ** 2 * excess
+                twist = -gain * np.linalg.solve(N, J.T @ flat)
+            else:
+                twist = probe
         except (ValueError, np.linalg.LinAlgError) as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_),
                                           progress=progress)

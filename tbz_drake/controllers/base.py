@@ -22,6 +22,9 @@ class Calibration(NamedTuple):
     """The guess of point 1's depth at the goal [m] (eq. 59)."""
     rate_hz: float
     """The camera's frame rate, the controller's rate [Hz]."""
+    teach_frames: int = 1
+    """How many frames the desired image averages (the teacher's ``teach_frames``): its
+    noise is a frame's over ``sqrt(teach_frames)``."""
 
     @property
     def num_markers(self):
@@ -40,7 +43,8 @@ class Calibration(NamedTuple):
         """The calibration a scenario gives its controller."""
         s = scenario
         return cls(np.asarray(s.target.markers_T, dtype=float), s.A_hat.matrix(),
-                   s.X_EC_hat.matrix(), float(s.Z1_star_hat), float(s.camera_rate_hz))
+                   s.X_EC_hat.matrix(), float(s.Z1_star_hat), float(s.camera_rate_hz),
+                   int(s.teacher.teach_frames))
 
 
 class ControllerConfig(Registered):

@@ -233,7 +233,7 @@ class Tbz(ControllerConfig):
             layout=plane_layout(cal.markers_T) if refine else None,
             depth=self.depth if adaptive else None, rate_hz=cal.rate_hz,
             jacobian=self.refine.measured_jacobian() if refine else None,
-            offset=phase_offset(Phase.ESTIMATE, cal.rate_hz),
+            teach_frames=cal.teach_frames, offset=phase_offset(Phase.ESTIMATE, cal.rate_hz),
             **(dict(normal_policy=self.rotation.normal_policy,
                     reestimate_threshold=self.rotation.reestimate_threshold) if planar else {})))
         size = tick.get_output_port().size()
@@ -294,7 +294,8 @@ class Tbz(ControllerConfig):
                 num_markers=n, A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                 layout=plane_layout(cal.markers_T), Z1_star_hat=cal.Z1_star_hat,
                 params=self.refine, rate_hz=rate, offset=phase_offset(Phase.REFINE, rate),
-                depth_input=adaptive, jacobian=self.refine.measured_jacobian()))
+                depth_input=adaptive, jacobian=self.refine.measured_jacobian(),
+                teach_frames=cal.teach_frames))
             if stage.HasInputPort("X_WE"):
                 inputs.setdefault("X_WE", []).append(stage.GetInputPort("X_WE"))
             for source, sink in ((outputs["w_E"], "w_tbz"), (outputs["v_E"], "v_tbz"),

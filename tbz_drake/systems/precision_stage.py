@@ -51,7 +51,8 @@ class PrecisionStageSystem(LeafSystem):
     """
 
     def __init__(self, *, num_markers, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat,
-                 params=None, rate_hz=30.0, offset=0.0, depth_input=False, jacobian=None):
+                 params=None, rate_hz=30.0, offset=0.0, depth_input=False, jacobian=None,
+                 teach_frames=1):
         super().__init__()
         n = int(num_markers)
         if len(layout) != n:
@@ -59,7 +60,7 @@ class PrecisionStageSystem(LeafSystem):
         self._stage = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
                                      layout=layout, Z1_star_hat=Z1_star_hat, params=params,
                                      period=1.0 / positive_scalar(rate_hz, "rate_hz"),
-                                     jacobian=jacobian)
+                                     jacobian=jacobian, teach_frames=teach_frames)
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
