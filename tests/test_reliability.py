@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from tbz_drake import schema
 from tbz_drake.app.cli import main
-from tbz_drake.app.run import SINGULAR, CalibrationWarning, run
+from tbz_drake.app.run import AT_LIMIT, SINGULAR, CalibrationWarning, run
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import TbzController
 from tbz_drake.geometry import pose_error
@@ -436,6 +436,32 @@ def test_noisy_runs_that_settle_read_converged_and_report_their_teach_floor():
     assert 0.5 * truth["teach_floor_predicted_px"] < truth["teach_floor_px"] < 3.0 * \
         truth["teach_floor_predicted_px"]
     assert np.asarray(truth["teach_spread_px"]).shape == (4, 2)
+
+
+def test_at_2_px_the_damped_image_law_keeps_joint_6_off_its_limit():
+    """Teach by showing, 2 px, seed 5: the recorded image's best fit needs joint 6 past its
+    limit, along the plate's tilt, which the image barely shows. Undamped
+    (``noise_damping: 0``), the image law led joint 6 into its limit and the run ended tens of
+    pixels off; damped by the noise, it settles where its noise explains the image, below the
+    teach floor (benchmarks/noise_seeds.py; docs/design.md section 19)."""
+    plant = make_control_plant()
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    out = {}
+    for damping in (0.0, 200.0):
+        s = load_scenario(text="{teacher: !Showing {}, camera: !Ideal {noise_px: 2.0, seed: 5}, "
+                               "duration: 25, controller: !Tbz {refine: !ImageRefine "
+                               f"{{noise_damping: {damping}}}}}}}")
+        results = run(scenario=s)
+        t, q = np.asarray(results["t"]), np.asarray(results["q"])
+        errors = true_image_errors(s, q[t >= t[-1] - 5.0])
+        margin = float(np.min(np.minimum(q[-1] - lower, upper - q[-1])))
+        out[damping] = (float(np.sqrt((errors ** 2).mean())), margin, results["final"],
+                        results["truth"]["teach_floor_px"])
+    steady, margin, final, floor = out[200.0]
+    assert final["converged"] and margin > 0.05, final["verdict"]
+    assert steady < floor
+    steady, margin, final, floor = out[0.0]
+    assert not final["converged"] and margin < AT_LIMIT and steady > 10.0 * floor
 
 
 def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_not_converged():

@@ -158,6 +158,13 @@ class RefineParams:
     arm along it into a joint limit, and no direction answers a pixel of noise with more than
     ``gain / (2 noise_damping)`` of twist [rad/s, m/s]. 0 turns it off. It needs the measured
     Jacobian's noise estimate: with ``!ModelJacobian`` the law is undamped, as before."""
+    noise_deadband: float = 3.0
+    """... and along the directions it all but stops (singular values under ``mu / 4``), an
+    error within this many times the desired image's noise (``sqrt(s^2 / K - floor^2)``
+    [px]) asks for no motion at all: the desired image's noise leaves about one such noise
+    along each direction, which no motion can remove, and the damped law would otherwise
+    creep after it for minutes (docs/design.md section 19). 0 keeps plain
+    Levenberg-Marquardt."""
     noise_after_s: float = 1.0
     """The noise is estimated only after this long in the image stage [s], once the hand-over's
     transient (the arm still moving as the paper's laws drove it) has passed."""
@@ -193,9 +200,10 @@ class RefineParams:
         if self.gain_near > self.gain:
             raise ValueError(f"{prefix}.gain_near: must not exceed gain ({self.gain:g}), got "
                              f"{self.gain_near:g}")
-        if not np.isfinite(self.noise_damping) or self.noise_damping < 0:
-            raise ValueError(f"{prefix}.noise_damping: must be a finite number >= 0, got "
-                             f"{self.noise_damping}")
+        for name in ("noise_damping", "noise_deadband"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"{prefix}.{name}: must be a finite number >= 0, got {value}")
         for name in ("model_error_px", "noise_window_s", "model_miss", "noise_after_s"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
@@ -208,6 +216,20 @@ class RefineParams:
             raise ValueError(f"{prefix}.noise_floor_px: must be a finite number >= 0, got "
                              f"{self.noise_floor_px}")
         return self
+
+
+def damped_step(J, e, mu2, band):
+    """The damped Gauss-Newton step ``(J^T J + mu2 I)^-1 J^T e'`` (docs/design.md section 19):
+    ``e'`` is ``e`` with its component along each left singular vector ``u_k`` of ``J`` shrunk
+    towards 0 by ``band max(0, 1 - 16 s_k^2 / mu2)`` [px] (soft thresholding), so that along
+    the directions that the damping all but stops (singular value ``s_k`` well under
+    ``mu / 4``) an error within ``band`` asks for no motion at all, and along the others
+    (``s_k >= mu / 4``) nothing changes. ``band = 0`` is Levenberg-Marquardt."""
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    e_k = U.T @ e
+    fade = np.maximum(0.0, 1.0 - 16.0 * s * s / mu2)
+    e_k = np.sign(e_k) * np.maximum(0.0, np.abs(e_k) - band * fade)
+    return Vt.T @ (s / (s * s + mu2) * e_k)
 
 
 class RefineTick(NamedTuple):
@@ -406,16 +428,17 @@ class PrecisionStage:
             # Jacobian and no noise the gain stays at its high value to the goal. With noise
             # the normal equations are damped by it (RefineParams.noise_damping).
             gain = q.gain if measured else self.gain(filtered)
-            if probe is None:
-                N = J.T @ J
-                if fit_memory is not None and q.noise_damping > 0.0:
-                    excess = (self.fit.white_noise_var(fit_memory) / self.teach_frames
-                              - q.noise_floor_px ** 2)
-                    if excess > 0.0:
-                        N[np.diag_indices(6)] += q.noise_damping ** 2 * excess
-                twist = -gain * np.linalg.solve(N, J.T @ flat)
-            else:
+            excess = 0.0
+            if probe is None and fit_memory is not None and q.noise_damping > 0.0:
+                excess = (self.fit.white_noise_var(fit_memory) / self.teach_frames
+                          - q.noise_floor_px ** 2)
+            if probe is not None:
                 twist = probe
+            elif excess > 0.0:
+                twist = -gain * damped_step(J, flat, q.noise_damping ** 2 * excess,
+                                            q.noise_deadband * math.sqrt(excess))
+            else:
+                twist = -gain * np.linalg.solve(J.T @ J, J.T @ flat)
         except (ValueError, np.linalg.LinAlgError) as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_),
                                           progress=progress)

@@ -171,3 +171,25 @@ def test_a_hidden_feature_drops_the_held_frame():
 def test_bad_parameters_name_the_field(field, value):
     with pytest.raises(ValueError, match=f"jacobian.{field}"):
         MeasuredJacobianParams(**{field: value}).check()
+
+
+def test_the_white_noise_estimate_is_not_raised_by_a_fast_turn():
+    """A fast, changing motion reads as noise in the second differences (the probe's gate),
+    not in the white-noise estimate of the image law's damping; with noise and a still image
+    both read it."""
+    J, _ = true_and_model()
+    fit = JacobianFit(4)
+    for sigma, moving in ((0.0, True), (1.0, False), (1.0, True)):
+        camera = LinearCamera(J, seed=4, noise_px=sigma)
+        memory = fit.initial_memory()
+        for k in range(150):
+            if moving:  # the image swings by tens of pixels a second, back and forth
+                camera.move(np.array([5e-3, -2.5e-3, 7.5e-3, 0.0, 0.0, 0.0]) * np.sin(k / 5.0))
+            memory = fit.update(memory, camera.pixels(), camera.X.ravel())
+        white = np.sqrt(fit.white_noise_var(memory))
+        if sigma == 0.0:
+            assert fit.noise_px(memory) > 1.0 and white < 0.05
+        elif not moving:
+            assert 0.8 <= white <= 1.2 and 0.8 <= fit.noise_px(memory) <= 1.2
+        else:
+            assert white <= 1.2

@@ -15,10 +15,12 @@ from tbz_drake.control.joints import (
     redundant_joint_velocity,
 )
 from tbz_drake.control.kinematic import simulate_kinematic
+from tbz_drake.control.measured_jacobian import MeasuredJacobianParams, flange_to_camera
 from tbz_drake.control.refine import (
     PrecisionStage,
     RefinedTbzController,
     RefineParams,
+    damped_step,
     layout_depths,
     pixel_interaction_matrix,
 )
@@ -323,7 +325,81 @@ def test_the_filter_starts_off_and_weighs_noise_against_the_model_once_settled()
     ("filter_gain_min", 0.0, "filter_gain_min: must be in"),
     ("model_error_px", -1.0, "model_error_px: must be a positive"),
     ("noise_floor_px", -0.1, "noise_floor_px: must be a finite number >= 0"),
+    ("noise_damping", -1.0, "noise_damping: must be a finite number >= 0"),
+    ("noise_deadband", float("nan"), "noise_deadband: must be a finite number >= 0"),
 ])
 def test_bad_filter_parameters_are_named(field, value, match):
     with pytest.raises(ValueError, match=match):
         RefineParams(**{field: value}).check()
+
+
+def damped_stage(teach_frames=1, **params):
+    s = Scenario()
+    return PrecisionStage(A_hat=s.A_hat.matrix(), R_EC_hat=np.eye(3), p_EC_hat=[0.06, 0, 0.02],
+                          layout=LAYOUT, Z1_star_hat=0.6, params=RefineParams(**params),
+                          jacobian=MeasuredJacobianParams(), teach_frames=teach_frames)
+
+
+def test_noise_damps_the_weak_directions_of_the_image_law_and_not_the_strong_ones():
+    """With 1 px of white noise seen and a one-frame desired image, the law's twist along the
+    Jacobian's weakest direction (the plate's tilt) falls by the Levenberg-Marquardt factor
+    ``s^2 / (s^2 + mu^2)``, ``mu = noise_damping sqrt(1 - floor^2)``; along the strongest it
+    hardly changes. With 100 averaged teach frames (the desired image's noise under the floor)
+    or ``noise_damping: 0``, the law is the undamped one. (No deadband here: see the next
+    test.)"""
+    rng = np.random.default_rng(5)
+    p, _, _, _ = plate_view(rng, Scenario().A.matrix())
+    p_star = p + rng.normal(0.0, 3.0, p.shape)
+    twists = {}
+    for name, dut in (("undamped", damped_stage(noise_damping=0.0)),
+                      ("damped", damped_stage(noise_deadband=0.0)),
+                      ("averaged", damped_stage(teach_frames=100))):
+        memory = dut.fit.initial_memory()
+        memory[dut.fit._white] = 1.0  # 1 px of white noise seen
+        w, v, tick = dut.step(p, p_star, np.zeros(3), np.zeros(3), 1.0, stage="image",
+                              fit_memory=memory)
+        assert tick.status == "ok" and tick.stage == "image"
+        twists[name] = np.r_[w, v]
+    np.testing.assert_array_equal(twists["averaged"], twists["undamped"])
+    # The law's Jacobian, in the flange's coordinates: the mean of the current and the desired
+    # image's, at the layout's depths (alpha_1 = 1, Z1_star_hat = 0.6).
+    s = Scenario()
+    J = 0.5 * sum(pixel_interaction_matrix(x, 0.6 * layout_depths(x, LAYOUT), s.A_hat.matrix())
+                  for x in (p, p_star)) @ flange_to_camera(np.eye(3), np.array([0.06, 0, 0.02]))
+    N = J.T @ J
+    mu2 = 200.0 ** 2 * (1.0 - 0.1 ** 2)
+    d, u = twists["damped"], twists["undamped"]
+    np.testing.assert_allclose(N @ (u - d), mu2 * d, rtol=1e-6, atol=1e-9 * mu2 * abs(d).max())
+    _, S, Vt = np.linalg.svd(J)
+    assert S[-1] ** 2 < 0.05 * mu2 and S[0] ** 2 > 100 * mu2
+    assert abs(d @ Vt[-1]) < 0.1 * abs(u @ Vt[-1])
+    assert abs(d @ Vt[0] - u @ Vt[0]) < 0.01 * abs(u @ Vt[0])
+
+
+def test_the_deadband_stops_the_weak_directions_within_the_desired_images_noise():
+    """``damped_step``: an error along the weakest left singular vector within ``band`` asks
+    for no motion; beyond it, the motion of the excess alone. Along a strong direction the
+    band takes nothing away."""
+    rng = np.random.default_rng(2)
+    p, _, _, _ = plate_view(rng, Scenario().A.matrix())
+    J = pixel_interaction_matrix(p, 0.6 * layout_depths(p, LAYOUT), Scenario().A_hat.matrix())
+    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    mu2, band = 400.0 ** 2, 6.0
+    assert S[-1] < 0.1 * np.sqrt(mu2) and S[0] > np.sqrt(mu2)
+    for k, inside in ((5, 0.0), (0, 1.0)):
+        e = 5.0 * U[:, k]  # 5 px along u_k
+        step = damped_step(J, e, mu2, band)
+        plain = damped_step(J, e, mu2, 0.0)
+        np.testing.assert_allclose(plain, S[k] / (S[k] ** 2 + mu2) * 5.0 * Vt[k], rtol=1e-9)
+        np.testing.assert_allclose(step, inside * plain, atol=1e-12)
+    e = 9.0 * U[:, 5]  # the band fades in as s_k falls under mu / 4: 1 - 16 s_k^2 / mu^2
+    left = 9.0 - band * (1.0 - 16.0 * S[5] ** 2 / mu2)
+    assert 2.9 < left < 3.5
+    np.testing.assert_allclose(damped_step(J, e, mu2, band),
+                               damped_step(J, left * U[:, 5], mu2, 0.0), rtol=1e-9)
+
+
+def test_teach_frames_must_be_a_whole_number_of_frames():
+    for value in (0, 1.5, True):
+        with pytest.raises(ValueError, match="teach_frames: must be a whole number >= 1"):
+            damped_stage(teach_frames=value)
