@@ -273,9 +273,9 @@ def test_with_pixel_noise_the_image_error_settles_within_a_multiple_of_sigma(sig
     assert rms < 0.2 * np.sqrt((start ** 2).mean())  # it did converge, to a noise band
 
 
-# Over seeds 3-8 at 0.5 px the default ends at 0.86-1.18x its teach floor, IBVS at 0.82-1.67x
-# (benchmarks/noise_seeds.py; docs/reliability.md). Seed 4 is the default's worst in TBZ, seed 5
-# its worst against IBVS in TBS.
+# Over seeds 3-8 at 0.5 px the default ends at 0.99x (TBS) and 0.95x (TBZ) its teach floor, the
+# ratio of the means (benchmarks/noise_seeds.py; docs/reliability.md). Seed 5 is its worst
+# against IBVS in TBS.
 @pytest.mark.parametrize("teacher", ["Showing", "Zooming"])
 @pytest.mark.parametrize("seed", [4, 5])
 def test_under_noise_the_default_controller_lands_near_its_teach_floor(teacher, seed):
@@ -436,6 +436,14 @@ def test_noisy_runs_that_settle_read_converged_and_report_their_teach_floor():
     assert 0.5 * truth["teach_floor_predicted_px"] < truth["teach_floor_px"] < 3.0 * \
         truth["teach_floor_predicted_px"]
     assert np.asarray(truth["teach_spread_px"]).shape == (4, 2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_at_2_px_the_default_run_reads_converged_at_other_seeds(seed):
+    s = load_scenario(text=f"{{camera: !Ideal {{noise_px: 2.0, seed: {seed}}}, duration: 20}}")
+    final = run(scenario=s)["final"]
+    assert final["converged"] and "noise explains" in final["verdict"], final["verdict"]
 
 
 def test_at_2_px_the_damped_image_law_keeps_joint_6_off_its_limit():
