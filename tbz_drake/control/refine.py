@@ -150,9 +150,11 @@ class RefineParams:
     noise_damping: float = 200.0
     """With a noisy desired image the image law is damped (Levenberg-Marquardt):
     ``J_hat^T J_hat`` gains ``mu^2 I``, ``mu = noise_damping sqrt(s^2 / K - floor^2)`` with
-    ``s`` the pixels' noise [px] (the measured Jacobian's second-difference estimate), ``K``
-    the frames the desired image averages (the teacher's ``teach_frames``) and ``floor`` the
-    ``noise_floor_px`` below which nothing changes (docs/design.md section 19). A direction of
+    ``s`` the pixels' white noise [px] (the measured Jacobian's estimate from successive
+    second differences, ``JacobianFit.white_noise_var``), ``K`` the frames the desired image
+    averages (the teacher's ``teach_frames``; in teach by zooming the fixed camera's noise is
+    taken to be the on-board camera's) and ``floor`` the ``noise_floor_px`` below which
+    nothing changes (docs/design.md section 19). A direction of
     the Jacobian whose singular value is well under ``mu`` (the tilt of a small target, which
     the image barely shows) then hardly moves, so the desired image's noise cannot lead the
     arm along it into a joint limit, and no direction answers a pixel of noise with more than
