@@ -266,13 +266,14 @@ class TbzControllerPorts(ArmPorts):
 def add_tbz_controller(builder, *, control_plant, frame_E, markers_T, A_hat, R_EC_hat,
                        Z1_star_hat, q0, config=None, p_EC_hat=(0.0, 0.0, 0.0),
                        camera_rate_hz=30.0, control_rate_hz=30.0, time_step=2e-3, kp=KP,
-                       kd=KD):
+                       kd=KD, teach_frames=1):
     """Add the teach-by-zooming controller to ``builder``, for any arm: the controller
     ``config`` (a :class:`~tbz_drake.controllers.tbz.Tbz`, by default with the precision stage)
     for the target layout ``markers_T``, then :func:`add_twist_to_arm` (Jacobian of ``frame_E``
     in ``control_plant``, an arm-only plant; the joint-velocity integrator starts at ``q0``;
     inverse-dynamics gains ``kp``, ``kd``). ``A_hat``, ``R_EC_hat`` and ``p_EC_hat`` are the
-    estimates of the camera's intrinsics and its pose in ``frame_E``.
+    estimates of the camera's intrinsics and its pose in ``frame_E``; ``teach_frames`` how many
+    frames the desired image averages (its noise sets the image law's damping).
 
     Returns :class:`TbzControllerPorts`: connect the camera to ``pixels`` and ``valid``, a
     desired image to ``p_star`` and ``recorded``, and the arm with
@@ -283,7 +284,7 @@ def add_tbz_controller(builder, *, control_plant, frame_E, markers_T, A_hat, R_E
     X_EC_hat[:3, 3] = np.asarray(p_EC_hat, dtype=float)
     socket = (config or Tbz()).build(Calibration(
         np.asarray(markers_T, dtype=float), np.asarray(A_hat, dtype=float), X_EC_hat,
-        float(Z1_star_hat), float(camera_rate_hz)))
+        float(Z1_star_hat), float(camera_rate_hz), int(teach_frames)))
     builder.AddSystem(socket.diagram)
     arm = add_twist_to_arm(builder, control_plant=control_plant, frame_E=frame_E,
                            w_E=socket.output("w_E"), v_E=socket.output("v_E"), q0=q0,
