@@ -47,7 +47,7 @@ from pydrake.systems.analysis import Simulator
 from tbz_drake.app.feature_accuracy import TargetRenderer
 from tbz_drake.builder import build_diagram
 from tbz_drake.scenario import load_scenario, merge_scenario
-from tbz_drake.scene import camera_pose, make_control_plant
+from tbz_drake.scene import onboard_camera_pose
 from tbz_drake.systems.rendered_camera import camera_info, color_camera, finish_image
 from tbz_drake.vision.markers import extract_markers, plane_layout
 
@@ -227,9 +227,7 @@ def frame_costs(scenario, frames=60):
     time of the three a frame, over all threads (the renderer's own among them)."""
     renderer = TargetRenderer()
     A = scenario.A.matrix()
-    plant = make_control_plant()
-    X_WC = camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), scenario.arm.q0,
-                       scenario.X_EC.matrix())
+    X_WC = onboard_camera_pose(scenario, scenario.arm.start_positions())
     layout = plane_layout(scenario.target.markers_T)
     width, height = scenario.image_width, scenario.image_height
     g, info = camera_info(A, width, height, scenario.camera.supersample)

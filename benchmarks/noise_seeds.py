@@ -21,7 +21,7 @@ import numpy as np
 
 from tbz_drake.app.run import AT_LIMIT, run
 from tbz_drake.scenario import load_scenario, merge_scenario
-from tbz_drake.scene import make_control_plant, true_image_errors
+from tbz_drake.scene import true_image_errors
 from tbz_drake.schema import Tagged
 
 CONTROLLERS = {"default": "{}", "tbz_paper": "{controller: !Tbz {refine: !NoRefine {}}}",
@@ -49,8 +49,8 @@ def one_run(mode, sigma, seed, frames, duration, controller):
         r = run(scenario=s)
     t, q = np.asarray(r["t"]), np.asarray(r["q"])
     steady = float(np.sqrt((true_image_errors(s, q[t >= t[-1] - 5.0]) ** 2).mean()))
-    plant = make_control_plant()
-    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    kinematics = s.arm.kinematics()
+    lower, upper = kinematics.lower, kinematics.upper
     at_limit = bool(np.any((q[-1] <= lower + AT_LIMIT) | (q[-1] >= upper - AT_LIMIT)))
     return steady, r["truth"]["teach_floor_px"], bool(r["final"]["converged"]), at_limit
 

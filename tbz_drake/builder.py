@@ -10,17 +10,16 @@ cameras (:mod:`tbz_drake.cameras`), the teacher places the teaching camera
 and the arm drives the plant (:mod:`tbz_drake.arms`). This module only wires them.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import MeshcatVisualizer
-from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from tbz_drake.controllers.base import Calibration
 from tbz_drake.phases import Phase, phase_offset
-from tbz_drake.scene import FLANGE, add_scene, check_geometry, make_control_plant
+from tbz_drake.scene import check_geometry
 from tbz_drake.signals import is_yes
 from tbz_drake.systems import DesiredImageRecorder, MeshcatOverlay
 
@@ -30,31 +29,43 @@ class TbzDiagram:
     """The built diagram and handles to what a caller needs to read."""
 
     diagram: object
-    plant: object
-    arm: object
+    scene: object
+    """The :class:`~tbz_drake.scene.Scene` the arm made (its ``plant`` is None for an arm
+    behind a link)."""
+    socket: object
+    """The arm's :class:`~tbz_drake.arms.base.ArmSocket`."""
     logger: object
     """One VectorLogSink of every logged signal, side by side (one sink is much cheaper than
     one per signal); :meth:`logs` splits it."""
     log_slices: dict
     """Name -> slice of the logged vector: the controller's socket outputs (``e_w, w_E, e_v,
-    v_E, status, features_in_use`` and its optional ones), ``pixels``, ``p_star`` and ``state``
-    (the arm's ``[q, v]``)."""
+    v_E, status, features_in_use`` and its optional ones), ``pixels``, ``p_star``, ``state``
+    (the arm's ``[q, v]``) and ``mapper_bound``."""
     controller: object = None
     """The controller's :class:`~tbz_drake.controllers.socket.ControllerSocket`."""
     visualizer: object = None
     """The ``MeshcatVisualizer`` when built with ``meshcat``."""
-    link: object = None
-    """The :class:`~tbz_drake.hardware.arm.RemoteLink` when the arm is behind LCM (then
-    ``plant`` is an arm-only plant outside the diagram, for the kinematics), else None."""
+    frames: dict = field(default_factory=dict)
+    """Camera name -> its ``[received, missed, bad]`` output, for the cameras whose images come
+    over a link."""
+
+    @property
+    def plant(self):
+        """The scene's plant (None for an arm behind a link)."""
+        return self.scene.plant
+
+    @property
+    def link(self):
+        """The arm's link-health output where it is behind a link, else None."""
+        return self.socket.link
+
+    def _eval(self, port, root_context):
+        return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
 
     def positions(self, root_context):
-        """The arm's joint positions now: the plant's, or the last measured over the link."""
-        if self.link is None:
-            return self.plant.GetPositions(self.plant.GetMyContextFromRoot(root_context),
-                                           self.arm)
-        reader = self.diagram.GetSubsystemByName("iiwa_status")
-        state = reader.GetOutputPort("state").Eval(reader.GetMyContextFromRoot(root_context))
-        return np.asarray(state)[:self.plant.num_positions(self.arm)]
+        """The arm's measured positions now (the plant's positions)."""
+        n = self.scene.scenario.arm.kinematics().num_positions
+        return np.asarray(self._eval(self.socket.state, root_context))[:n]
 
     def link_report(self, root_context):
         """What crossed the link (None without one): for each camera, its frames received,
@@ -62,16 +73,11 @@ class TbzDiagram:
         if self.link is None:
             return None
         report = {}
-        for name in ("onboard_camera", "fixed_camera", "teach_camera"):
-            if self.diagram.HasSubsystemNamed(f"{name}_images"):
-                reader = self.diagram.GetSubsystemByName(f"{name}_images")
-                frames = reader.GetOutputPort("frames").Eval(reader.GetMyContextFromRoot(
-                    root_context))
-                report[name] = {"received": int(frames[0]), "missed": int(frames[1]),
-                                "bad": int(frames[2])}
-        writer = self.diagram.GetSubsystemByName("iiwa_command")
-        held, silent, count = writer.GetOutputPort("link").Eval(
-            writer.GetMyContextFromRoot(root_context))
+        for name, port in self.frames.items():
+            frames = self._eval(port, root_context)
+            report[name] = {"received": int(frames[0]), "missed": int(frames[1]),
+                            "bad": int(frames[2])}
+        held, silent, count = self._eval(self.link, root_context)
         report["status_messages"] = int(count)
         report["held"] = bool(is_yes(held))
         report["silent_s"] = float(silent)
@@ -102,52 +108,43 @@ def _add_meshcat(builder, scene, meshcat):
     visualizer = MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
     schedule, X_WF = s.teacher.overlay_camera()
     overlay = builder.AddNamedSystem("meshcat_overlay", MeshcatOverlay(
-        meshcat, A=s.A.matrix(), X_PC=s.X_EC.transform(), parent_body=scene.flange,
+        meshcat, A=s.A.matrix(), X_PC=scene.mount(s.X_EC.transform()), parent_body=scene.flange,
         marker_body=scene.plate, p_BM=s.target.markers_T, width=s.image_width,
         height=s.image_height, schedule=schedule, X_WF=X_WF, rate_hz=s.camera_rate_hz))
-    builder.Connect(scene.plant.get_body_poses_output_port(), overlay.get_input_port())
+    builder.Connect(scene.body_poses, overlay.get_input_port())
     return visualizer
 
 
 def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
     """The named teach-by-zooming Diagram for ``scenario``; optional ``meshcat`` visualisation.
 
-    With the arm behind LCM (``arm: !LcmIiwa``) the diagram holds no plant: it talks to the
-    arm and the cameras over ``lcm`` (default a ``DrakeLcm`` on ``arm.lcm_url``), from the
-    measured joints ``start`` (default: wait for the first status and check it against
-    ``arm.q0``, :func:`tbz_drake.hardware.arm.wait_for_start`); ``meshcat`` is not used.
-    ``offline`` builds it on a bus of this process (``memq://``) from ``arm.q0``, waiting for
-    nothing: to draw or inspect the diagram.
+    The arm makes the scene (``scenario.arm.make_scene``) and adds its systems
+    (``scenario.arm.add_to``), which return its socket; the builder wires the socket and asks
+    nothing else of the arm. ``lcm``, ``start`` and ``offline`` are for an arm behind a link
+    (``arm: !LcmIiwa``): its diagram holds no plant and talks to the arm and the cameras over
+    ``lcm`` (default a ``DrakeLcm`` on ``arm.lcm_url``), from the measured joints ``start``
+    (default: wait for the first status and check it against ``arm.q0``); ``offline`` builds
+    it on a bus of this process (``memq://``) from ``arm.q0``, waiting for nothing, to draw or
+    inspect the diagram. Such a diagram has no scene to show in ``meshcat``.
 
     Returns a :class:`TbzDiagram`. Every subsystem is named: ``onboard_camera``, the teacher's
     camera (``fixed_camera`` in teach by zooming; ``teach_camera`` in teach by showing),
     ``desired_image``, ``controller`` (a Diagram: for ``!Tbz`` ``homography_estimator``,
-    ``rotation_controller``, ``translation_controller`` and its stages),
-    ``twist_to_joint_velocity``, ``joint_velocity_integrator``, ``arm_controller``, ``plant``,
-    ``scene_graph``; ``meshcat_overlay`` with ``meshcat``. The arm starts at ``arm.q0`` in
-    every context the diagram creates.
+    ``rotation_controller``, ``translation_controller`` and its stages), the arm's systems
+    (for a jointed arm ``twist_to_joint_velocity``, ``joint_velocity_integrator``,
+    ``arm_controller``, ``plant``; for ``!FreeFlying`` ``free_flying_body``), ``scene_graph``;
+    ``meshcat_overlay`` with ``meshcat``. The arm starts at its ``q0`` in every context the
+    diagram creates.
 
     Raises ``ValueError`` (see :func:`~tbz_drake.scene.check_geometry`) for a scenario that
     cannot start, and :class:`~tbz_drake.systems.RendererUnavailable` where a rendered camera's
     renderer cannot start.
     """
     s = scenario.check()
+    check_geometry(s)
     builder = DiagramBuilder()
-    link = None
-    if s.arm.remote:
-        control_plant = make_control_plant()
-        arm_instance = control_plant.GetBodyByName(FLANGE).model_instance()
-        check_geometry(s, control_plant, arm_instance)
-        if offline:
-            lcm, start = DrakeLcm("memq://"), s.arm.q0
-        scene = link = s.arm.open_link(s, lcm=lcm, start=start)
-        link.add_drain(builder)
-        rig = None
-    else:
-        scene = add_scene(builder, s)
-        check_geometry(s, scene.plant, scene.arm)
-        s.camera.prepare(scene.scene_graph)
-        rig = scene.rig
+    scene = s.arm.make_scene(builder, s, lcm=lcm, start=start, offline=offline)
+    s.camera.prepare(scene.scene_graph)
 
     onboard = s.camera.add_onboard(builder, scene)
     teacher = s.teacher.add_to(builder, scene)
@@ -155,7 +152,7 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
     recorder = builder.AddNamedSystem("desired_image", DesiredImageRecorder(
         num_markers=len(s.target.markers_T), record_time=teacher.record_time, rate_hz=rate,
         offset=phase_offset(Phase.RECORD, rate), frames=teacher.frames,
-        num_directions=0 if rig is None else len(rig.directions_B),
+        num_directions=0 if scene.rig is None else len(scene.rig.directions_B),
         frame_time=teacher.frame_time is not None))
     if teacher.frame_time is not None:
         builder.Connect(teacher.frame_time, recorder.GetInputPort("frame_time"))
@@ -168,7 +165,9 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
 
     controller = s.controller.build(Calibration.of(s))
     builder.AddSystem(controller.diagram)
-    arm = s.arm.add_to(builder, scene, controller.output("w_E"), controller.output("v_E"))
+    arm = s.arm.add_to(builder, scene)
+    builder.Connect(controller.output("w_E"), arm.w_E)
+    builder.Connect(controller.output("v_E"), arm.v_E)
     sources = {"pixels": lambda: onboard.pixels, "valid": lambda: onboard.valid,
                "p_star": lambda: recorder.GetOutputPort("p_star"),
                "recorded": lambda: recorder.GetOutputPort("recorded"),
@@ -177,21 +176,20 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
                "q_star": lambda: recorder.GetOutputPort("q_star")}
     for name in controller.inputs:
         builder.Connect(sources[name](), controller.input(name))
-    for name, port in arm.inputs.items():  # the QP mapper's view of the features
+    for name, port in arm.inputs.items():  # e.g. the QP mapper's view of the features
         builder.Connect(sources[name](), port)
 
     logged = [(name, controller.output(name)) for name in controller.outputs]
-    state = (arm.state if link is not None
-             else scene.plant.get_state_output_port(scene.arm))
     logged += [("pixels", onboard.pixels), ("p_star", recorder.GetOutputPort("p_star")),
-               ("state", state), ("mapper_bound", arm.bound)]
+               ("state", arm.state), ("mapper_bound", arm.bound)]
     logger, log_slices = _add_logger(builder, logged, 1.0 / rate)
     visualizer = None
-    if meshcat is not None and link is None:
+    if meshcat is not None and scene.scene_graph is not None:
         visualizer = _add_meshcat(builder, scene, meshcat)
+    frames = {}
+    for camera in (onboard, teacher.camera):
+        if camera is not None and camera.frames is not None:
+            frames[camera.system.get_name()] = camera.frames
     diagram = builder.Build()
-    diagram.set_name(s.teacher.diagram_name + ("_over_lcm" if link is not None else ""))
-    if link is None:
-        control_plant, arm_instance = scene.plant, scene.arm
-    return TbzDiagram(diagram, control_plant, arm_instance, logger, log_slices, controller,
-                      visualizer, link)
+    diagram.set_name(s.teacher.diagram_name + ("_over_lcm" if arm.link is not None else ""))
+    return TbzDiagram(diagram, scene, arm, logger, log_slices, controller, visualizer, frames)

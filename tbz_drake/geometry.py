@@ -1,5 +1,7 @@
 """Small SE(3) helpers in pure numpy; poses are 4x4 homogeneous matrices ``X_AB``."""
 
+import math
+
 import numpy as np
 
 
@@ -61,3 +63,31 @@ def look_at(p_WC, p_WT, up_W=(0.0, 0.0, 1.0)):
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     return pose(np.column_stack([x, y, z]), p_WC)
+
+
+def screw_motion(w_B, v_B, dt):
+    """``X_BB'`` (4x4): where a body B goes in ``dt`` [s] when its twist, expressed in B itself,
+    is held at ``w_B`` [rad/s] and ``v_B`` [m/s] -- the exponential of the twist (a screw
+    motion). Composed step by step, ``X_WB <- X_WB @ screw_motion(w_B, v_B, dt)`` is Euler's
+    method on the group of poses: exact for a twist held over each step. Scalar arithmetic:
+    this runs on every frame of a free-flying camera."""
+    wx, wy, wz = (float(x) * dt for x in w_B)
+    vx, vy, vz = (float(x) * dt for x in v_B)
+    t2 = wx * wx + wy * wy + wz * wz
+    if t2 < 1e-12:  # the series, exact to rounding there
+        a, b, c = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+    else:
+        t = math.sqrt(t2)
+        a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
+        c = (1.0 - a) / t2
+    # K = [w]x and K^2 = w w^T - |w|^2 I; R = I + a K + b K^2, V = I + b K + c K^2.
+    xx, yy, zz = wx * wx - t2, wy * wy - t2, wz * wz - t2
+    xy, xz, yz = wx * wy, wx * wz, wy * wz
+    R = ((1.0 + b * xx, -a * wz + b * xy, a * wy + b * xz),
+         (a * wz + b * xy, 1.0 + b * yy, -a * wx + b * yz),
+         (-a * wy + b * xz, a * wx + b * yz, 1.0 + b * zz))
+    V = ((1.0 + c * xx, -b * wz + c * xy, b * wy + c * xz),
+         (b * wz + c * xy, 1.0 + c * yy, -b * wx + c * yz),
+         (-b * wy + c * xz, b * wx + c * yz, 1.0 + c * zz))
+    p = [V[i][0] * vx + V[i][1] * vy + V[i][2] * vz for i in range(3)]
+    return np.array([[*R[0], p[0]], [*R[1], p[1]], [*R[2], p[2]], [0.0, 0.0, 0.0, 1.0]])

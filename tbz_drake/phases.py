@@ -5,7 +5,8 @@ that fall at the same time in no promised order, so each system's update is plac
 named fraction of the frame after the one it reads: the camera takes the frame, the feature
 tracker reads the image, the recorder may hold the frame as the desired image, the estimator
 reads both, the adaptive depth reads the estimate, the laws read both, and the precision stage
-reads the laws' twist. The arm then holds that twist until the next frame.
+reads the laws' twist. The arm then holds that twist until the next frame (a kinematic arm,
+such as the free-flying camera, takes it at once).
 """
 
 from enum import Enum
@@ -31,6 +32,8 @@ class Phase(Enum):
     """The rotation and translation laws (eqs. 42, 60) read the estimate."""
     REFINE = 4.0
     """The precision stage reads the laws' twist."""
+    ARM = 5.0
+    """A kinematic arm (``arm: !FreeFlying``) takes the controller's twist of this frame."""
 
 
 def phase_offset(phase, rate_hz):

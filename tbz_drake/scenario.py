@@ -18,16 +18,16 @@ are degrees; lengths metres; pixels pixels.
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Union
+from typing import Optional
 
 from tbz_drake import schema
-from tbz_drake.arms import Simulated
-from tbz_drake.cameras import CameraChoice
+from tbz_drake.arms import ARM_TYPES, ArmChoice
+from tbz_drake.arms.simulated import Simulated
+from tbz_drake.cameras import CAMERA_TYPES, CameraChoice
 from tbz_drake.cameras.ideal import Ideal
 from tbz_drake.config import Intrinsics, Pose, check_positive
 from tbz_drake.controllers import ControllerChoice
 from tbz_drake.controllers.tbz import Tbz
-from tbz_drake.hardware.arm import LcmIiwa
 from tbz_drake.legacy import refuse_old_form
 from tbz_drake.targets import Discs, TargetChoice
 from tbz_drake.teachers import TeacherChoice, Zooming
@@ -55,10 +55,11 @@ class Scenario:
     controller: ControllerChoice = field(default_factory=Tbz)
     """``!Tbz {...}`` (eqs. 42, 60, with the precision stage by default), or a baseline on the
     same features and calibration: ``!Ibvs {...}``, ``!Pbvs {...}`` or ``!Hbvs {...}``."""
-    arm: Union[Simulated, LcmIiwa] = field(default_factory=Simulated)
-    """The arm and where it starts: ``!Simulated {...}`` (simulated in the diagram, the
-    default) or ``!LcmIiwa {...}`` (an iiwa, or the station that stands in for it, over LCM;
-    with ``camera: !LcmImages {}``)."""
+    arm: ArmChoice = field(default_factory=Simulated)
+    """The arm and where it starts: ``!Simulated {...}`` (the iiwa-like arm simulated in the
+    diagram, the default), ``!FreeFlying {...}`` (the camera alone, moved by the commanded
+    twist), ``!FromModel {...}`` (any arm from a URDF or SDFormat file) or ``!LcmIiwa {...}`` (an
+    iiwa, or the station that stands in for it, over LCM; with ``camera: !LcmImages {}``)."""
     target: TargetChoice = field(default_factory=Discs)
     """The target plate: ``!Discs {}`` (models/target.sdf, 4 coloured discs), ``!Grid {}``
     (models/target_grid.sdf, 16 discs) or ``!Points {markers_T: [...]}`` (any coplanar layout,
@@ -124,7 +125,23 @@ class Scenario:
         # The parts, each with its own checks; the target first, which the others read.
         for name in ("target", "arm", "teacher", "camera", "controller"):
             getattr(self, name).check(self, name)
+        self._check_link()
         return self
+
+    def _check_link(self):
+        """An arm behind a link has no plant to place a camera on, and images that come over a
+        link need an arm behind one."""
+        arm, camera = self.arm, self.camera
+        if arm.behind_link == camera.over_link:
+            return
+        over = ", ".join(f"!{t.__name__}" for t in CAMERA_TYPES if t.over_link)
+        behind = ", ".join(f"!{t.__name__}" for t in ARM_TYPES if t.behind_link)
+        if arm.behind_link:
+            raise ValueError(f"camera: an arm behind LCM has no plant in the control diagram "
+                             f"to place a camera on (arm: !{type(arm).__name__}); use camera: "
+                             f"{over}, got !{type(camera).__name__}")
+        raise ValueError(f"camera: images over LCM go with an arm over LCM; use arm: {behind}, "
+                         f"got !{type(arm).__name__}")
 
     def convergence_thresholds(self):
         """``(e_w, e_v)`` bounds of the paper's laws' verdict: the scenario's, or the camera

@@ -2,68 +2,32 @@
 markers are. Shared by the diagram builder and everything that needs the ground truth of a run
 (teachers, figures, pictures, sweeps)."""
 
-import functools
-from dataclasses import dataclass
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import BodyIndex
-from pydrake.solvers import Solve
 
 from tbz_drake.config import Pose
 from tbz_drake.geometry import rotation_from_axis_angle
+from tbz_drake.kinematics import MODELS, add_parser
 from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.realizability import best_camera_pose
 
-
-def _models_dir():
-    """``models/`` of a source checkout, else the installed ``tbz_drake_models`` package."""
-    checkout = Path(__file__).resolve().parents[1] / "models"
-    if (checkout / "package.xml").is_file():
-        return checkout
-    import tbz_drake_models  # installed without the checkout: only then is it needed
-
-    return Path(tbz_drake_models.__file__).resolve().parent
-
-
-MODELS = _models_dir()
-ARM_URL = "package://tbz_drake_models/iiwa_like.urdf"
-FLANGE = "iiwa_link_ee"
+__all__ = ["MODELS", "Rig", "Scene", "add_parser", "add_scene", "add_scene_models",
+           "body_poses_at", "check_geometry", "desired_depth", "desired_pixels", "goal_reachable",
+           "marker_positions", "onboard_camera_pose", "teach_floor", "tilted_target",
+           "true_image_errors"]
 
 #: Bar directions of models/vp_rig.sdf in the rig frame: x, y, z and (1, 1, 1)/sqrt(3).
 VP_DIRECTIONS = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
                  [0.5773502691896258, 0.5773502691896258, 0.5773502691896258]]
 
 
-def add_parser(plant):
-    """A parser of ``plant`` that knows the ``tbz_drake_models`` package."""
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS / "package.xml"))
-    return parser
-
-
-def add_arm(plant):
-    """The iiwa-like arm, base welded to the world; returns its model instance."""
-    arm = add_parser(plant).AddModels(url=ARM_URL)[0]
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
-    return arm
-
-
-def make_control_plant():
-    """An arm-only plant for the controllers (Jacobians, inverse dynamics)."""
-    plant = MultibodyPlant(0.0)
-    add_arm(plant)
-    plant.Finalize()
-    return plant
-
-
 def body_poses_at(plant, q):
-    """The plant's body poses (world frame) with the arm at ``q``."""
+    """The plant's body poses (world frame) with the arm at ``q`` (the plant's positions)."""
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q)
     return [plant.EvalBodyPoseInWorld(context, plant.get_body(BodyIndex(index)))
@@ -80,34 +44,73 @@ class Rig(NamedTuple):
 
 @dataclass
 class Scene:
-    """What every factory may need: the scenario, the plant and its handles."""
+    """What every factory may need: the scenario, the scene's plant and its handles, and the
+    ports that tell where the arm is (whoever moves it).
+
+    ``plant`` holds the arm, the target on its stand and whatever else the scene has. It is
+    simulated in the diagram for a jointed arm; for an arm moved kinematically (a free-flying
+    camera) it is outside the diagram, only posed, and the arm's own systems give
+    ``body_poses`` and ``state``. An arm behind a link has no scene plant here (``plant`` is
+    None) but a bus, ``lcm``, and the measured ``start``.
+    """
 
     scenario: object
     plant: object
     scene_graph: object
     arm: object
-    """The arm's model instance."""
+    """The arm's model instance in ``plant``."""
     rig: Rig = None
     """The vanishing-point rig, when the controller asked for one."""
+    body_poses: object = None
+    """Output: every body's pose in W, in the plant's body order."""
+    state: object = None
+    """Output: the arm's ``[q, v]``."""
+    lcm: object = None
+    """The bus of an arm behind a link (LCM), else None."""
+    start: np.ndarray = None
+    """The measured start of an arm behind a link, else None."""
+    poser: object = None
+    """``poser(root_context, q)`` puts the arm at ``q`` in a context of the diagram, where the
+    plant is not simulated in it (None: the plant's positions are set)."""
+    parts: dict = field(default_factory=dict)
+    """Systems the arm added with its scene, by name, for its own ``add_to``."""
 
     @property
     def flange(self):
-        """The flange body's index."""
-        return self.plant.GetBodyByName(FLANGE, self.arm).index()
+        """The index of the body the flange frame E is fixed to."""
+        return self._flange_frame().body().index()
+
+    def _flange_frame(self):
+        name = self.scenario.arm.kinematics().flange_name
+        return self.plant.GetFrameByName(name, self.arm)
+
+    def mount(self, X_EC):
+        """``X_BC`` (a ``RigidTransform``) of a camera at ``X_EC`` (a ``RigidTransform``) on the
+        flange E, in the frame of the flange's body B (``X_BE X_EC``)."""
+        X_BE = self._flange_frame().GetFixedPoseInBodyFrame()
+        return X_EC if X_BE.IsExactlyIdentity() else X_BE @ X_EC
 
     @property
     def plate(self):
         """The target plate body's index."""
         return self.plant.GetBodyByName("plate").index()
 
+    def set_positions(self, root_context, q):
+        """Put the arm at ``q`` (the plant's positions) in ``root_context``, a context of the
+        diagram the scene was built in."""
+        if self.poser is not None:
+            self.poser(root_context, q)
+        else:
+            self.plant.SetPositions(self.plant.GetMyContextFromRoot(root_context), self.arm,
+                                    np.asarray(q, dtype=float))
 
-def add_scene(builder, scenario):
-    """The plant and scene graph of ``scenario`` (a :class:`Scene`): the arm at its start pose,
-    the target on its stand, an occluder if there is one, and the vanishing-point rig when the
-    controller asks for it."""
+
+def add_scene_models(plant, scenario):
+    """Add the scene's models to ``plant`` and finalize it: the arm (``scenario.arm``'s
+    ``add_model``), the target on its stand, an occluder if there is one, and the
+    vanishing-point rig when the controller asks for it. Returns ``(arm instance, rig)``."""
     s = scenario
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, s.arm.time_step)
-    arm = add_arm(plant)
+    arm = s.arm.add_model(plant)
     parser = add_parser(plant)
     target = parser.AddModels(url=f"package://tbz_drake_models/{s.target.model}")[0]
     stand = parser.AddModels(url="package://tbz_drake_models/stand.sdf")[0]
@@ -128,30 +131,42 @@ def add_scene(builder, scenario):
     plant.Finalize()
     if X_WV is not None:
         rig = Rig(plant.GetBodyByName("rig").index(), VP_DIRECTIONS)
-    plant.SetDefaultPositions(arm, np.asarray(s.arm.q0, dtype=float))
     plant.set_name("plant")
+    return arm, rig
+
+
+def add_scene(builder, scenario):
+    """The scene of ``scenario`` with its plant simulated in the diagram (a :class:`Scene`):
+    :func:`add_scene_models` on a discrete plant of the arm's ``time_step``, the arm at its
+    start."""
+    s = scenario
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, s.arm.time_step)
+    arm, rig = add_scene_models(plant, s)
+    plant.SetDefaultPositions(arm, s.arm.start_positions())
     scene_graph.set_name("scene_graph")
-    return Scene(s, plant, scene_graph, arm, rig)
+    return Scene(s, plant, scene_graph, arm, rig, body_poses=plant.get_body_poses_output_port(),
+                 state=plant.get_state_output_port(arm))
 
 
-def check_geometry(scenario, plant, arm):
+def check_geometry(scenario):
     """Raise ``ValueError`` naming the field when ``scenario`` cannot start: a joint angle
     outside the arm's limits, or the target behind or outside the image of a camera that must
     see it (the on-board camera at the start, and the teacher's camera when it takes the
     desired image)."""
     s = scenario
-    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
-    joints = {"arm.q0": s.arm.q0, **s.teacher.arm_poses()}
-    for name, values in joints.items():
-        q = np.asarray(values, dtype=float)
-        bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
+    kinematics = s.arm.kinematics()
+    lower, upper = kinematics.lower, kinematics.upper
+    joints = {"arm.q0": s.arm.start_positions(), **s.teacher.arm_poses(s)}
+    for name, q in joints.items():
+        bad = kinematics.outside_limits(q)
         if bad.size:
             k = bad[0]
             raise ValueError(f"{name}: joint {k + 1} is {q[k]:.3f} rad, outside its limits "
                              f"[{lower[k]:.3f}, {upper[k]:.3f}]")
     p_WM = marker_positions(s)
     teach = s.teacher.teach_view(s)
-    views = [("arm.q0", onboard_camera_pose(s, s.arm.q0), s.A.matrix(), "the on-board camera"),
+    views = [("arm.q0", onboard_camera_pose(s, joints["arm.q0"]), s.A.matrix(),
+              "the on-board camera"),
              (teach.name, teach.X_WC, teach.A, teach.description)]
     for name, X_WC, A, what in views:
         X_CW = np.linalg.inv(X_WC)
@@ -177,22 +192,10 @@ def marker_positions(scenario):
     return np.asarray(scenario.target.markers_T) @ X_WT[:3, :3].T + X_WT[:3, 3]
 
 
-def camera_pose(plant, arm, q, X_EC):
-    """``X_WC`` (4x4) of the on-board camera with the arm at ``q``."""
-    flange = plant.GetBodyByName(FLANGE, arm).index()
-    return body_poses_at(plant, q)[flange].GetAsMatrix4() @ X_EC
-
-
-@functools.lru_cache(maxsize=1)
-def _control_plant():
-    return make_control_plant()
-
-
 def onboard_camera_pose(scenario, q):
-    """``X_WC`` (4x4) of ``scenario``'s on-board camera (true ``X_EC``) with the arm at ``q``."""
-    plant = _control_plant()
-    return camera_pose(plant, plant.GetModelInstanceByName("iiwa_like"), q,
-                       scenario.X_EC.matrix())
+    """``X_WC`` (4x4) of ``scenario``'s on-board camera (true ``X_EC``) with the arm at ``q``
+    (the plant's positions)."""
+    return scenario.arm.kinematics().camera_pose(q, scenario.X_EC.matrix())
 
 
 def desired_depth(scenario):
@@ -249,18 +252,7 @@ def tilted_target(scenario, tilt_deg, azimuth_deg, yaw_deg):
 def goal_reachable(scenario, X_WC_goal, margin=0.0):
     """Whether the arm can put the on-board camera (true ``X_EC``) at ``X_WC_goal``: Drake's
     ``InverseKinematics`` on the arm's joint limits (shrunk by ``margin`` [rad]), started at
-    ``scenario.arm.q0`` (within 0.1 mm and 1 mrad). Returns ``(reachable, q)``."""
-    plant = _control_plant()
-    X_WE = RigidTransform(np.asarray(X_WC_goal) @ np.linalg.inv(scenario.X_EC.matrix()))
-    ik = InverseKinematics(plant, with_joint_limits=False)
-    flange = plant.GetFrameByName(FLANGE)
-    world = plant.world_frame()
-    p = X_WE.translation()
-    ik.AddPositionConstraint(flange, np.zeros(3), world, p - 1e-4, p + 1e-4)
-    ik.AddOrientationConstraint(world, X_WE.rotation(), flange, RotationMatrix(), 1e-3)
-    q = ik.q()
-    lower = plant.GetPositionLowerLimits() + margin
-    upper = plant.GetPositionUpperLimits() - margin
-    ik.prog().AddBoundingBoxConstraint(lower, upper, q)
-    result = Solve(ik.prog(), np.clip(np.asarray(scenario.arm.q0, dtype=float), lower, upper))
-    return bool(result.is_success()), result.GetSolution(q)
+    the arm's start (within 0.1 mm and 1 mrad; a free-flying camera reaches anywhere).
+    Returns ``(reachable, q)``."""
+    X_WE = np.asarray(X_WC_goal) @ np.linalg.inv(scenario.X_EC.matrix())
+    return scenario.arm.kinematics().reach(X_WE, scenario.arm.start_positions(), margin)

@@ -1,5 +1,5 @@
 """Who takes the desired image: ``teacher: !Zooming {...}`` (teach by zooming, the paper's
-fixed camera) or ``!Showing {q_teach: [...]}`` (teach by showing, the on-board camera itself).
+fixed camera) or ``!Showing {...}`` (teach by showing, the on-board camera itself).
 
 Each teacher owns its geometry and its ground truth: the camera that takes the desired image and
 where it is (:meth:`teach_view`), the noise-free desired pixels, the goal pose and the best
@@ -12,10 +12,15 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, Optional, Union
 
 import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, TrajectorySource
+from pydrake.systems.sensors import ImageRgba8U
+from pydrake.trajectories import PiecewisePolynomial
 
-from tbz_drake.config import Intrinsics, Pose, check_joints
+from tbz_drake.config import Intrinsics, Pose
 from tbz_drake.scene import desired_pixels, marker_positions, onboard_camera_pose
-from tbz_drake.systems import ZoomSchedule
+from tbz_drake.signals import NO, YES
+from tbz_drake.systems import ZoomingRenderedCamera, ZoomSchedule
 from tbz_drake.vision.realizability import best_camera_pose
 
 
@@ -66,6 +71,8 @@ class TeacherPorts:
     frame_time: object = None
     """When the teaching camera's frame was taken, where its images come over a link (the
     recorder then counts ``record_time`` by it), else None."""
+    camera: object = None
+    """The teaching camera's :class:`~tbz_drake.cameras.base.CameraPorts`."""
 
 
 @dataclass
@@ -111,7 +118,7 @@ class Zooming:
         return ZoomSchedule(self.A_f.matrix(), self.A_star.matrix(), self.zoom_start,
                             self.zoom_end)
 
-    def arm_poses(self):
+    def arm_poses(self, scenario):
         """The arm poses this teacher uses, by field (none)."""
         return {}
 
@@ -126,14 +133,32 @@ class Zooming:
         desired = desired_pixels(scenario)
         X_best, residual = best_camera_pose(marker_positions(scenario), scenario.A.matrix(),
                                             desired,
-                                            onboard_camera_pose(scenario, scenario.arm.q0))
+                                            onboard_camera_pose(scenario,
+                                                                scenario.arm.start_positions()))
         return TeachTruth(desired, X_best, X_best, residual, None)
 
     def add_to(self, builder, scene):
         """The zooming fixed camera of ``scene.scenario.camera``'s model (:class:`TeacherPorts`)."""
         ports = scene.scenario.camera.add_zooming(builder, scene, self)
         return TeacherPorts(ports.pixels, ports.valid, self.zoom_end, self.teach_frames,
-                            recorded=ports.recorded, frame_time=ports.frame_time)
+                            recorded=ports.recorded, frame_time=ports.frame_time, camera=ports)
+
+    def add_image_source(self, builder, scene):
+        """The fixed camera's images, for a station that sends them: rendered through the zoom
+        (with ``scene.scenario.camera``'s supersampling), then, :data:`HOLD_AFTER_ZOOM` after
+        it, held (rendered no more). Returns ``(color_image, frames_rendered)`` output
+        ports."""
+        s = scene.scenario
+        fixed = builder.AddNamedSystem("fixed_camera", ZoomingRenderedCamera(
+            schedule=self.schedule(), X_PC=self.X_WF.transform(), width=s.image_width,
+            height=s.image_height, rate_hz=s.camera_rate_hz, supersample=s.camera.supersample))
+        builder.Connect(scene.scene_graph.get_query_output_port(),
+                        fixed.GetInputPort("query_object"))
+        stop = self.zoom_end + HOLD_AFTER_ZOOM
+        stops = builder.AddNamedSystem("fixed_camera_stops", TrajectorySource(
+            PiecewisePolynomial.ZeroOrderHold([0.0, stop, stop + 1.0], [[NO, YES, YES]])))
+        builder.Connect(stops.get_output_port(), fixed.GetInputPort("recorded"))
+        return fixed.GetOutputPort("color_image"), fixed.GetOutputPort("frames_rendered")
 
     def overlay_camera(self):
         """``(schedule, X_WF)`` of the fixed camera to draw in Meshcat."""
@@ -145,9 +170,11 @@ class Showing:
     """Teach by showing: the on-board camera takes the desired image itself, with the arm at
     ``q_teach``."""
 
-    q_teach: list[float] = field(
-        default_factory=lambda: [0.135, 0.419, -0.294, -1.157, 0.173, 1.593, 1.347])
-    """The joint angles where the desired image is taken [rad]."""
+    q_teach: Optional[list[float]] = None
+    """Where the arm is when the desired image is taken, in the arm's own terms (its joint
+    angles [rad]; for ``arm: !FreeFlying`` the flange's ``[x, y, z]`` [m] and roll, pitch, yaw
+    [deg]). By default the arm's own teach pose (for ``!Simulated``: ``[0.135, 0.419, -0.294,
+    -1.157, 0.173, 1.593, 1.347]``); an arm without one needs it given."""
     teach_frames: int = 1
     """How many frames of the camera at the teach pose the desired image averages: ``K``
     frames divide its pixel noise by about ``sqrt(K)``."""
@@ -159,32 +186,57 @@ class Showing:
 
     def check(self, scenario, name="teacher"):
         """Raise ``ValueError`` naming the first invalid field."""
-        check_joints(self.q_teach, f"{name}.q_teach")
+        self.teach_positions(scenario, name)
         check_teach_frames(self.teach_frames, f"{name}.teach_frames")
 
-    def arm_poses(self):
-        """The arm poses this teacher uses, by field: the teach pose."""
-        return {"teacher.q_teach": self.q_teach}
+    def teach_positions(self, scenario, name="teacher"):
+        """The arm's positions (the plant's) at the teach pose: ``q_teach``, or the arm's
+        default teach pose."""
+        values = self.q_teach if self.q_teach is not None else scenario.arm.default_teach()
+        if values is None:
+            raise ValueError(f"{name}.q_teach: !{scenario.arm.label} has no default teach "
+                             "pose; give one")
+        return scenario.arm.positions_of(values, f"{name}.q_teach")
+
+    def arm_poses(self, scenario):
+        """The arm poses this teacher uses, by field: the teach pose (the plant's
+        positions)."""
+        return {"teacher.q_teach": self.teach_positions(scenario)}
 
     def teach_view(self, scenario):
         """The on-board camera at the teach pose (:class:`TeachView`)."""
-        return TeachView(onboard_camera_pose(scenario, self.q_teach), scenario.A.matrix(),
-                         "teacher.q_teach", "the on-board camera at the teach pose")
+        return TeachView(onboard_camera_pose(scenario, self.teach_positions(scenario)),
+                         scenario.A.matrix(), "teacher.q_teach",
+                         "the on-board camera at the teach pose")
 
     def ground_truth(self, scenario):
         """The goal is the teach pose (:class:`TeachTruth`)."""
         desired = desired_pixels(scenario)
-        X_teach = onboard_camera_pose(scenario, self.q_teach)
+        X_teach = onboard_camera_pose(scenario, self.teach_positions(scenario))
         X_best, residual = best_camera_pose(marker_positions(scenario), scenario.A.matrix(),
                                             desired, X_teach)
         return TeachTruth(desired, X_teach, X_best, residual, X_teach)
 
     def add_to(self, builder, scene):
-        """The on-board camera's model at ``q_teach`` (:class:`TeacherPorts`)."""
-        ports = scene.scenario.camera.add_at_pose(builder, scene, self.q_teach)
+        """The on-board camera's model at the teach pose (:class:`TeacherPorts`)."""
+        ports = scene.scenario.camera.add_at_pose(builder, scene,
+                                                  self.teach_positions(scene.scenario))
         return TeacherPorts(ports.pixels, ports.valid, 0.0, self.teach_frames,
                             vanishing_points=ports.vanishing_points,
-                            frame_time=ports.frame_time)
+                            frame_time=ports.frame_time, camera=ports)
+
+    def add_image_source(self, builder, scene):
+        """The on-board camera's image at the teach pose, for a station that sends it: rendered
+        once (``scene.scenario.camera.render_at_pose``) and held. Returns ``(color_image,
+        frames_rendered)`` output ports."""
+        s = scene.scenario
+        rgba = s.camera.render_at_pose(s, self.teach_positions(s))[2]
+        still = ImageRgba8U(s.image_width, s.image_height)
+        still.mutable_data[:] = rgba
+        image = builder.AddNamedSystem("teach_image", ConstantValueSource(
+            AbstractValue.Make(still))).get_output_port()
+        count = builder.AddNamedSystem("teach_image_count", ConstantVectorSource([1.0]))
+        return image, count.get_output_port()
 
     def overlay_camera(self):
         """``(None, None)``: no fixed camera to draw."""
@@ -193,6 +245,9 @@ class Showing:
 
 #: The ``teacher`` choice.
 TeacherChoice = Union[Zooming, Showing]
+
+#: [s] a station's fixed camera renders this long after its zoom ends, then holds its image.
+HOLD_AFTER_ZOOM = 1.0
 
 #: The most frames a desired image may average.
 MAX_TEACH_FRAMES = 1000

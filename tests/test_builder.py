@@ -10,8 +10,8 @@ from pydrake.systems.analysis import Simulator
 from tbz_drake.builder import build_diagram
 from tbz_drake.controllers.socket import SOCKET
 from tbz_drake.geometry import pose_error
+from tbz_drake.kinematics import iiwa_like
 from tbz_drake.scenario import Scenario
-from tbz_drake.scene import make_control_plant
 
 
 def test_every_subsystem_is_named():
@@ -122,7 +122,7 @@ def test_errors_decay_exponentially(run_name, request):
 @pytest.mark.parametrize("run_name", ["tbs", "tbz"])
 def test_arm_limits_hold(run_name, request):
     results = request.getfixturevalue(run_name)
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     q, qdot = np.array(results["q"]), np.array(results["qdot"])
     assert np.all(q <= plant.GetPositionUpperLimits()) and np.all(
         q >= plant.GetPositionLowerLimits())
@@ -134,7 +134,8 @@ def in_the_hysteresis_band():
     stage's band (40-80 px), where a stage left switched on by an earlier simulation would
     change the run."""
     s = Scenario()
-    q_teach = np.asarray(scenario_of("{teacher: !Showing {}}").teacher.q_teach)
+    shown = scenario_of("{teacher: !Showing {}}")
+    q_teach = shown.teacher.teach_positions(shown)
     q0 = q_teach + 0.45 * (np.asarray(s.arm.q0) - q_teach)
     return scenario_of(f"{{teacher: !Showing {{}}, duration: 4.0, "
                        f"arm: {{q0: {[float(x) for x in q0]}}}}}")

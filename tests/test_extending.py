@@ -1,33 +1,74 @@
-"""docs/extending.md holds: its three files of a new controller, written into the checkout, are
-found by the package, and their test passes in a fresh interpreter."""
+"""docs/extending.md holds: each walkthrough's three new files (a controller, an arm), written
+into a temporary copy of the project, are found by the package there, and their test passes in
+a fresh interpreter, with the scenario, builder and layer tests beside them: no other file
+needed an edit. The checkout itself is never written."""
 
+import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "extending.md"
+#: The tests that must pass with the new files in place, besides the new test itself.
+ALONGSIDE = ["tests/test_scenario.py", "tests/test_builder.py", "tests/test_layers.py"]
 
 
-def test_the_walkthrough_adds_a_controller_in_three_files():
-    blocks = re.findall(r"```python\n(.*?)```", PAGE.read_text(), flags=re.S)
-    files = {}
-    for block in blocks:
-        first, _, rest = block.partition("\n")
-        assert first.startswith("# "), first
-        files[ROOT / first[2:].strip()] = rest.lstrip("\n")
-    assert [p.relative_to(ROOT).parts[0] for p in files] == ["tbz_drake", "tbz_drake", "tests"]
-    assert not any(p.exists() for p in files)
-    try:
-        for path, text in files.items():
-            path.write_text(text)
-        test = next(p for p in files if p.parts[-3] == "tests")
-        done = subprocess.run([sys.executable, "-m", "pytest", "-o", "addopts=", "-q", "-p",
-                               "no:cacheprovider",
-                               str(test)], capture_output=True, text=True, cwd=ROOT, timeout=600)
-    finally:
-        for path in files:
-            path.unlink(missing_ok=True)
+def walkthroughs():
+    """``{section title: {path: text}}`` of the page's sections whose blocks are files."""
+    out = {}
+    for section in re.split(r"^## ", PAGE.read_text(), flags=re.M)[1:]:
+        title = section.partition("\n")[0].strip()
+        files = {}
+        for block in re.findall(r"```python\n(.*?)```", section, flags=re.S):
+            first, _, rest = block.partition("\n")
+            assert first.startswith("# "), first
+            files[first[2:].strip()] = rest.lstrip("\n")
+        if files:
+            out[title] = files
+    return out
+
+
+def copy_of_the_project(destination):
+    """The tracked files of the checkout, copied, as a repository of their own."""
+    listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                            check=True).stdout.split()
+    for name in listed:
+        target = destination / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, target)
+    for command in (["init", "-q"], ["add", "-A"]):
+        subprocess.run(["git", *command], cwd=destination, check=True, capture_output=True)
+    return destination
+
+
+def test_the_page_has_a_controller_and_an_arm_walkthrough():
+    found = walkthroughs()
+    assert set(found) == {"A controller in three files", "An arm in three files"}
+    for files in found.values():
+        assert [Path(p).parts[0] for p in files] == ["tbz_drake", "tbz_drake", "tests"]
+        assert not any((ROOT / p).exists() for p in files)
+
+
+@pytest.mark.slow  # about 45 s each: the scenario, builder and layer tests run in the copy
+@pytest.mark.parametrize("title", ["A controller in three files", "An arm in three files"])
+def test_the_walkthrough_is_three_new_files_and_no_other_edit(title, tmp_path):
+    files = walkthroughs()[title]
+    copy = copy_of_the_project(tmp_path / "project")
+    for name, text in files.items():
+        (copy / name).parent.mkdir(parents=True, exist_ok=True)
+        (copy / name).write_text(text)
+    test = next(name for name in files if name.startswith("tests/"))
+    env = {**os.environ, "PYTHONPATH": str(copy)}  # the copy's package, not the checkout's
+    done = subprocess.run([sys.executable, "-m", "pytest", "-o", "addopts=", "-q", "-p",
+                           "no:cacheprovider", "-m", "not slow", test, *ALONGSIDE],
+                          capture_output=True, text=True, cwd=copy, env=env, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
-    assert "2 passed" in done.stdout
+    assert " failed" not in done.stdout and " passed" in done.stdout
+    probe = subprocess.run([sys.executable, "-c", "import tbz_drake; print(tbz_drake.__file__)"],
+                           capture_output=True, text=True, cwd=copy, env=env, check=True)
+    assert Path(probe.stdout.strip()).is_relative_to(copy)

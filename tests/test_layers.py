@@ -58,6 +58,62 @@ def test_no_library_module_imports_the_application(path):
     assert not bad, f"{path.relative_to(ROOT)} imports the application: {bad}"
 
 
+#: The library's layers, lowest first: a module may import from its own part and from the layers
+#: below it, never from one above (nor from a sibling of its own layer). The arm is a choice
+#: of the scenario like the camera and the teacher: above the systems and the scene it builds
+#: on, below the controllers (whose ``add_tbz_controller`` drives any arm's chain), the
+#: scenario that holds it and the builder that wires its socket.
+LAYERS = [
+    {"_checks", "geometry", "signals", "phases", "schema", "messages"},
+    {"vision", "legacy"},
+    {"control", "config", "targets", "kinematics"},
+    {"scene"},
+    {"systems"},
+    {"arms", "cameras", "teachers"},
+    {"controllers"},
+    {"scenario"},
+    {"builder", "station"},
+    {"app"},
+]
+LAYER = {part: k for k, parts in enumerate(LAYERS) for part in parts}
+
+
+def _part(path):
+    """The part of the package a file belongs to: its subpackage, or its module."""
+    first = path.relative_to(PACKAGE).parts[0]
+    return first.removesuffix(".py")
+
+
+def test_every_part_of_the_package_has_a_layer():
+    parts = {_part(p) for p in PACKAGE.rglob("*.py")} - {"__init__"}
+    assert parts == set(LAYER), parts ^ set(LAYER)
+
+
+def test_the_arm_sits_above_what_it_builds_on_and_below_what_holds_it():
+    for below in ("kinematics", "scene", "systems"):
+        assert LAYER[below] < LAYER["arms"]
+    for above in ("controllers", "scenario", "builder", "station", "app"):
+        assert LAYER[above] > LAYER["arms"]
+    assert LAYER["arms"] == LAYER["cameras"] == LAYER["teachers"]
+
+
+@pytest.mark.parametrize("path", sorted(PACKAGE.rglob("*.py")),
+                         ids=lambda p: p.relative_to(PACKAGE).as_posix())
+def test_no_import_runs_up_the_layers(path):
+    own = _part(path)
+    if own == "__init__":
+        return
+    bad = []
+    for name in imported_modules(path):
+        parts = name.split(".")
+        if parts[0] != "tbz_drake" or len(parts) < 2 or parts[1] not in LAYER:
+            continue
+        other = parts[1]
+        if other != own and LAYER[other] >= LAYER[own]:
+            bad.append(f"{name} (layer {LAYER[other]}, this file's {LAYER[own]})")
+    assert not bad, f"{path.relative_to(ROOT)} imports up or across the layers: {bad}"
+
+
 def test_the_check_itself_catches_a_lazy_import(tmp_path):
     probe = tmp_path / "probe.py"
     probe.write_text("def f():\n    from tbz_drake.app.run import run\n    return run\n")

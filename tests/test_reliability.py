@@ -18,8 +18,9 @@ from tbz_drake.app.run import AT_LIMIT, SINGULAR, CalibrationWarning, run
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import TbzController
 from tbz_drake.geometry import pose_error
+from tbz_drake.kinematics import iiwa_like
 from tbz_drake.scenario import Scenario, load_scenario
-from tbz_drake.scene import make_control_plant, true_image_errors
+from tbz_drake.scene import true_image_errors
 from tbz_drake.schema import Tagged
 from tbz_drake.vision.camera import intrinsic_matrix
 from tbz_drake.vision.homography import estimate_homography
@@ -183,7 +184,7 @@ def test_an_unreachable_goal_is_reported_and_the_arm_stays_inside_its_limits():
     assert_all_finite(results)
     reason = results["final"]["reason"]
     assert reason.startswith("goal unreachable") and "joint 6 at its limit" in reason
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     q, qdot = np.asarray(results["q"]), np.asarray(results["qdot"])
     assert np.all(q >= plant.GetPositionLowerLimits() - 1e-3)
     assert np.all(q <= plant.GetPositionUpperLimits() + 1e-3)
@@ -196,7 +197,7 @@ def test_a_start_next_to_the_wrist_singularity_is_damped_and_converges():
     from pydrake.multibody.tree import JacobianWrtVariable
 
     q0 = [0.0, 0.575, 0.0, -2.0, 0.0, 0.02, 0.0]
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q0)
     frame = plant.GetFrameByName("iiwa_link_ee")
@@ -452,7 +453,7 @@ def test_at_2_px_the_damped_image_law_keeps_joint_6_off_its_limit():
     (``noise_damping: 0``), the image law led joint 6 into its limit and the run ended tens of
     pixels off; damped by the noise, it settles where its noise explains the image, below the
     teach floor (benchmarks/noise_seeds.py; docs/design.md section 19)."""
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     out = {}
     for damping in (0.0, 200.0):
@@ -476,7 +477,7 @@ def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_
     from tbz_drake.app.run import verdict
 
     s = load_scenario(text="{camera: !Ideal {noise_px: 1.0}}")
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     limits = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     t = np.arange(0.0, 3.0, 1.0 / 30.0)
     n = len(t)

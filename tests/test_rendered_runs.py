@@ -18,7 +18,7 @@ from tbz_drake.builder import build_diagram
 from tbz_drake.cameras.ideal import Ideal
 from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import Scenario, load_scenario
-from tbz_drake.scene import camera_pose, marker_positions, true_image_errors
+from tbz_drake.scene import marker_positions, onboard_camera_pose, true_image_errors
 from tbz_drake.systems import RendererUnavailable, add_renderer
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
 
@@ -57,7 +57,7 @@ def test_the_onboard_sensor_pipeline_sees_what_the_ideal_camera_sees():
     camera_context = camera.GetMyContextFromRoot(context)
     pixels = camera.GetOutputPort("pixels").Eval(camera_context).reshape(-1, 2)
     assert (camera.GetOutputPort("valid").Eval(camera_context) == 1.0).all()
-    X_WC = camera_pose(built.plant, built.arm, s.arm.q0, s.X_EC.matrix())
+    X_WC = onboard_camera_pose(s, s.arm.q0)
     ideal = project_points(marker_positions(s), X_WC, s.A.matrix())[0]
     np.testing.assert_allclose(pixels, ideal, atol=0.2)
     np.testing.assert_array_equal(camera.GetOutputPort("intrinsics").Eval(camera_context),
@@ -126,9 +126,8 @@ def test_klt_tracking_follows_the_markers_between_detections():
         # The (discrete) plant state that frame k's image shows: the camera has one frame of
         # latency, so the state the frame before saw.
         simulator.AdvanceTo((k - 1) / 30.0 - 1e-7)
-        X_WC = camera_pose(built.plant, built.arm, built.plant.GetPositions(plant_context,
-                                                                             built.arm),
-                           s.X_EC.matrix())
+        X_WC = onboard_camera_pose(s, built.plant.GetPositions(plant_context,
+                                                               built.scene.arm))
         simulator.AdvanceTo(k / 30.0 + 1e-4)  # past the frame and the tracker's update
         ideal = project_points(marker_positions(s), X_WC, s.A.matrix())[0]
         pixels = camera.GetOutputPort("pixels").Eval(camera.GetMyContextFromRoot(context))

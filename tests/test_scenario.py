@@ -55,7 +55,8 @@ def test_each_choice_is_read_from_its_tag():
     ("{target: !Points {markers_T: [[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]}}",
      "target.markers_T: the markers are collinear"),
     ("{arm: !Simulated {q0: [0.0, 1.0]}}", "arm.q0: needs 7 joint angles"),
-    ("{arm: !Robot {}}", "arm: unknown type !Robot; choose from !Simulated or !LcmIiwa"),
+    ("{arm: !Robot {}}", "arm: unknown type !Robot; choose from !Simulated, !FreeFlying, "
+                         "!FromModel"),
     ("{arm: {time_step: 0.5}}", r"arm.time_step: must be between 1e-05 and 0.01 s"),
     ("{duration: -1.0}", "duration: must be a positive finite number"),
     ("{A: {l1: -5.0}}", "A: focal terms must be positive"),
@@ -168,8 +169,11 @@ def test_every_choice_has_its_default_first_and_the_names_come_from_the_types():
     assert CONTROLLER_TYPES[0] is Tbz and CAMERA_TYPES[0] is Ideal
     assert set(CONTROLLER_TYPES) == set(ControllerConfig._registry)
     variants = controller_variants()
-    assert list(variants) == ["tbz", "tbz_paper", "tbz_model", "tbz_adaptive",
-                              "tbz_paper_adaptive", "ibvs", "ibvs_layout", "pbvs", "hbvs"]
+    known = ["tbz", "tbz_paper", "tbz_model", "tbz_adaptive", "tbz_paper_adaptive", "ibvs",
+             "ibvs_layout", "pbvs", "hbvs"]
+    # The built-in ones, in their order; a controller added in a module of its own may follow.
+    assert [name for name in variants if name in known] == known
+    assert list(variants)[:len(known)] == known
     for name, config in variants.items():
         assert isinstance(config, CONTROLLER_TYPES), name
     assert Zooming().label == "teach by zooming"
@@ -186,7 +190,7 @@ NEW_MODULES = {
                     "s = load_scenario(text='{controller: !HoldStill {}}')\n"
                     "print([t.__name__ for t in CONTROLLER_TYPES], 'holdstill' in "
                     "controller_variants(), type(s.controller).__name__)\n",
-                    "['Tbz', 'Ibvs', 'Pbvs', 'Hbvs', 'HoldStill'] True HoldStill"),
+                    (["Tbz", "Ibvs", "Pbvs", "Hbvs"], "HoldStill", "True HoldStill")),
     "cameras": ("pinhole_for_test",
                 "from dataclasses import dataclass\n\n"
                 "from tbz_drake.cameras.ideal import Ideal\n\n\n"
@@ -199,27 +203,49 @@ NEW_MODULES = {
                 "build_diagram(s)\n"
                 "print([t.__name__ for t in CAMERA_TYPES], type(s.camera).__name__, "
                 "s.camera.noise_px)\n",
-                "['Ideal', 'Rendered', 'LcmImages', 'Pinhole'] Pinhole 0.1"),
+                (["Ideal", "Rendered", "LcmImages"], "Pinhole", "Pinhole 0.1")),
+    "arms": ("teleport_for_test",
+             "from dataclasses import dataclass\n\n"
+             "from tbz_drake.arms.free_flying import FreeFlying\n\n\n"
+             "@dataclass\nclass Teleport(FreeFlying):\n"
+             "    \"\"\"The free-flying camera under another name.\"\"\"\n\n    order = 50\n",
+             "from tbz_drake.arms import ARM_TYPES\n"
+             "from tbz_drake.builder import build_diagram\n"
+             "from tbz_drake.scenario import load_scenario\n"
+             "s = load_scenario(text='{arm: !Teleport {max_linear_speed: 0.5}}')\n"
+             "build_diagram(s)\n"
+             "print([t.__name__ for t in ARM_TYPES], type(s.arm).__name__, "
+             "s.arm.max_linear_speed)\n",
+             (["Simulated", "FreeFlying", "FromModel", "LcmIiwa"], "Teleport", "Teleport 0.5")),
 }
 
 
 @pytest.mark.parametrize("package", sorted(NEW_MODULES))
-def test_a_new_module_in_the_package_joins_the_choice_and_the_names(package):
-    """A controller or camera model defined in a new module of its package is found: the
+def test_a_new_module_in_the_package_joins_the_choice_and_the_names(package, tmp_path):
+    """A controller, camera model or arm defined in a new module of its package is found: the
     union, the tags the loader accepts and the names all come from the registered types (in a
-    fresh interpreter, with the module in the package for the while)."""
-    import importlib
+    fresh interpreter, on a copy of the package with the module in it; the checkout is not
+    written)."""
+    import ast
+    import os
+    import shutil
     import subprocess
     import sys
     from pathlib import Path
 
-    name, source, probe, expected = NEW_MODULES[package]
-    module = Path(importlib.import_module(f"tbz_drake.{package}").__file__).parent / f"{name}.py"
-    module.write_text(source)
-    try:
-        done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
-                              check=False)
-    finally:
-        module.unlink()
+    name, source, probe, (known, new, rest) = NEW_MODULES[package]
+    root = Path(__file__).resolve().parents[1]
+    for part in ("tbz_drake", "models"):
+        shutil.copytree(root / part, tmp_path / part,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    (tmp_path / "tbz_drake" / package / f"{name}.py").write_text(source)
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          check=False, cwd=tmp_path,
+                          env={**os.environ, "PYTHONPATH": str(tmp_path)})
     assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip().split("\n")[-1] == expected
+    line = done.stdout.strip().split("\n")[-1]
+    names, _, tail = line.partition("] ")
+    names = ast.literal_eval(names + "]")
+    # The built-in types first, in their order, and the new one among the rest.
+    assert names[:len(known)] == known and new in names[len(known):], names
+    assert tail == rest

@@ -4,13 +4,14 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from tbz_drake.scene import FLANGE, MODELS, VP_DIRECTIONS, make_control_plant
+from tbz_drake.kinematics import IIWA_FLANGE, MODELS, iiwa_like
+from tbz_drake.scene import VP_DIRECTIONS
 from tbz_drake.targets import DISC_MARKERS_T as DEFAULT_MARKERS_T
 from tbz_drake.targets import GRID_MARKERS_T
 
 
 def test_arm_has_iiwa14_offsets_and_limits():
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     assert plant.num_positions() == plant.num_actuators() == 7
     np.testing.assert_allclose(plant.GetPositionUpperLimits(),
                                np.radians([170, 120, 170, 120, 170, 120, 175]), atol=1e-5)
@@ -18,7 +19,8 @@ def test_arm_has_iiwa14_offsets_and_limits():
     np.testing.assert_allclose(plant.GetVelocityUpperLimits(),
                                np.radians([85, 85, 100, 75, 130, 135, 135]), atol=1e-5)
     context = plant.CreateDefaultContext()
-    X_WE = plant.CalcRelativeTransform(context, plant.world_frame(), plant.GetFrameByName(FLANGE))
+    X_WE = plant.CalcRelativeTransform(context, plant.world_frame(),
+                                       plant.GetFrameByName(IIWA_FLANGE))
     np.testing.assert_allclose(X_WE.translation(), [0.0, 0.0, 0.36 + 0.42 + 0.40 + 0.126],
                                atol=1e-12)
     assert plant.HasBodyNamed("camera_mount")

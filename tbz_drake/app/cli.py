@@ -58,12 +58,13 @@ from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
 from tbz_drake.app.sweep.store import SweepStore, done_keys
 from tbz_drake.app.sweep.summary import format_table, summarize
 from tbz_drake.app.sweep.summary import write_outputs as write_sweep_outputs
+from tbz_drake.arms import ARM_TYPES
+from tbz_drake.arms.lcm_iiwa import LinkError
 from tbz_drake.builder import build_diagram
 from tbz_drake.cameras import CAMERA_TYPES
 from tbz_drake.control.refine import STAGES
 from tbz_drake.controllers import controller_variants
 from tbz_drake.geometry import pose_error
-from tbz_drake.hardware.arm import LinkError
 from tbz_drake.legacy import old_keys, upgrade
 from tbz_drake.scenario import dump_scenario, load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
@@ -158,7 +159,7 @@ def _run(args):
     scenario = _load(args)
     out = Path(args.out)
     meshcat = None
-    if scenario.arm.remote:  # the controller holds no scene to show
+    if not scenario.arm.in_process:  # the controller holds no scene to show
         if args.meshcat:
             raise SystemExit("tbz-drake: --meshcat: an arm over LCM has no scene in the "
                              "controller to show")
@@ -266,9 +267,10 @@ def _sweep(args):
     if args.scenario is None:
         raise SystemExit("tbz-drake: sweep needs a scenario file (or --resume DIR)")
     scenario = _load(args)  # a clear one-line error for a bad file, before any worker starts
-    if scenario.arm.remote:
-        raise SystemExit("tbz-drake: sweep: an arm over LCM is one arm, in real time; sweep the "
-                         "simulated one (arm: !Simulated {})")
+    if not scenario.arm.in_process:
+        here = ", ".join(f"!{t.__name__}" for t in ARM_TYPES if t.in_process)
+        raise SystemExit(f"tbz-drake: sweep: !{type(scenario.arm).__name__} is one arm, in real "
+                         f"time, outside this process; sweep an arm simulated here (arm: {here})")
     variants = controller_variants()
     controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
     bad = [c for c in controllers if c not in variants]

@@ -9,7 +9,7 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
 from tbz_drake.app.figures import MARKER_COLORS, plt
-from tbz_drake.scene import add_scene, onboard_camera_pose
+from tbz_drake.scene import onboard_camera_pose
 from tbz_drake.systems.rendered_camera import render_image
 
 _EDGE = re.compile(r"^\S+ -> \S+")
@@ -78,17 +78,16 @@ def render_camera_views(scenario, q_start, q_end, p_star, path):
     view at the end, each with the extracted features (o) and the desired ones (+)."""
     s = scenario
     builder = DiagramBuilder()
-    scene = add_scene(builder, s)
+    scene = s.arm.make_scene(builder, s)
     s.camera.prepare(scene.scene_graph)
-    plant, scene_graph, arm = scene.plant, scene.scene_graph, scene.arm
+    scene_graph = scene.scene_graph
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyContextFromRoot(context)
     A = s.A.matrix()
     detect = s.target.detector()
 
     def view(q, X_WC, A_view):
-        plant.SetPositions(plant_context, arm, q)
+        scene.set_positions(context, q)
         query = scene_graph.get_query_output_port().Eval(
             scene_graph.GetMyContextFromRoot(context))
         image = render_image(query, A_view, X_WC, s.image_width, s.image_height,
@@ -98,7 +97,7 @@ def render_camera_views(scenario, q_start, q_end, p_star, path):
     teach = s.teacher.teach_view(s)
     desired_title = f"{teach.description} (desired image)"
     # The arm where the teacher had it (teach by showing), else at the start.
-    q_teach = next(iter(s.teacher.arm_poses().values()), q_start)
+    q_teach = next(iter(s.teacher.arm_poses(s).values()), q_start)
     desired = view(q_teach, teach.X_WC, teach.A)
     panels = [("on-board camera at the start", view(q_start, onboard_camera_pose(s, q_start), A)),
               (desired_title, desired),

@@ -4,7 +4,6 @@ import time
 import warnings
 
 import numpy as np
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
 from tbz_drake.app.interrupt import Interrupted
@@ -14,7 +13,7 @@ from tbz_drake.cameras.render_worker import RenderProcessError
 from tbz_drake.control import beta0
 from tbz_drake.control.joint_qp import CONSTRAINTS
 from tbz_drake.control.refine import STAGES
-from tbz_drake.scene import FLANGE, camera_pose, marker_positions, teach_floor
+from tbz_drake.scene import marker_positions, onboard_camera_pose, teach_floor
 from tbz_drake.signals import STATUS, status_name
 from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.realizability import predicted_teach_floor
@@ -94,7 +93,7 @@ def _noisy_verdict(scenario, series, window, truths, limits, sigma):
     return measured <= band and w < bound and v < bound, detail
 
 
-def truth(scenario, plant, arm):
+def truth(scenario):
     """The ground truth of a run, computed at teach time (``results.json`` key ``truth``)."""
     s = scenario
     A, A_hat, X_EC, X_EC_hat = s.A.matrix(), s.A_hat.matrix(), s.X_EC.matrix(), s.X_EC_hat.matrix()
@@ -102,7 +101,7 @@ def truth(scenario, plant, arm):
     goal = s.teacher.ground_truth(s)
     out = {
         "A": A, "A_hat": A_hat, "X_EC": X_EC, "X_EC_hat": X_EC_hat, "p_W_markers": p_WM,
-        "X_WC_initial": camera_pose(plant, arm, s.arm.q0, X_EC),
+        "X_WC_initial": onboard_camera_pose(s, s.arm.start_positions()),
         "Z1_star_hat": s.Z1_star_hat,
         "beta0": beta0(A, A_hat, X_EC[:3, :3], X_EC_hat[:3, :3]),
         "realizability_residual_px": goal.residual_px,
@@ -185,24 +184,20 @@ AT_LIMIT = 0.025
 SINGULAR = 0.05
 
 
-def diagnose(scenario, plant, arm, q, converged, status, intervals=None):
+def diagnose(scenario, q, converged, status, intervals=None):
     """Why a run ended where it did: ``converged``; a goal out of reach (a joint at its limit,
     or the arm at a singularity, whatever the final status); the final status if it is not
-    ``ok``; or simply not yet converged."""
+    ``ok``; or simply not yet converged. ``q`` is the arm's final positions."""
     if converged:
         return "converged"
-    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    kinematics = scenario.arm.kinematics()
+    lower, upper = kinematics.lower, kinematics.upper
     at_limit = np.flatnonzero((q <= lower + AT_LIMIT) | (q >= upper - AT_LIMIT))
     causes = []
     if at_limit.size:
         joints = ", ".join(str(k + 1) for k in at_limit)
         causes.append(f"joint {joints} at its limit")
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, arm, q)
-    frame = plant.GetBodyByName(FLANGE, arm).body_frame()
-    J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame,
-                                          np.zeros(3), plant.world_frame(), frame)
-    sigma = np.linalg.svd(J, compute_uv=False)[-1]
+    sigma = kinematics.smallest_singular_value(q)
     if sigma < SINGULAR:
         causes.append(f"the arm at a singularity (smallest singular value {sigma:.3g})")
     ending = ""
@@ -245,7 +240,7 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     """
     if built is None:
         built = build_diagram(scenario, meshcat=meshcat)
-    truths = truth(scenario, built.plant, built.arm)
+    truths = truth(scenario)
     if truths["beta0"] <= 0:
         warnings.warn(
             f"beta0 = {truths['beta0']:.3f} <= 0: with these estimates of A and R_EC the "
@@ -281,7 +276,8 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     t, series = built.logs(context)
     add_teach_floor(scenario, built, context, truths, series["p_star"][-1].reshape(-1, 2),
                     series["status"])
-    nq = built.plant.num_positions(built.arm)
+    kinematics = scenario.arm.kinematics()
+    nq = kinematics.num_positions
     pixels, p_star = series["pixels"].copy(), series["p_star"]
     if len(pixels) > 1:
         # The log's sample at t = 0 holds the camera's initial state, from before its first
@@ -290,14 +286,13 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
     # Against the recorded desired image throughout (p* is logged as zeros until it is held).
     e_p = pixels[:, :2] - p_star[-1, :2]
     q_final = built.positions(context)
-    X_WC = camera_pose(built.plant, built.arm, q_final, scenario.X_EC.matrix())
+    X_WC = onboard_camera_pose(scenario, q_final)
     final_pixels = project_points(marker_positions(scenario), X_WC, scenario.A.matrix())[0]
     pixel_error = np.linalg.norm(final_pixels - p_star[-1].reshape(-1, 2), axis=1)
     e_w, e_v = series["e_w"][-1], series["e_v"][-1]
     status_code = series["status"][-1][0]
     converged, detail = verdict(scenario, t, series, truths,
-                                (built.plant.GetPositionLowerLimits()[:nq],
-                                 built.plant.GetPositionUpperLimits()[:nq]))
+                                (kinematics.lower, kinematics.upper))
     if interrupted is not None:
         converged, detail = False, f"interrupted by {interrupted.name} at {t[-1]:.2f} s"
     elif stopped is not None:
@@ -320,8 +315,7 @@ def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None
         "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
                   "converged": converged, "verdict": detail, "status": status,
                   "reason": (detail if interrupted is not None or stopped is not None else
-                             diagnose(scenario, built.plant, built.arm, q_final, converged,
-                                      status, intervals)),
+                             diagnose(scenario, q_final, converged, status, intervals)),
                   "interrupted": None if interrupted is None else interrupted.name,
                   "stopped": stopped},
         "truth": truths,

@@ -6,7 +6,7 @@ import time
 from pydrake.systems.analysis import Simulator
 
 from tbz_drake.app.interrupt import Interrupted
-from tbz_drake.hardware.station import build_station
+from tbz_drake.station import build_station
 
 #: [s] how long the station runs when no duration is given: until it is stopped.
 FOREVER = 1e9
@@ -16,7 +16,7 @@ def run_station(*, scenario, duration=None, drop_fraction=0.0, seed=0, lcm=None,
     """Build the station for ``scenario`` and simulate it in real time for ``duration`` [s]
     (default: until SIGINT or SIGTERM). Prints one line when it is serving and one when it
     stops (``out``). Returns ``(counts, simulated_s, wall_s, stopped_by)``: what it exchanged
-    (:meth:`~tbz_drake.hardware.station.StationDiagram.counts`), how far it ran, and the
+    (:meth:`~tbz_drake.station.StationDiagram.counts`), how far it ran, and the
     signal's name that stopped it (None when it ran its ``duration``)."""
     station = build_station(scenario, lcm=lcm, drop_fraction=drop_fraction, seed=seed)
     simulator = Simulator(station.diagram)

@@ -36,6 +36,9 @@ class CameraModel(Registered):
 
     #: Whether the camera renders images (so the run can draw what it saw).
     renders = False
+    #: Whether the images come over the arm's link (an arm whose ``behind_link``), not from a
+    #: camera placed on the scene's plant.
+    over_link = False
     _registry = []
 
     def check(self, scenario, name="camera"):
@@ -58,6 +61,17 @@ class CameraModel(Registered):
         """The standard deviation of the pixel noise this camera adds [px], where it is known
         (None where it is not, as for a renderer's pixelisation)."""
         return None
+
+    def stand_in(self):
+        """For a camera whose images come over a link: the in-process camera model a station
+        renders them with (:mod:`tbz_drake.station`); None otherwise."""
+        return None
+
+    def add_station_cameras(self, builder, scene, lcm, drop_fraction=0.0, seed=0):
+        """For a camera whose images come over a link: the far end in a station, on the
+        stand-in's ``scene`` (images out over ``lcm``); returns ``{name: output port}`` of
+        counts to report."""
+        raise NotImplementedError(f"!{type(self).__name__} does not send its images over a link")
 
     def error_bounds(self):
         """``(e_w [rad], e_v)``: below these a run of the paper's laws has converged."""

@@ -96,10 +96,10 @@ class Ideal(CameraModel):
         return args
 
     @staticmethod
-    def _ports(camera):
+    def _ports(camera, recorded=None):
         vp = camera.GetOutputPort("vanishing_points") if camera.has_vanishing_points else None
         return CameraPorts(camera, camera.GetOutputPort("pixels"), camera.GetOutputPort("valid"),
-                           vanishing_points=vp)
+                           vanishing_points=vp, recorded=recorded)
 
     def add_onboard(self, builder, scene):
         """The on-board camera on the flange at the true ``X_EC``, with the faults."""
@@ -107,29 +107,32 @@ class Ideal(CameraModel):
         A = s.A.matrix()
         faults = [(f.marker - 1, f.start, f.end, f.kind) for f in self.faults]
         camera = builder.AddNamedSystem("onboard_camera", IdealPointCamera(
-            schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=scene.flange,
-            faults=faults, **self._args(scene, self.seed, with_rig=True)))
-        builder.Connect(scene.plant.get_body_poses_output_port(), camera.get_input_port())
+            schedule=ZoomSchedule(A, A), X_PC=scene.mount(s.X_EC.transform()),
+            parent_body=scene.flange, faults=faults,
+            **self._args(scene, self.seed, with_rig=True)))
+        builder.Connect(scene.body_poses, camera.GetInputPort("body_poses"))
         return self._ports(camera)
 
     def add_zooming(self, builder, scene, teacher):
-        """The fixed camera's projection through its zoom."""
+        """The fixed camera's projection through its zoom; it stops once the desired image is
+        held."""
         camera = builder.AddNamedSystem("fixed_camera", IdealPointCamera(
             schedule=teacher.schedule(), X_PC=teacher.X_WF.transform(),
             **self._args(scene, self.seed + 1, with_rig=False)))
-        builder.Connect(scene.plant.get_body_poses_output_port(), camera.get_input_port())
-        return self._ports(camera)
+        builder.Connect(scene.body_poses, camera.GetInputPort("body_poses"))
+        return self._ports(camera, recorded=camera.GetInputPort("recorded"))
 
     def add_at_pose(self, builder, scene, q):
-        """The on-board camera's model with the body poses of the arm at ``q``."""
+        """The on-board camera's model with the body poses of the arm at ``q`` (the plant's
+        positions)."""
         s = scene.scenario
         A = s.A.matrix()
         camera = builder.AddNamedSystem("teach_camera", IdealPointCamera(
-            schedule=ZoomSchedule(A, A), X_PC=s.X_EC.transform(), parent_body=scene.flange,
-            **self._args(scene, self.seed + 1, with_rig=True)))
+            schedule=ZoomSchedule(A, A), X_PC=scene.mount(s.X_EC.transform()),
+            parent_body=scene.flange, **self._args(scene, self.seed + 1, with_rig=True)))
         poses = builder.AddNamedSystem("teach_pose", ConstantValueSource(
             AbstractValue.Make(body_poses_at(scene.plant, q))))
-        builder.Connect(poses.get_output_port(), camera.get_input_port())
+        builder.Connect(poses.get_output_port(), camera.GetInputPort("body_poses"))
         return self._ports(camera)
 
     def pixel_noise_px(self):

@@ -13,6 +13,8 @@ from tbz_drake.cameras.rendered import Detection, Klt, Rendered
 from tbz_drake.config import check_channels
 from tbz_drake.phases import Phase, phase_offset
 from tbz_drake.systems.lcm_link import LcmImageReader
+from tbz_drake.systems.lcm_station import LcmImagePublisher
+from tbz_drake.systems.rendered_camera import OnboardRenderedCamera
 
 
 @dataclass
@@ -36,27 +38,24 @@ class LcmImages(CameraModel):
 
     order = 2
     renders = False  # the controller has no renderer: the images come over the link
-    over_lcm = True
+    over_link = True
 
     def check(self, scenario, name="camera"):
         """Raise ``ValueError`` naming the first invalid field."""
-        self.rendered().check(scenario, name)
-        if not getattr(scenario.arm, "remote", False):
-            raise ValueError(f"{name}: images over LCM go with an arm over LCM; use arm: "
-                             f"!LcmIiwa {{}}, got !{type(scenario.arm).__name__}")
+        self.stand_in().check(scenario, name)
         check_channels(self, "onboard_channel", "teacher_channel", name)
 
-    def rendered(self):
+    def stand_in(self):
         """The station's camera model: ``!Rendered`` with this one's extractor and render
         settings."""
         return Rendered(extractor=self.extractor, supersample=self.supersample,
                         backend=self.backend)
 
     def error_bounds(self):
-        return self.rendered().error_bounds()
+        return self.stand_in().error_bounds()
 
     def settled_twist(self):
-        return self.rendered().settled_twist()
+        return self.stand_in().settled_twist()
 
     def _reader(self, builder, link, name, channel):
         s = link.scenario
@@ -84,3 +83,33 @@ class LcmImages(CameraModel):
     def add_at_pose(self, builder, link, q):
         """The teach image from ``teacher_channel`` (the station renders it at ``q``)."""
         return self._reader(builder, link, "teach_camera", self.teacher_channel)
+
+    def add_station_cameras(self, builder, scene, lcm, drop_fraction=0.0, seed=0):
+        """The far end of the images in a station (:mod:`tbz_drake.station`), on the stand-in's
+        ``scene`` (whose camera model is :meth:`stand_in`'s): the on-board camera rendered at
+        the frame rate, the teacher's images (the teacher's ``add_image_source``), each sent on
+        its channel by a :class:`~tbz_drake.systems.lcm_station.LcmImagePublisher` that drops
+        ``drop_fraction`` of the frames (seeded by ``seed``). Returns the counters
+        ``{"<camera>_publisher": [published, dropped]}``."""
+        s = scene.scenario
+        rate = s.camera_rate_hz
+        publish = dict(lcm=lcm, rate_hz=rate, offset=phase_offset(Phase.TRACK, rate),
+                       drop_fraction=drop_fraction)
+        onboard = builder.AddNamedSystem("onboard_camera", OnboardRenderedCamera(
+            parent_frame_id=scene.plant.GetBodyFrameIdOrThrow(scene.flange),
+            X_PC=scene.mount(s.X_EC.transform()), A=s.A.matrix(), width=s.image_width,
+            height=s.image_height, rate_hz=rate, supersample=self.supersample))
+        builder.Connect(scene.scene_graph.get_query_output_port(),
+                        onboard.GetInputPort("query_object"))
+        sources = {"onboard_camera": (self.onboard_channel, onboard.GetOutputPort("color_image"),
+                                      onboard.GetOutputPort("frames_rendered")),
+                   "teacher_camera": (self.teacher_channel,
+                                      *s.teacher.add_image_source(builder, scene))}
+        counters = {}
+        for k, (name, (channel, image, rendered)) in enumerate(sources.items()):
+            out = builder.AddNamedSystem(f"{name}_publisher", LcmImagePublisher(
+                channel=channel, frame_name=name, seed=seed + k, **publish))
+            builder.Connect(image, out.GetInputPort("color_image"))
+            builder.Connect(rendered, out.GetInputPort("frames_rendered"))
+            counters[f"{name}_publisher"] = out.GetOutputPort("frames")
+        return counters

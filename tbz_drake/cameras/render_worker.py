@@ -3,7 +3,7 @@
 
 Drake's VTK render holds the GIL and its EGL context is bound to the thread that made it, so a
 thread cannot overlap it with the loop (docs/benchmarks.md). A second process can. It builds
-its own copy of the scene (:func:`~tbz_drake.scene.add_scene` of the same scenario: the plate,
+its own copy of the scene (the arm's ``make_scene`` of the same scenario: the plate,
 the stand, any occluder are welded, so the arm's joint angles are all that moves), renders the
 frame it is sent, warps it (:class:`~tbz_drake.systems.rendered_camera.OnboardView`) and writes
 the image into shared memory. :class:`~tbz_drake.systems.render_process.ProcessRenderedCamera`
@@ -53,7 +53,6 @@ def _serve(conn, scenario, supersample, backend, memory_name, shape):
     try:
         from pydrake.systems.framework import DiagramBuilder
 
-        from tbz_drake.scene import add_scene
         from tbz_drake.systems.rendered_camera import OnboardView, add_renderer
 
         memory = shared_memory.SharedMemory(name=memory_name)
@@ -61,16 +60,15 @@ def _serve(conn, scenario, supersample, backend, memory_name, shape):
         resource_tracker.unregister(memory._name, "shared_memory")
         image = np.ndarray(shape, dtype=np.uint8, buffer=memory.buf)
         builder = DiagramBuilder()
-        scene = add_scene(builder, scenario)
+        scene = scenario.arm.make_scene(builder, scenario)
         add_renderer(scene.scene_graph, backend)
         diagram = builder.Build()
         context = diagram.CreateDefaultContext()
-        plant, arm = scene.plant, scene.arm
-        plant_context = plant.GetMyContextFromRoot(context)
+        plant = scene.plant
         scene_context = scene.scene_graph.GetMyContextFromRoot(context)
         query_port = scene.scene_graph.get_query_output_port()
         view = OnboardView(parent_frame_id=plant.GetBodyFrameIdOrThrow(scene.flange),
-                           X_PC=scenario.X_EC.transform(), A=scenario.A.matrix(),
+                           X_PC=scene.mount(scenario.X_EC.transform()), A=scenario.A.matrix(),
                            width=scenario.image_width, height=scenario.image_height,
                            supersample=supersample)
     except Exception as error:  # noqa: BLE001 -- reported to the loop in one line
@@ -85,7 +83,7 @@ def _serve(conn, scenario, supersample, backend, memory_name, shape):
         if request is None:
             break
         request_id, q = request
-        plant.SetPositions(plant_context, arm, q)
+        scene.set_positions(context, q)
         image[:] = view.finish(view.render(query_port.Eval(scene_context)))
         conn.send(Rendered(request_id))
     memory.close()

@@ -12,7 +12,6 @@ from pydrake.systems.primitives import ConstantVectorSource
 from tbz_drake.cameras.base import CameraModel, CameraPorts
 from tbz_drake.cameras.render_worker import RenderWorker
 from tbz_drake.phases import Phase, phase_offset
-from tbz_drake.scene import add_scene
 from tbz_drake.systems import (
     KltFeatureTracker,
     MarkerFeatureExtractor,
@@ -143,16 +142,16 @@ class Rendered(CameraModel):
             process = RenderWorker(s, supersample=self.supersample, backend=self.backend)
         camera = builder.AddNamedSystem(name, make_onboard_camera(
             parent_frame_id=scene.plant.GetBodyFrameIdOrThrow(scene.flange),
-            X_PC=s.X_EC.transform(), A=s.A.matrix(), width=s.image_width,
+            X_PC=scene.mount(s.X_EC.transform()), A=s.A.matrix(), width=s.image_width,
             height=s.image_height, rate_hz=s.camera_rate_hz, supersample=self.supersample,
             extractor=extractor, latency_frames=self.latency_frames if live else 0,
-            process=process, num_positions=scene.plant.num_positions(scene.arm)))
+            process=process, num_positions=s.arm.kinematics().num_positions,
+            num_velocities=s.arm.kinematics().num_velocities))
         if process is None:
             builder.Connect(scene.scene_graph.get_query_output_port(),
                             camera.GetInputPort("query_object"))
         else:
-            builder.Connect(scene.plant.get_state_output_port(scene.arm),
-                            camera.GetInputPort("arm_state"))
+            builder.Connect(scene.state, camera.GetInputPort("arm_state"))
         return camera
 
     def add_onboard(self, builder, scene):
@@ -185,17 +184,17 @@ class Rendered(CameraModel):
         return CameraPorts(camera, camera.GetOutputPort("pixels"), camera.GetOutputPort("valid"))
 
     def render_at_pose(self, scenario, q):
-        """``(pixels (2N,), valid (N,), image)`` of the on-board camera with the arm at ``q``,
+        """``(pixels (2N,), valid (N,), image)`` of the on-board camera with the arm at ``q``
+        (the plant's positions),
         rendered in a copy of the scene, with the discs detected in every frame."""
         builder = DiagramBuilder()
-        scene = add_scene(builder, scenario)
+        scene = scenario.arm.make_scene(builder, scenario)
         self.prepare(scene.scene_graph)
-        plant, arm = scene.plant, scene.arm
         camera = self._onboard(builder, scene, "camera", Detection().make(scenario), live=False)
         diagram = builder.Build()
         simulator = Simulator(diagram)
         context = simulator.get_mutable_context()
-        plant.SetPositions(plant.GetMyContextFromRoot(context), arm, q)
+        scene.set_positions(context, q)
         # The camera's frame at t = 0, and its extraction.
         simulator.AdvanceTo(phase_offset(Phase.RECORD, scenario.camera_rate_hz))
         camera_context = camera.GetMyContextFromRoot(context)

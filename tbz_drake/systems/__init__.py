@@ -7,17 +7,21 @@ flattened row-major.
 from tbz_drake.systems.baseline_controller import BaselineServoController
 from tbz_drake.systems.depth_estimator import DepthEstimator
 from tbz_drake.systems.desired_image import DesiredImageRecorder
+from tbz_drake.systems.free_flying_body import FreeFlyingBody
 from tbz_drake.systems.homography_estimator import HomographyEstimator
 from tbz_drake.systems.ideal_camera import IdealPointCamera, ZoomSchedule
 from tbz_drake.systems.joint_velocity_integrator import JointVelocityIntegrator
 from tbz_drake.systems.klt_tracker import KltFeatureTracker
 from tbz_drake.systems.lcm_link import (
-    IiwaCommandReader,
     IiwaCommandWriter,
-    IiwaStatusPublisher,
     IiwaStatusReader,
-    LcmImagePublisher,
     LcmImageReader,
+    add_command_writer,
+)
+from tbz_drake.systems.lcm_station import (
+    IiwaCommandReader,
+    LcmImagePublisher,
+    add_status_publisher,
 )
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
 from tbz_drake.systems.meshcat_overlay import MeshcatOverlay
@@ -38,13 +42,14 @@ from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVel
 
 __all__ = [
     "BaselineServoController", "DepthEstimator", "DesiredImageRecorder",
-    "EndEffectorTwistToJointVelocity", "FusedTbzController", "HomographyEstimator",
-    "IdealPointCamera",
-    "IiwaCommandReader", "IiwaCommandWriter", "IiwaStatusPublisher", "IiwaStatusReader",
+    "EndEffectorTwistToJointVelocity", "FreeFlyingBody", "FusedTbzController",
+    "HomographyEstimator", "IdealPointCamera",
+    "IiwaCommandReader", "IiwaCommandWriter", "IiwaStatusReader",
     "LcmImagePublisher", "LcmImageReader",
     "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor", "MeshcatOverlay",
     "OnboardRenderedCamera", "PrecisionStageSystem", "ProcessRenderedCamera",
     "RendererUnavailable",
     "RotationController", "TranslationController", "ZoomSchedule", "ZoomingRenderedCamera",
-    "add_renderer", "make_fixed_camera", "make_onboard_camera",
+    "add_command_writer", "add_renderer", "add_status_publisher", "make_fixed_camera",
+    "make_onboard_camera",
 ]

@@ -5,9 +5,10 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from tbz_drake._checks import positive_scalar
+from tbz_drake.signals import is_yes
 from tbz_drake.vision.camera import check_intrinsics, project_directions
 
 
@@ -46,6 +47,7 @@ class IdealPointCamera(LeafSystem):
         name: IdealPointCamera
         input_ports:
         - body_poses
+        - recorded (optional)
         output_ports:
         - pixels
         - valid
@@ -66,6 +68,10 @@ class IdealPointCamera(LeafSystem):
     ``faults`` are injected feature faults, ``(marker index from 0, start, end, kind)`` over
     ``start <= t < end``: ``"hidden"`` reports the marker invalid (an occlusion, or the marker
     leaving the view); ``"collinear"`` reports it at the midpoint of the next two markers.
+
+    Once ``recorded`` (the desired-image recorder's, for a teacher's camera) is yes it stops
+    and holds its last frame: after the teach step nothing reads it. Left unconnected, it
+    never stops.
 
     With ``directions_B`` (M, 3), the directions of a vanishing-point rig on body ``rig_body``,
     the camera also outputs their vanishing points ``vanishing_points`` (3M: unit homogeneous
@@ -94,6 +100,7 @@ class IdealPointCamera(LeafSystem):
         self._seed = int(seed)
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
+        self._recorded = self.DeclareVectorInputPort("recorded", 1)
         n = self._n
         self._pixels = self.DeclareDiscreteState(2 * n)
         self._valid = self.DeclareDiscreteState(n)
@@ -157,6 +164,8 @@ class IdealPointCamera(LeafSystem):
         return project_directions(d_W, self._X_WC(body_poses).GetAsMatrix4(), self._schedule(t))
 
     def _update(self, context, discrete_state):
+        if self._recorded.HasValue(context) and is_yes(self._recorded.Eval(context)[0]):
+            return EventStatus.DidNothing()  # the teacher's image is held: nothing reads on
         poses = self._poses.Eval(context)
         if self._directions is not None:
             q = self.vanishing_points(poses, context.get_time())
@@ -165,3 +174,4 @@ class IdealPointCamera(LeafSystem):
         discrete_state.get_mutable_vector(self._pixels).SetFromVector(pixels.ravel())
         discrete_state.get_mutable_vector(self._valid).SetFromVector(valid)
         discrete_state.get_mutable_vector(self._A).SetFromVector(A.ravel())
+        return EventStatus.Succeeded()

@@ -1,29 +1,27 @@
-"""The LeafSystems on either side of the LCM link to the arm and the cameras
-(docs/hardware.md): the controller's status reader, command writer (with its watchdog and
-its velocity bound) and image reader; the station's command reader, status publisher and image
-publisher. The messages are Drake's (:mod:`tbz_drake.hardware.messages`). The status goes through
-Drake's own ``IiwaStatusReceiver``; the other subscribers are Drake's ``LcmSubscriberSystem``
-with the Python message types, so their input ports carry Python message objects.
+"""The LeafSystems of the controller's end of the LCM link to the arm and the cameras
+(docs/hardware.md): the status reader, the command writer (its watchdog and its velocity bound;
+Drake's ``IiwaCommandSender`` and ``LcmPublisherSystem`` send what it commands,
+:func:`add_command_writer`) and the image reader; and :class:`LcmDrain`, which both ends use. The
+station's end is :mod:`tbz_drake.systems.lcm_station`. The messages are Drake's
+(:mod:`tbz_drake.messages`). The status goes through Drake's own ``IiwaStatusReceiver``; the
+image subscribers are Drake's ``LcmSubscriberSystem`` with the Python message types, so their
+input ports carry Python message objects.
 """
 
 import numpy as np
 from drake import lcmt_iiwa_command, lcmt_image_array
 from pydrake.common.value import AbstractValue
+from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
 from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.lcm import LcmPublisherSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from tbz_drake._checks import finite_array, positive_scalar
-from tbz_drake.hardware.messages import (
+from tbz_drake.messages import (
     BadMessage,
-    command_message,
-    command_positions,
-    compress_image,
-    dropped,
     frame_index,
     image_from_message,
-    image_message,
     rgba_shape,
-    status_message,
     utime,
 )
 from tbz_drake.signals import NO, YES, is_yes
@@ -124,10 +122,11 @@ class IiwaCommandWriter(LeafSystem):
         - q_commanded
         - link
 
-    Every ``period`` it moves the commanded positions toward the first half of
+    Every ``period`` it moves the commanded positions ``q_commanded`` toward the first half of
     ``desired_state`` (the integrated joint velocities), each joint by at most ``v_max``
-    times ``period``: a command never jumps, whatever its input does. It then publishes them
-    (:data:`AFTER_UPDATE` later) as an ``lcmt_iiwa_command`` on ``channel``.
+    times ``period``: a command never jumps, whatever its input does. Drake's
+    ``IiwaCommandSender`` and ``LcmPublisherSystem`` send them :data:`AFTER_UPDATE` later
+    (:func:`add_command_writer`); Drake's driver parts have no bound and no watchdog.
 
     The watchdog: ``status_utime`` (the status reader's) must change at least every
     ``watchdog_s``. When it has not, the writer holds -- it commands the last measured
@@ -137,11 +136,11 @@ class IiwaCommandWriter(LeafSystem):
     status messages seen]``. All of it is this system's state.
     """
 
-    def __init__(self, *, lcm, channel, status_channel, q_start, v_max, period, watchdog_s):
+    def __init__(self, *, status_channel, q_start, v_max, period, watchdog_s):
         super().__init__()
         q_start = finite_array(q_start, "q_start", (None,))
         self._n = n = len(q_start)
-        self._lcm, self._channel, self._status_channel = lcm, channel, status_channel
+        self._status_channel = status_channel
         self._step = finite_array(v_max, "v_max", (n,)) * positive_scalar(period, "period")
         self._watchdog = positive_scalar(watchdog_s, "watchdog_s")
         self._desired = self.DeclareVectorInputPort("desired_state", 2 * n)
@@ -155,7 +154,6 @@ class IiwaCommandWriter(LeafSystem):
                                      {self.discrete_state_ticket(self._link),
                                       self.time_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclarePeriodicPublishEvent(period, AFTER_UPDATE, self._publish)
 
     def _update(self, context, discrete_state):
         t = context.get_time()
@@ -180,13 +178,28 @@ class IiwaCommandWriter(LeafSystem):
             [last, seen_at, held, holds, count])
         return EventStatus.Succeeded()
 
-    def _publish(self, context):
-        q = context.get_discrete_state(self._q).get_value()
-        self._lcm.Publish(self._channel, command_message(context.get_time(), q).encode())
-
     def _calc_link(self, context, output):
         last, seen_at, held, _, count = context.get_discrete_state(self._link).get_value()
         output.SetFromVector([held, context.get_time() - seen_at, count])
+
+
+def add_command_writer(builder, *, lcm, channel, status_channel, q_start, v_max, period,
+                       watchdog_s):
+    """An :class:`IiwaCommandWriter` (named ``iiwa_command``) whose ``q_commanded`` Drake's
+    ``IiwaCommandSender`` (position mode) turns into an ``lcmt_iiwa_command`` and
+    ``LcmPublisherSystem`` sends on ``channel`` of ``lcm`` every ``period``,
+    :data:`AFTER_UPDATE` after the writer's update. Returns the writer."""
+    writer = builder.AddNamedSystem("iiwa_command", IiwaCommandWriter(
+        status_channel=status_channel, q_start=q_start, v_max=v_max, period=period,
+        watchdog_s=watchdog_s))
+    sender = builder.AddNamedSystem("iiwa_command_sender", IiwaCommandSender(
+        len(q_start), IiwaControlMode.kPositionOnly))
+    publisher = builder.AddNamedSystem("iiwa_command_publisher", LcmPublisherSystem.Make(
+        channel, lcmt_iiwa_command, lcm, publish_period=period, publish_offset=AFTER_UPDATE,
+        use_cpp_serializer=True))
+    builder.Connect(writer.GetOutputPort("q_commanded"), sender.get_position_input_port())
+    builder.Connect(sender.get_output_port(), publisher.get_input_port())
+    return writer
 
 
 class LcmImageReader(LeafSystem):
@@ -273,146 +286,3 @@ class LcmImageReader(LeafSystem):
         output.SetFromVector(context.get_discrete_state(self._frames).get_value()[1:])
 
 
-class IiwaCommandReader(LeafSystem):
-    """The station's side of the command: the commanded positions of the last valid
-    ``lcmt_iiwa_command``.
-
-    .. pydrake_system::
-
-        name: IiwaCommandReader
-        input_ports:
-        - lcmt_iiwa_command
-        output_ports:
-        - position
-        - commands
-
-    Every ``period`` it reads the message; one that commands ``len(q_start)`` finite positions
-    becomes ``position``, any other is counted and ignored. Until the first valid command the
-    arm holds ``q_start``. ``commands`` is ``[valid, ignored]``. All of it is this system's
-    state.
-    """
-
-    def __init__(self, *, q_start, period):
-        super().__init__()
-        q_start = finite_array(q_start, "q_start", (None,))
-        self._n = len(q_start)
-        self._message = self.DeclareAbstractInputPort("lcmt_iiwa_command",
-                                                      AbstractValue.Make(lcmt_iiwa_command()))
-        self._q = self.DeclareDiscreteState(q_start)
-        self._counts = self.DeclareDiscreteState([-1.0, 0.0, 0.0])  # [last utime, valid, ignored]
-        self.DeclareStateOutputPort("position", self._q)
-        self.DeclareVectorOutputPort("commands", 2, self._calc_counts,
-                                     {self.discrete_state_ticket(self._counts)})
-        self.DeclarePeriodicDiscreteUpdateEvent(positive_scalar(period, "period"), 0.0,
-                                                self._update)
-
-    def _update(self, context, discrete_state):
-        message = self._message.Eval(context)
-        last, valid, ignored = context.get_discrete_state(self._counts).get_value()
-        if message.utime == last or (message.num_joints == 0 and message.utime == 0):
-            return
-        q = command_positions(message, self._n)
-        if q is None:
-            ignored += 1
-        else:
-            valid += 1
-            discrete_state.get_mutable_vector(self._q).SetFromVector(q)
-        discrete_state.get_mutable_vector(self._counts).SetFromVector(
-            [message.utime, valid, ignored])
-
-    def _calc_counts(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._counts).get_value()[1:])
-
-
-class IiwaStatusPublisher(LeafSystem):
-    """The station's ``lcmt_iiwa_status``, every ``period``, on ``channel``: the arm's measured
-    ``[q, v]`` (input ``state``) and the commanded positions (input ``position_commanded``).
-
-    .. pydrake_system::
-
-        name: IiwaStatusPublisher
-        input_ports:
-        - state
-        - position_commanded
-    """
-
-    def __init__(self, *, lcm, channel, num_joints, period):
-        super().__init__()
-        self._lcm, self._channel, self._n = lcm, channel, int(num_joints)
-        self._state = self.DeclareVectorInputPort("state", 2 * self._n)
-        self._commanded = self.DeclareVectorInputPort("position_commanded", self._n)
-        self.DeclarePeriodicPublishEvent(positive_scalar(period, "period"), 0.0, self._publish)
-
-    def _publish(self, context):
-        x = self._state.Eval(context)
-        message = status_message(context.get_time(), x[:self._n], x[self._n:],
-                                 self._commanded.Eval(context))
-        self._lcm.Publish(self._channel, message.encode())
-
-
-class LcmImagePublisher(LeafSystem):
-    """A camera's image on its ``lcmt_image_array`` channel, once a frame, dropping a given
-    fraction of the frames.
-
-    .. pydrake_system::
-
-        name: LcmImagePublisher
-        input_ports:
-        - color_image
-        - frames_rendered
-        output_ports:
-        - frames
-
-    Once a frame (``rate_hz``, ``offset``) an update compresses the image when
-    ``frames_rendered`` (the camera's count) has changed -- a held image is compressed once --
-    and decides whether this frame is dropped (:func:`~tbz_drake.hardware.messages.dropped`:
-    ``drop_fraction`` of the frames, the same ones for the same ``seed``). A publish event
-    :data:`AFTER_UPDATE` later sends the frame unless it is dropped, stamped with that time.
-    ``frames`` is ``[published, dropped]``. All of it is this system's state.
-    """
-
-    def __init__(self, *, lcm, channel, frame_name, rate_hz, offset=0.0, drop_fraction=0.0,
-                 seed=0):
-        super().__init__()
-        self._lcm, self._channel, self._frame_name = lcm, channel, frame_name
-        self._rate = positive_scalar(rate_hz, "rate_hz")
-        if not 0.0 <= drop_fraction < 1.0:
-            raise ValueError(f"drop_fraction: must be from 0 to below 1, got {drop_fraction:g}")
-        self._drop, self._seed = float(drop_fraction), int(seed)
-        self._image = self.DeclareAbstractInputPort("color_image",
-                                                    AbstractValue.Make(ImageRgba8U()))
-        self._rendered = self.DeclareVectorInputPort("frames_rendered", 1)
-        # {"rendered": the count compressed, "data": (width, height, bytes), "send": bool}
-        self._held = self.DeclareAbstractState(AbstractValue.Make(
-            {"rendered": -1.0, "data": None, "send": False}))
-        self._counts = self.DeclareDiscreteState([0.0, 0.0])
-        self.DeclareVectorOutputPort("frames", 2, self._calc_counts,
-                                     {self.discrete_state_ticket(self._counts)})
-        period = 1.0 / self._rate
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, float(offset), self._update)
-        self.DeclarePeriodicPublishEvent(period, float(offset) + AFTER_UPDATE, self._publish)
-
-    def _update(self, context, state):
-        held = dict(context.get_abstract_state(int(self._held)).get_value())
-        rendered = float(self._rendered.Eval(context)[0])
-        if rendered != held["rendered"]:
-            held["data"] = compress_image(self._image.Eval(context).data)
-            held["rendered"] = rendered
-        published, lost = context.get_discrete_state(self._counts).get_value()
-        index = frame_index(utime(context.get_time()), self._rate)
-        held["send"] = held["data"] is not None and not dropped(index, self._drop, self._seed)
-        if held["send"]:
-            published += 1
-        elif held["data"] is not None:
-            lost += 1
-        state.get_mutable_abstract_state(int(self._held)).set_value(held)
-        state.get_mutable_discrete_state(int(self._counts)).SetFromVector([published, lost])
-
-    def _publish(self, context):
-        held = context.get_abstract_state(int(self._held)).get_value()
-        if held["send"]:
-            message = image_message(context.get_time(), held["data"], self._frame_name)
-            self._lcm.Publish(self._channel, message.encode())
-
-    def _calc_counts(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._counts).get_value())

@@ -23,7 +23,8 @@ class ProcessRenderedCamera(LeafSystem):
         - color_image
         - frames_rendered
 
-    ``arm_state`` is the arm's ``[q, v]`` (the plant's state output of its model instance).
+    ``arm_state`` is the arm's ``[q, v]`` (the plant's state output of its model instance;
+    ``num_velocities`` of ``v``, by default as many as the positions).
     Each frame (a periodic update at ``rate_hz``) it takes the image of the joint angles it sent
     a frame before, and sends this frame's: the image of frame k shows the scene of frame
     k - 1 (at the first frame, of frame 0, rendered while the loop waits), as
@@ -32,12 +33,14 @@ class ProcessRenderedCamera(LeafSystem):
     a request that another simulation already collected is rendered again from those angles.
     """
 
-    def __init__(self, *, process, num_positions, width=640, height=480, rate_hz=30.0):
+    def __init__(self, *, process, num_positions, num_velocities=None, width=640, height=480,
+                 rate_hz=30.0):
         super().__init__()
         self._process = process
         self._nq = int(num_positions)
+        nv = self._nq if num_velocities is None else int(num_velocities)
         period = 1.0 / positive_scalar(rate_hz, "rate_hz")
-        self._state_in = self.DeclareVectorInputPort("arm_state", 2 * self._nq)
+        self._state_in = self.DeclareVectorInputPort("arm_state", self._nq + nv)
         self._image = self.DeclareAbstractState(AbstractValue.Make(ImageRgba8U(width, height)))
         self._count = self.DeclareDiscreteState([0.0])
         # [the request in flight (-1: none), its joint angles (nq)]

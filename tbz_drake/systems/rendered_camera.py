@@ -269,14 +269,15 @@ def _extractor(builder, extractor, features_from):
 
 def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate_hz=30.0,
                         supersample=1, extractor=None, latency_frames=0, process=None,
-                        num_positions=None):
+                        num_positions=None, num_velocities=None):
     """The rendered camera-in-hand, as a Diagram: an :class:`OnboardRenderedCamera` at ``X_PC``
     on the geometry frame ``parent_frame_id`` (the flange), rendering once a frame at
     ``rate_hz`` with ``latency_frames`` (0 or 1), and ``extractor`` (default: a
     :class:`~tbz_drake.systems.MarkerFeatureExtractor` for the target's colours). With
     ``process`` (a :class:`~tbz_drake.cameras.render_worker.RenderWorker`), a
     :class:`~tbz_drake.systems.render_process.ProcessRenderedCamera` renders in that process
-    instead, one frame behind, from the arm's ``num_positions`` joint angles.
+    instead, one frame behind, from the arm's ``num_positions`` positions (of its
+    ``[q, v]``, ``num_velocities`` velocities; by default as many).
 
     Input ``query_object`` (in the loop) or ``arm_state`` (the arm's ``[q, v]``, with a
     process); outputs ``pixels``, ``valid``, ``reason``, ``intrinsics`` (``A``) and
@@ -291,8 +292,8 @@ def make_onboard_camera(*, parent_frame_id, X_PC, A, width=640, height=480, rate
         builder.ExportInput(camera.get_input_port(), "query_object")
     else:
         camera = builder.AddNamedSystem("camera", ProcessRenderedCamera(
-            process=process, num_positions=num_positions, width=width, height=height,
-            rate_hz=rate_hz))
+            process=process, num_positions=num_positions, num_velocities=num_velocities,
+            width=width, height=height, rate_hz=rate_hz))
         builder.ExportInput(camera.get_input_port(), "arm_state")
     image = camera.GetOutputPort("color_image")
     _extractor(builder, extractor or MarkerFeatureExtractor(), image)

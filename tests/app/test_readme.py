@@ -35,17 +35,27 @@ def test_the_build_and_change_a_gain_example(monkeypatch, capsys):
     assert namespace["scenario"].controller.gains.lambda_w == 2.0
 
 
-def test_the_own_plant_example_builds_a_loop_that_holds_its_taught_pose(monkeypatch):
+def test_the_own_arm_example_holds_its_taught_pose(monkeypatch):
+    """Run as the page shows it, the diagram starts where it is taught (the page sets the
+    plant's default positions): the image is recorded at t = 0 and stays on it."""
     from pydrake.systems.analysis import Simulator
 
     namespace = run_block("add_tbz_controller(", monkeypatch)
-    diagram, plant, arm = namespace["diagram"], namespace["plant"], namespace["arm"]
-    simulator = Simulator(diagram)
+    diagram, camera, recorder = namespace["diagram"], namespace["camera"], namespace["recorder"]
+    simulator = Simulator(diagram)  # the page's run again, read as it goes
     context = simulator.get_mutable_context()
-    plant.SetPositions(plant.GetMyContextFromRoot(context), arm, namespace["q0"])
-    simulator.AdvanceTo(1.0)
-    q = plant.GetPositions(plant.GetMyContextFromRoot(context), arm)
-    assert np.abs(q - namespace["q0"]).max() < 1e-3
+    errors, visible = [], []
+    for t in np.arange(0.5, 2.0 + 1e-9, 0.1):
+        simulator.AdvanceTo(t)
+        pixels = camera.GetOutputPort("pixels").Eval(camera.GetMyContextFromRoot(context))
+        valid = camera.GetOutputPort("valid").Eval(camera.GetMyContextFromRoot(context))
+        p_star = recorder.GetOutputPort("p_star").Eval(recorder.GetMyContextFromRoot(context))
+        e = (pixels - p_star).reshape(-1, 2)
+        errors.append(float(np.sqrt(np.mean(np.sum(e * e, axis=1)))))
+        visible.append(bool(np.all(valid > 0.5)))
+    recorded = recorder.GetOutputPort("recorded").Eval(recorder.GetMyContextFromRoot(context))
+    assert recorded[0] > 0.5 and all(visible)
+    assert max(errors) < 0.01, errors
 
 
 def test_the_one_tick_example(monkeypatch, capsys):
@@ -83,8 +93,15 @@ def test_what_the_pages_say_of_the_demo_is_what_the_demo_does(tmp_path, capsys):
     assert len(blocks) == 2
     for block in blocks:  # every line of the quoted summary, but the machine's speed
         for line in block.splitlines():
-            if not re.match(r"\s*(wall time|real-time factor)|wrote into", line):
-                assert line in printed, line
+            if re.match(r"\s*(wall time|real-time factor)|wrote into", line):
+                continue
+            if "verdict" in line:  # a twist at round-off: its digits follow numpy's build
+                quoted = [float(x) for x in re.findall(r"\d\.\d\de-\d+", line)]
+                got = re.search(r"verdict \(last second\).*", printed).group(0)
+                measured = [float(x) for x in re.findall(r"\d\.\d\de-\d+", got)]
+                assert max(quoted) < 1e-12 and max(measured) < 1e-12, (line, got)
+                continue
+            assert line in printed, line
     # "they level off by 3 s at 3.4e-2 rad and 3.6e-3 ... probes at 4.6 and 6.5 s ... e_w and
     # e_v end at 5.1e-2 rad and 6.0e-3" (Figs. 3-5)
     results = json.loads((tmp_path / "demo" / "results.json").read_text())

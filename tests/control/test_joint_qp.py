@@ -97,15 +97,15 @@ def test_the_acceleration_limit_bounds_the_change_from_the_measured_velocity():
 
 
 def test_the_system_alone_with_fixed_inputs_maps_through_the_qp_and_flags_the_bound():
-    from tbz_drake.scene import FLANGE, make_control_plant
+    from tbz_drake.kinematics import IIWA_FLANGE, iiwa_like
     from tbz_drake.systems import EndEffectorTwistToJointVelocity
 
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     q = np.array([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
     q[5] = plant.GetPositionUpperLimits()[5] - MARGIN  # joint 6 at its limit's margin
     for mapper in (None, qp(max_acceleration=10.0).qp):
         system = EndEffectorTwistToJointVelocity(plant=plant, frame_E=plant.GetFrameByName(
-            FLANGE), qp=mapper)
+            IIWA_FLANGE), qp=mapper)
         context = system.CreateDefaultContext()
         system.GetInputPort("state").FixValue(context, np.r_[q, np.zeros(N)])
         for w, v in (([0.0, 0.0, 0.0], [0.0, 0.0, 0.01]), ([0.3, -0.2, 0.1], [0.1, 0.1, -0.2])):
@@ -195,8 +195,8 @@ def test_a_feature_at_the_border_stays_inside_the_image_and_the_visibility_row_i
     least squares carries it 6 px past it in one step; the QP's step stops it at the margin,
     flags visibility and nothing else, and tracks the twist otherwise."""
     from tbz_drake.control.joint_qp import feature_depths, visibility_rows
+    from tbz_drake.kinematics import IIWA_FLANGE, iiwa_like
     from tbz_drake.scenario import load_scenario
-    from tbz_drake.scene import FLANGE, make_control_plant
     from tbz_drake.systems import EndEffectorTwistToJointVelocity
     from tbz_drake.systems.twist_to_joint_velocity import ImageBounds
     from tbz_drake.vision.markers import plane_layout
@@ -206,9 +206,9 @@ def test_a_feature_at_the_border_stays_inside_the_image_and_the_visibility_row_i
     image = ImageBounds(A_hat=s.A_hat.matrix(), X_EC_hat=s.X_EC_hat.matrix(),
                         width=s.image_width, height=s.image_height, margin=margin,
                         layout=plane_layout(s.target.markers_T), Z1=s.Z1_star_hat, horizon=DT)
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     system = EndEffectorTwistToJointVelocity(
-        plant=plant, frame_E=plant.GetFrameByName(FLANGE),
+        plant=plant, frame_E=plant.GetFrameByName(IIWA_FLANGE),
         qp=JointVelocityQp(max_acceleration=1e6, control_period=DT, solver=solver, image=image))
     q = np.asarray(s.arm.q0)
     edge = s.image_width - margin
@@ -247,11 +247,11 @@ def test_a_feature_at_the_border_stays_inside_the_image_and_the_visibility_row_i
 def system_jacobian(plant, q):
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    from tbz_drake.scene import FLANGE
+    from tbz_drake.kinematics import IIWA_FLANGE
 
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q)
-    E = plant.GetFrameByName(FLANGE)
+    E = plant.GetFrameByName(IIWA_FLANGE)
     return plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, E, np.zeros(3),
                                              plant.world_frame(), E)
 
@@ -261,13 +261,13 @@ def test_the_visibility_rows_predict_the_pixel_motion_of_a_small_step():
     true pixels before and after (exact intrinsics, camera pose and depths), and the rows'
     prediction agree to first order."""
     from tbz_drake.control.joint_qp import visibility_rows
+    from tbz_drake.kinematics import IIWA_FLANGE, iiwa_like
     from tbz_drake.scenario import load_scenario
-    from tbz_drake.scene import FLANGE, make_control_plant
 
     s = load_scenario(text="{}")
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     context = plant.CreateDefaultContext()
-    E = plant.GetFrameByName(FLANGE)
+    E = plant.GetFrameByName(IIWA_FLANGE)
     X_EC, A = s.X_EC.matrix(), s.A.matrix()
     P_W = np.array([[0.55, 0.02, 0.05], [0.6, -0.03, 0.0], [0.58, 0.05, -0.04]])
 

@@ -25,8 +25,9 @@ from tbz_drake.control.refine import (
     pixel_interaction_matrix,
 )
 from tbz_drake.geometry import inverse, look_at
+from tbz_drake.kinematics import iiwa_like
 from tbz_drake.scenario import Scenario
-from tbz_drake.scene import make_control_plant, marker_positions, onboard_camera_pose, tilted_target
+from tbz_drake.scene import marker_positions, onboard_camera_pose, tilted_target
 from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.markers import plane_layout
 from tbz_drake.vision.realizability import best_camera_pose
@@ -183,7 +184,7 @@ def test_bad_refinement_parameters_are_named(field, value, match):
 
 
 def test_the_null_space_task_does_not_change_the_end_effector_twist():
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     context = plant.CreateDefaultContext()
     frame = plant.GetFrameByName("iiwa_link_ee")
     from pydrake.multibody.tree import JacobianWrtVariable
@@ -271,10 +272,10 @@ def test_no_tick_raises_on_tilted_planes(seed, tilt, policy):
 def test_the_precision_stage_can_be_added_for_any_arm():
     from pydrake.systems.framework import DiagramBuilder
 
-    from tbz_drake.arms import add_tbz_controller
+    from tbz_drake.controllers.own_arm import add_tbz_controller
 
     s = Scenario()
-    plant = make_control_plant()
+    plant = iiwa_like().plant
     builder = DiagramBuilder()
     ports = add_tbz_controller(
         builder, control_plant=plant, frame_E=plant.GetFrameByName("iiwa_link_ee"),

@@ -14,8 +14,8 @@ from pydrake.systems.lcm import LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 from pydrake.systems.sensors import ImageRgba8U
 
-from tbz_drake.hardware.arm import LcmIiwa, LinkError, check_start, check_url, wait_for_start
-from tbz_drake.hardware.messages import (
+from tbz_drake.arms.lcm_iiwa import LcmIiwa, LinkError, check_start, check_url, wait_for_start
+from tbz_drake.messages import (
     BadMessage,
     command_message,
     command_positions,
@@ -27,13 +27,12 @@ from tbz_drake.hardware.messages import (
     status_positions,
 )
 from tbz_drake.systems.lcm_link import (
-    IiwaCommandReader,
-    IiwaCommandWriter,
     IiwaStatusReader,
     LcmDrain,
-    LcmImagePublisher,
     LcmImageReader,
+    add_command_writer,
 )
+from tbz_drake.systems.lcm_station import IiwaCommandReader, LcmImagePublisher
 
 Q0 = np.array([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
 
@@ -134,9 +133,8 @@ def _writer(lcm, desired, watchdog_s=0.2, status_utime=None):
     builder = DiagramBuilder()
     builder.AddSystem(LcmDrain(lcm, 1e-3))
     v_max = np.full(7, 1.5)
-    writer = builder.AddSystem(IiwaCommandWriter(
-        lcm=lcm, channel="COMMAND", status_channel="STATUS", q_start=Q0, v_max=v_max,
-        period=0.005, watchdog_s=watchdog_s))
+    writer = add_command_writer(builder, lcm=lcm, channel="COMMAND", status_channel="STATUS",
+                                q_start=Q0, v_max=v_max, period=0.005, watchdog_s=watchdog_s)
     builder.Connect(builder.AddSystem(ConstantVectorSource(np.r_[desired, np.zeros(7)]))
                     .get_output_port(), writer.GetInputPort("desired_state"))
     builder.Connect(builder.AddSystem(ConstantVectorSource(np.r_[Q0, np.zeros(7)]))
@@ -265,7 +263,7 @@ def test_a_scenario_over_lcm_needs_both_halves_and_a_local_bus():
     from conftest import scenario_of
 
     s = scenario_of("{arm: !LcmIiwa {}, camera: !LcmImages {}}")
-    assert s.arm.remote and s.camera.over_lcm
+    assert s.arm.behind_link and s.camera.over_link and not s.arm.in_process
     for text, match in [
             ("{arm: !LcmIiwa {}}", "camera: an arm behind LCM has no plant"),
             ("{camera: !LcmImages {}}", "camera: images over LCM go with an arm over LCM"),
@@ -286,8 +284,8 @@ def test_station_and_controller_on_one_bus_close_the_loop():
     from conftest import scenario_of
 
     from tbz_drake.builder import build_diagram
-    from tbz_drake.hardware.station import build_station
     from tbz_drake.scene import true_image_errors
+    from tbz_drake.station import build_station
 
     s = scenario_of("{teacher: !Showing {}, arm: !LcmIiwa {lcm_url: 'memq://'}, "
                     "camera: !LcmImages {}, duration: 2.0}")
@@ -305,8 +303,8 @@ def test_station_and_controller_on_one_bus_close_the_loop():
         station_sim.AdvanceTo(t)
         control_sim.AdvanceTo(t)
     _, series = built.logs(control_sim.get_context())
-    expected, valid, _ = s.camera.rendered().render_at_pose(
-        station.scenario, s.teacher.q_teach)
+    expected, valid, _ = s.camera.stand_in().render_at_pose(
+        station.scenario, s.teacher.teach_positions(s))
     assert np.all(valid) and np.allclose(series["p_star"][-1], expected, atol=1e-9)
     q = np.asarray(series["state"])[:, :7]
     before, after = np.sqrt(np.mean(true_image_errors(s, q[[0, -1]]) ** 2, axis=1))
@@ -339,8 +337,8 @@ def test_the_command_line_names_a_missing_arm_and_a_station_without_lcm(tmp_path
     assert code == 2 and "--meshcat: an arm over LCM has no scene" in capsys.readouterr().err
     code = main(["sweep", "diagrams/teach_by_showing_lcm.yaml", "--runs", "2"])
     assert code == 2 and capsys.readouterr().err.strip() == (
-        "tbz-drake: sweep: an arm over LCM is one arm, in real time; sweep the simulated one "
-        "(arm: !Simulated {})")
+        "tbz-drake: sweep: !LcmIiwa is one arm, in real time, outside this process; sweep an "
+        "arm simulated here (arm: !Simulated, !FreeFlying, !FromModel)")
     code = main(["run", "diagrams/teach_by_showing_lcm.yaml", "--camera", "rendered"])
     assert code == 2 and capsys.readouterr().err.strip().startswith(
         "tbz-drake: bad scenario: camera: an arm behind LCM has no plant")

@@ -8,8 +8,9 @@ from pydrake.math import RigidTransform
 from tbz_drake.control import TbzController, rotation_error, rotation_law, translation_law
 from tbz_drake.control.joints import damped_least_squares
 from tbz_drake.geometry import look_at, pose, rotation_from_vector
-from tbz_drake.scene import FLANGE, VP_DIRECTIONS, body_poses_at, make_control_plant
-from tbz_drake.signals import STATUS
+from tbz_drake.kinematics import IIWA_FLANGE, iiwa_like
+from tbz_drake.scene import VP_DIRECTIONS, body_poses_at
+from tbz_drake.signals import NO, STATUS, YES
 from tbz_drake.systems import (
     DesiredImageRecorder,
     EndEffectorTwistToJointVelocity,
@@ -39,7 +40,7 @@ def test_ideal_camera_projects_with_the_zoom_schedule():
     schedule = ZoomSchedule(A_F, A_STAR, 0.0, 1.0)
     dut = IdealPointCamera(marker_body=1, p_BM=P_BM, schedule=schedule, X_PC=X_WC)
     context = dut.CreateDefaultContext()
-    dut.get_input_port().FixValue(context, AbstractValue.Make([RigidTransform(), X_WB]))
+    dut.GetInputPort("body_poses").FixValue(context, AbstractValue.Make([RigidTransform(), X_WB]))
     for t, A_t in ((0.0, A_F), (0.5, (A_F + A_STAR) / 2), (2.0, A_STAR)):
         context.SetTime(t)
         discrete_update(dut, context)
@@ -50,13 +51,32 @@ def test_ideal_camera_projects_with_the_zoom_schedule():
         assert np.all(dut.GetOutputPort("valid").Eval(context) == 1.0)
 
 
+def test_ideal_camera_holds_its_last_frame_once_the_desired_image_is_recorded():
+    X_WC = look_at([0.6, 0.0, 1.2], [0.6, 0.0, 0.0], up_W=(0.0, 1.0, 0.0))
+    dut = IdealPointCamera(marker_body=1, p_BM=P_BM, schedule=ZoomSchedule(A_F, A_STAR, 0.0, 1.0),
+                           X_PC=X_WC)
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("body_poses").FixValue(context, AbstractValue.Make(
+        [RigidTransform(), RigidTransform([0.6, 0.0, 0.0])]))
+    dut.GetInputPort("recorded").FixValue(context, [NO])
+    context.SetTime(0.5)
+    discrete_update(dut, context)
+    held = dut.GetOutputPort("pixels").Eval(context).copy()
+    dut.GetInputPort("recorded").FixValue(context, [YES])
+    context.SetTime(2.0)  # zoomed further, but the image is held: the camera stops
+    discrete_update(dut, context)
+    np.testing.assert_array_equal(dut.GetOutputPort("pixels").Eval(context), held)
+    np.testing.assert_allclose(dut.GetOutputPort("intrinsics").Eval(context),
+                               ((A_F + A_STAR) / 2).ravel())
+
+
 def test_ideal_camera_flags_markers_outside_or_behind_and_adds_repeatable_noise():
     X_WC = look_at([0.0, 0.0, 0.3], [0.0, 0.0, 0.0], up_W=(0.0, 1.0, 0.0))
     p_BM = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.5], [0.01, 0.01, 0.0]])
     dut = IdealPointCamera(marker_body=0, p_BM=p_BM, schedule=ZoomSchedule(A, A), X_PC=X_WC,
                            noise_px=0.5, seed=3)
     context = dut.CreateDefaultContext()
-    dut.get_input_port().FixValue(context, AbstractValue.Make([RigidTransform()]))
+    dut.GetInputPort("body_poses").FixValue(context, AbstractValue.Make([RigidTransform()]))
     discrete_update(dut, context)
     np.testing.assert_array_equal(dut.GetOutputPort("valid").Eval(context), [1, 0, 0, 1])
     first = dut.GetOutputPort("pixels").Eval(context).copy()
@@ -68,7 +88,7 @@ def test_ideal_camera_flags_markers_outside_or_behind_and_adds_repeatable_noise(
     rounded = IdealPointCamera(marker_body=0, p_BM=p_BM, schedule=ZoomSchedule(A, A), X_PC=X_WC,
                                quantize=True)
     context = rounded.CreateDefaultContext()
-    rounded.get_input_port().FixValue(context, AbstractValue.Make([RigidTransform()]))
+    rounded.GetInputPort("body_poses").FixValue(context, AbstractValue.Make([RigidTransform()]))
     discrete_update(rounded, context)
     pixels = rounded.GetOutputPort("pixels").Eval(context).reshape(-1, 2)
     np.testing.assert_array_equal(pixels[[0, 3]], np.round(clean))
@@ -192,12 +212,12 @@ def test_rotation_and_translation_controllers_are_eqs_42_and_60():
 
 @pytest.fixture(scope="module")
 def control_plant():
-    return make_control_plant()
+    return iiwa_like().plant
 
 
 def test_twist_to_joint_velocity_is_damped_least_squares_within_limits(control_plant):
     plant = control_plant
-    dut = EndEffectorTwistToJointVelocity(plant=plant, frame_E=plant.GetFrameByName(FLANGE),
+    dut = EndEffectorTwistToJointVelocity(plant=plant, frame_E=plant.GetFrameByName(IIWA_FLANGE),
                                           null_gain=0.0)  # the null-space task: test_refine.py
     context = dut.CreateDefaultContext()
     q = np.array([0.1, 0.4, -0.3, -1.1, 0.1, 1.6, 1.4])
@@ -210,7 +230,7 @@ def test_twist_to_joint_velocity_is_damped_least_squares_within_limits(control_p
     plant.SetPositions(plant_context, q)
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    E = plant.GetFrameByName(FLANGE)
+    E = plant.GetFrameByName(IIWA_FLANGE)
     J = plant.CalcJacobianSpatialVelocity(plant_context, JacobianWrtVariable.kV, E, np.zeros(3),
                                           plant.world_frame(), E)
     np.testing.assert_allclose(qdot, damped_least_squares(J, np.concatenate([w_E, v_E]), 0.02))
@@ -256,7 +276,7 @@ def test_body_poses_at_matches_forward_kinematics(control_plant):
     poses = body_poses_at(control_plant, q)
     context = control_plant.CreateDefaultContext()
     control_plant.SetPositions(context, q)
-    body = control_plant.GetBodyByName(FLANGE)
+    body = control_plant.GetBodyByName(IIWA_FLANGE)
     np.testing.assert_allclose(poses[int(body.index())].GetAsMatrix4(),
                                control_plant.EvalBodyPoseInWorld(context, body).GetAsMatrix4())
 
@@ -273,7 +293,7 @@ def test_camera_recorder_and_estimator_carry_vanishing_points():
     q = []
     for cam, X in zip(cameras, (X_WC, X_WD)):
         ctx = cam.CreateDefaultContext()
-        cam.get_input_port().FixValue(ctx, AbstractValue.Make(poses))
+        cam.GetInputPort("body_poses").FixValue(ctx, AbstractValue.Make(poses))
         discrete_update(cam, ctx)
         expected = project_directions(np.array(VP_DIRECTIONS) @ X_WV.rotation().matrix().T, X, A)
         np.testing.assert_allclose(cam.GetOutputPort("vanishing_points").Eval(ctx),

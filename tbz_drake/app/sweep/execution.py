@@ -3,7 +3,6 @@ spawn-started processes or a Dask cluster (:func:`execute`), where a failed, hun
 fails only its own row."""
 
 import concurrent.futures
-import functools
 import multiprocessing
 import os
 import signal
@@ -18,18 +17,14 @@ from tbz_drake.controllers import controller_variants
 from tbz_drake.controllers.base import variant_override
 from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario, merge_scenario
-from tbz_drake.scene import make_control_plant, true_image_errors
-
-
-@functools.lru_cache(maxsize=1)
-def _arm_limits():
-    plant = make_control_plant()
-    return plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+from tbz_drake.scene import true_image_errors
 
 
 def limit_margin(scenario, q):
-    """The closest any joint came to a position limit over the run [rad] (negative: past it)."""
-    lower, upper = _arm_limits()
+    """The closest any joint came to a position limit over the run [rad] (negative: past it;
+    infinite for an arm without limits)."""
+    kinematics = scenario.arm.kinematics()
+    lower, upper = kinematics.lower, kinematics.upper
     q = np.asarray(q, dtype=float)
     return float(np.minimum(q - lower, upper - q).min())
 

@@ -5,12 +5,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RollPitchYaw, RotationMatrix
-from pydrake.systems.framework import DiagramBuilder
 
 from tbz_drake.controllers import controller_variants
 from tbz_drake.geometry import rotation_from_axis_angle
 from tbz_drake.scenario import dump_scenario, load_scenario, merge_scenario
-from tbz_drake.scene import add_scene, check_geometry, desired_depth, goal_reachable, tilted_target
+from tbz_drake.scene import check_geometry, desired_depth, goal_reachable, tilted_target
 from tbz_drake.schema import flow
 
 
@@ -60,16 +59,14 @@ def sample_trial(scenario, config, trial):
     overrides["X_EC_hat"] = {"xyz": list(scenario.X_EC.xyz),
                              "rpy_deg": _rpy_deg(scenario.X_EC.matrix()[:3, :3] @ turn)}
     for _ in range(100):
-        q0 = [float(x) for x in np.asarray(scenario.arm.q0)
-              + rng.uniform(-config.start, config.start, 7)]
+        q0 = scenario.arm.draw_start(rng, config.start)
         if config.tilt > 0:
             X_WT = tilted_target(scenario, rng.uniform(0.0, config.tilt),
                                  rng.uniform(0.0, 360.0), rng.uniform(-180.0, 180.0))
             overrides["X_WT"] = {"xyz": X_WT.xyz, "rpy_deg": X_WT.rpy_deg}
         candidate = merge_scenario(scenario, {**overrides, "arm": {"q0": q0}}, "the trial")
         try:
-            scene = add_scene(DiagramBuilder(), candidate)
-            check_geometry(candidate, scene.plant, scene.arm)
+            check_geometry(candidate)
         except ValueError:
             continue
         overrides["arm"] = {"q0": q0}

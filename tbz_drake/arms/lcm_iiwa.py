@@ -1,38 +1,48 @@
 """``arm: !LcmIiwa {...}``: the arm behind LCM, spoken to as Drake's iiwa driver is
 (docs/hardware.md).
 
-The control diagram then holds no plant. It reads the measured joints from ``lcmt_iiwa_status``
-(Drake's ``IiwaStatusReceiver``, then :class:`~tbz_drake.systems.lcm_link.IiwaStatusReader`),
-maps the controller's twist to joint velocities and integrates them as the simulated arm does,
-and commands joint positions (the driver's position mode) on ``lcmt_iiwa_command`` through
-:class:`~tbz_drake.systems.lcm_link.IiwaCommandWriter`, which bounds every step by the velocity
-limits and holds when the status falls silent. Before anything is built, :func:`wait_for_start`
-takes the first status and refuses to start an arm far from ``q0``.
+Its scene holds no plant: only the bus and the measured start (:meth:`LcmIiwa.make_scene`,
+which waits for the first status and refuses an arm far from ``q0``, :func:`wait_for_start`).
+Its systems read the measured joints from ``lcmt_iiwa_status`` (Drake's
+``IiwaStatusReceiver``, then :class:`~tbz_drake.systems.lcm_link.IiwaStatusReader`), map the
+controller's twist to joint velocities and integrate them as the simulated arm does
+(:mod:`tbz_drake.arms.chain`), and command joint positions (the driver's position mode) on
+``lcmt_iiwa_command`` through :class:`~tbz_drake.systems.lcm_link.IiwaCommandWriter`, which
+bounds every step by the velocity limits and holds when the status falls silent, and Drake's
+``IiwaCommandSender``. The station
+(:mod:`tbz_drake.station`) stands in for the hardware.
 """
 
 import re
 import time
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
-from drake import lcmt_iiwa_status
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import IiwaStatusReceiver
+from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.lcm import LcmSubscriberSystem
+from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
 
-from tbz_drake.arms import (
+from tbz_drake.arms.base import ArmConfig, ArmSocket
+from tbz_drake.arms.chain import (
+    KD,
+    KI,
+    KP,
     Dls,
-    Qp,
-    Simulated,
+    MapperChoice,
     add_twist_to_arm,
-    check_arm_fields,
+    check_chain_fields,
     mapper_image_bounds,
 )
+from tbz_drake.arms.simulated import IIWA_Q0, IIWA_Q_TEACH, Simulated
 from tbz_drake.config import check_channels
-from tbz_drake.hardware.messages import status_positions
-from tbz_drake.scene import FLANGE, make_control_plant
-from tbz_drake.systems.lcm_link import IiwaCommandWriter, IiwaStatusReader, LcmDrain
+from tbz_drake.kinematics import iiwa_like
+from tbz_drake.messages import status_positions
+from tbz_drake.scene import Scene
+from tbz_drake.systems.lcm_link import IiwaStatusReader, LcmDrain, add_command_writer
+from tbz_drake.systems.lcm_station import IiwaCommandReader, add_status_publisher
 
 #: LCM on this machine only: UDP multicast with ``ttl=0`` (never beyond the host), or ``memq``
 #: (within one process).
@@ -51,12 +61,11 @@ def check_url(url, name):
 
 
 @dataclass
-class LcmIiwa:
+class LcmIiwa(ArmConfig):
     """An iiwa (or the station that stands in for it, ``tbz-drake station``) behind LCM: the
     measured joints come on ``status_channel``, joint positions go on ``command_channel``."""
 
-    q0: list[float] = field(
-        default_factory=lambda: [0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
+    q0: list[float] = field(default_factory=lambda: list(IIWA_Q0))
     """Where the scenario expects the arm to start [rad]: the controller refuses to start when
     the measured joints differ from it by more than ``start_tolerance`` (the station starts
     the arm here)."""
@@ -83,14 +92,16 @@ class LcmIiwa:
     """Rate of the joint-velocity integrator whose positions the commands follow [Hz]."""
     time_step: float = 2e-3
     """The station's multibody time step [s] (the simulated hardware's)."""
-    mapper: Union[Dls, Qp] = field(default_factory=Dls)
+    mapper: MapperChoice = field(default_factory=Dls)
     """From the twist to joint velocities, as for ``!Simulated``."""
 
-    remote = True
+    order = 3
+    in_process = False
+    behind_link = True
 
     def check(self, scenario, name="arm"):
         """Raise ``ValueError`` naming the first invalid field."""
-        check_arm_fields(self, scenario, name)
+        check_chain_fields(self, scenario, name)
         check_url(self.lcm_url, f"{name}.lcm_url")
         check_channels(self, "status_channel", "command_channel", name)
         for part, low, high in (("status_rate_hz", 1.0, 2000.0), ("command_rate_hz", 1.0, 2000.0),
@@ -102,32 +113,80 @@ class LcmIiwa:
         if self.watchdog_s < 2.0 / self.status_rate_hz:
             raise ValueError(f"{name}.watchdog_s: must be at least two status periods "
                              f"({2.0 / self.status_rate_hz:g} s), got {self.watchdog_s:g}")
-        if not getattr(scenario.camera, "over_lcm", False):
-            raise ValueError(f"camera: an arm behind LCM has no plant in the control diagram "
-                             f"to place a camera on; use camera: !LcmImages {{}}, got "
-                             f"!{type(scenario.camera).__name__}")
 
-    def simulated(self):
+    def kinematics(self):
+        return iiwa_like()
+
+    def default_teach(self):
+        return list(IIWA_Q_TEACH)
+
+    def stand_in(self):
         """The station's arm: ``!Simulated`` at ``q0`` with this arm's time step."""
         return Simulated(q0=list(self.q0), time_step=self.time_step,
                          control_rate_hz=self.control_rate_hz)
 
-    def open_link(self, scenario, lcm=None, start=None):
-        """The link to the arm (:class:`RemoteLink`): an LCM bus (``lcm``, default a
-        ``DrakeLcm`` on ``lcm_url``) and the measured joints at the start (``start``, default
-        :func:`wait_for_start`'s)."""
+    def add_station_driver(self, builder, scene, lcm):
+        """The far end of the link in a station (:mod:`tbz_drake.station`), on the stand-in's
+        ``scene``: the commands from ``command_channel`` (:class:`~tbz_drake.systems.
+        lcm_station.IiwaCommandReader`, which ignores and counts a command it cannot follow),
+        the driver's position mode (Drake's ``StateInterpolatorWithDiscreteDerivative`` and
+        ``InverseDynamicsController``: the commanded positions, differentiated, tracked; Drake's
+        ``SimIiwaDriver`` bundles the same parts at twice the cost a simulated second, and the
+        station must keep real time), and the status on ``status_channel`` (Drake's
+        ``IiwaStatusSender``). Returns its counters ``{"iiwa_command": [taken, ignored]}``."""
+        s = scene.scenario
+        plant, arm = scene.plant, scene.arm
+        n = plant.num_positions(arm)
+        subscriber = builder.AddNamedSystem("iiwa_command_subscriber", LcmSubscriberSystem.Make(
+            self.command_channel, lcmt_iiwa_command, lcm))
+        command = builder.AddNamedSystem("iiwa_command", IiwaCommandReader(
+            q_start=s.arm.start_positions(), period=s.arm.time_step))
+        builder.Connect(subscriber.get_output_port(), command.get_input_port())
+        # The commands' velocity over one camera frame: commands that arrive in bursts (the
+        # render holds the station for part of a frame) would kick a derivative over one step.
+        interpolator = builder.AddNamedSystem("desired_state",
+                                              StateInterpolatorWithDiscreteDerivative(
+                                                  n, 1.0 / s.camera_rate_hz,
+                                                  suppress_initial_transient=True))
+        builder.Connect(command.GetOutputPort("position"), interpolator.get_input_port())
+        arm_controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
+            self.kinematics().plant, np.full(n, KP), np.full(n, KI), np.full(n, KD), False))
+        builder.Connect(interpolator.get_output_port(),
+                        arm_controller.get_input_port_desired_state())
+        builder.Connect(scene.state, arm_controller.get_input_port_estimated_state())
+        builder.Connect(arm_controller.get_output_port_control(),
+                        plant.get_actuation_input_port(arm))
+        add_status_publisher(builder, lcm=lcm, channel=self.status_channel, num_joints=n,
+                             period=1.0 / self.status_rate_hz, state=scene.state,
+                             position_commanded=command.GetOutputPort("position"),
+                             torque_commanded=arm_controller.get_output_port_control())
+        return {"iiwa_command": command.GetOutputPort("commands")}
+
+    def make_scene(self, builder, scenario, lcm=None, start=None, offline=False):
+        """The link's scene (:class:`~tbz_drake.scene.Scene` with no plant): the bus ``lcm``
+        (default a ``DrakeLcm`` on ``lcm_url``) and the measured joints at the start
+        (``start``, default :func:`wait_for_start`'s), and the
+        :class:`~tbz_drake.systems.lcm_link.LcmDrain` that hands the bus's messages to the
+        subscribers once a command period, just before each command is computed (no extra
+        simulator steps, and a status at most one period old). ``offline`` builds it on a bus
+        of this process (``memq://``) from ``q0``, waiting for nothing: to draw or inspect the
+        diagram."""
+        if offline:
+            lcm, start = DrakeLcm("memq://"), self.start_positions()
         lcm = lcm if lcm is not None else DrakeLcm(self.lcm_url)
         if start is None:
             start = wait_for_start(lcm, self)
-        return RemoteLink(scenario, lcm, np.asarray(start, dtype=float))
+        builder.AddNamedSystem("lcm", LcmDrain(lcm, 1.0 / self.command_rate_hz))
+        return Scene(scenario, None, None, None, lcm=lcm, start=np.asarray(start, dtype=float))
 
-    def add_to(self, builder, link, w_E, v_E):
+    def add_to(self, builder, scene):
         """The twist-to-position chain behind LCM: status subscriber -> ``IiwaStatusReceiver``
         -> :class:`~tbz_drake.systems.lcm_link.IiwaStatusReader` -> mapper -> integrator (from the
-        measured start) -> :class:`~tbz_drake.systems.lcm_link.IiwaCommandWriter`. Returns
-        :class:`~tbz_drake.arms.ArmPorts` with ``state`` (the measured ``[q, v]``) and
-        ``link``."""
-        control_plant = make_control_plant()
+        measured start) -> :class:`~tbz_drake.systems.lcm_link.IiwaCommandWriter`. The socket's
+        ``state`` is the measured ``[q, v]``, and it has the ``link``'s health."""
+        link = scene
+        kinematics = self.kinematics()
+        control_plant = kinematics.plant
         subscriber = builder.AddNamedSystem("iiwa_status_subscriber", LcmSubscriberSystem.Make(
             self.status_channel, lcmt_iiwa_status, link.lcm, use_cpp_serializer=True))
         receiver = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(
@@ -137,42 +196,25 @@ class LcmIiwa:
         for name in ("position_measured", "velocity_estimated", "time_measured"):
             builder.Connect(receiver.GetOutputPort(name), reader.GetInputPort(name))
         ports = add_twist_to_arm(
-            builder, control_plant=control_plant, frame_E=control_plant.GetFrameByName(FLANGE),
-            w_E=w_E, v_E=v_E, q0=link.start, control_rate_hz=self.control_rate_hz,
+            builder, control_plant=control_plant, frame_E=kinematics.flange, q0=link.start,
+            control_rate_hz=self.control_rate_hz,
             time_step=1.0 / self.command_rate_hz, mapper=self.mapper,
             image=mapper_image_bounds(self.mapper, link.scenario), torques=False)
-        writer = builder.AddNamedSystem("iiwa_command", IiwaCommandWriter(
-            lcm=link.lcm, channel=self.command_channel, status_channel=self.status_channel,
-            q_start=link.start, v_max=control_plant.GetVelocityUpperLimits(),
-            period=1.0 / self.command_rate_hz, watchdog_s=self.watchdog_s))
+        writer = add_command_writer(
+            builder, lcm=link.lcm, channel=self.command_channel,
+            status_channel=self.status_channel, q_start=link.start,
+            v_max=control_plant.GetVelocityUpperLimits(), period=1.0 / self.command_rate_hz,
+            watchdog_s=self.watchdog_s)
         builder.Connect(ports.desired_state, writer.GetInputPort("desired_state"))
         builder.Connect(reader.GetOutputPort("state"), writer.GetInputPort("state"))
         builder.Connect(reader.GetOutputPort("utime"), writer.GetInputPort("status_utime"))
         for port in ports.arm_state:
             builder.Connect(reader.GetOutputPort("state"), port)
-        ports.state = reader.GetOutputPort("state")
-        ports.link = writer.GetOutputPort("link")
-        return ports
-
-
-@dataclass
-class RemoteLink:
-    """What a control diagram without a plant is built on: the scenario, the LCM bus and the
-    measured joints at the start (the stand-in for :class:`~tbz_drake.scene.Scene`). The
-    subscribers subscribe to ``lcm`` itself; :meth:`add_drain` adds the system that hands them
-    its messages."""
-
-    scenario: object
-    lcm: object
-    start: np.ndarray
-
-    def add_drain(self, builder):
-        """Add the :class:`~tbz_drake.systems.lcm_link.LcmDrain` that hands the bus's messages
-        to the subscribers once a command period (``arm.command_rate_hz``), just before each
-        command is computed: no extra simulator steps, and a status at most one period old."""
-        period = 1.0 / self.scenario.arm.command_rate_hz
-        return builder.AddNamedSystem("lcm", LcmDrain(self.lcm, period))
-
+        return ArmSocket(w_E=ports.w_E, v_E=ports.v_E, X_WE=ports.X_WE,
+                         state=reader.GetOutputPort("state"), bound=ports.bound,
+                         inputs=ports.inputs, link=writer.GetOutputPort("link"),
+                         systems={"status": reader, "command": writer, "mapper": ports.mapper,
+                                  "integrator": ports.integrator})
 
 
 def wait_for_start(lcm, arm):

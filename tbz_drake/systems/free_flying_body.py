@@ -1,0 +1,155 @@
+"""A body moved kinematically by a commanded twist: the free-flying camera's flange."""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import LeafSystem
+
+from tbz_drake._checks import finite_array, positive_scalar
+from tbz_drake.control.joint_qp import CONSTRAINTS
+from tbz_drake.control.joints import saturate_twist
+from tbz_drake.geometry import screw_motion
+
+# The state: the pose at the last frame [R_WE (9, row-major), p_WE (3)], the pose at the next
+# frame [R (9), p (3)], the held twist [w_E (3), v_E (3)], the next frame's time, and whether the
+# speed limits scaled the twist.
+_R, _P = slice(0, 9), slice(9, 12)
+_R_NEXT, _P_NEXT = slice(12, 21), slice(21, 24)
+_W, _V, _T_NEXT, _LIMITED = slice(24, 27), slice(27, 30), 30, 31
+_SIZE = 32
+#: [s] how early a time counts as the next frame's (events fall a rounding error apart).
+_EARLY = 1e-9
+
+
+class FreeFlyingBody(LeafSystem):
+    """The flange E of a free-flying camera, moved by the commanded twist with no dynamics and
+    no joints.
+
+    .. pydrake_system::
+
+        name: FreeFlyingBody
+        input_ports:
+        - w_E
+        - v_E
+        output_ports:
+        - positions
+        - state
+        - X_WE
+        - body_poses
+        - bound
+
+    Once a control period (``rate_hz``, ``offset``: just after the controller's update of the
+    same frame) it samples the twist ``[w_E, v_E]`` (of E in W, expressed in E), scaled down to
+    ``max_angular`` [rad/s] and ``max_linear`` [m/s] where it is faster (each keeping its
+    direction; a twist that is not finite reads as zero), and holds it over the frame: at the
+    next frame the body is where that screw motion takes it,
+    ``X_WE(t_k+1) = X_WE(t_k) exp(T_k / rate_hz)`` (:func:`~tbz_drake.geometry.screw_motion`),
+    Euler's method on the group of poses. Between frames the outputs hold the last frame's
+    pose: the cameras see the body at the frames only.
+
+    ``positions`` are the free body's in the scene's plant (a unit quaternion ``w, x, y, z``,
+    then ``p_WE``), for ``MultibodyPositionToGeometryPose``; ``state`` is ``[positions, w_W,
+    v_W]`` (the held twist in W); ``X_WE`` is the pose (16, row-major). ``body_poses`` is every
+    body's pose of ``plant`` (the scene, posed by this system), in the plant's body order: the
+    others are welded to the world, so they are those of its default context. ``bound`` holds
+    one flag per :data:`~tbz_drake.control.joint_qp.CONSTRAINTS`: ``velocity`` where the
+    speed limits scaled the twist. Everything that changes is this system's state.
+    """
+
+    def __init__(self, *, X_WE0, rate_hz, offset=0.0, max_angular=np.inf, max_linear=np.inf,
+                 plant=None, body_index=None):
+        super().__init__()
+        X = np.asarray(X_WE0.GetAsMatrix4() if isinstance(X_WE0, RigidTransform) else X_WE0,
+                       dtype=float)
+        finite_array(X, "X_WE0", (4, 4))
+        self._period = 1.0 / positive_scalar(rate_hz, "rate_hz")
+        self._offset = float(offset)
+        self._max_w, self._max_v = float(max_angular), float(max_linear)
+        if not (self._max_w > 0 and self._max_v > 0):
+            raise ValueError("max_angular and max_linear: must be positive (inf for no limit)")
+        initial = np.zeros(_SIZE)
+        initial[_R] = initial[_R_NEXT] = X[:3, :3].ravel()
+        initial[_P] = initial[_P_NEXT] = X[:3, 3]
+        self._w = self.DeclareVectorInputPort("w_E", 3)
+        self._v = self.DeclareVectorInputPort("v_E", 3)
+        self._state = self.DeclareDiscreteState(initial)
+        moving = {self.discrete_state_ticket(self._state), self.time_ticket()}
+        self.DeclareVectorOutputPort("positions", 7, self._calc_positions, moving)
+        self.DeclareVectorOutputPort("state", 13, self._calc_state, moving)
+        self.DeclareVectorOutputPort("X_WE", 16, self._calc_pose, moving)
+        self.DeclareVectorOutputPort("bound", len(CONSTRAINTS), self._calc_bound,
+                                     {self.discrete_state_ticket(self._state)})
+        if plant is not None:
+            context = plant.CreateDefaultContext()
+            self._welded = [plant.EvalBodyPoseInWorld(context, plant.get_body(BodyIndex(k)))
+                            for k in range(plant.num_bodies())]
+            self._body = int(body_index)
+            self.DeclareAbstractOutputPort(
+                "body_poses", lambda: AbstractValue.Make(list(self._welded)),
+                self._calc_body_poses, moving)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, self._offset, self._update)
+
+    def set_pose(self, context, X_WE):
+        """Put the body at ``X_WE`` (4x4), at rest, in this system's ``context``."""
+        X = np.asarray(X_WE, dtype=float)
+        value = np.zeros(_SIZE)
+        value[_R] = value[_R_NEXT] = X[:3, :3].ravel()
+        value[_P] = value[_P_NEXT] = X[:3, 3]
+        value[_T_NEXT] = context.get_time()
+        context.get_mutable_discrete_state(self._state).SetFromVector(value)
+
+    def _now(self, context):
+        """The pose now: the last frame's."""
+        x = context.get_discrete_state(self._state).get_value()
+        R, p = (_R_NEXT, _P_NEXT) if context.get_time() >= x[_T_NEXT] - _EARLY else (_R, _P)
+        X = np.eye(4)
+        X[:3, :3], X[:3, 3] = x[R].reshape(3, 3), x[p]
+        return X
+
+    def _update(self, context, discrete_state):
+        t_k = np.round((context.get_time() - self._offset) / self._period) * self._period
+        X = self._now(context)  # the pose at this frame, t_k
+        w = self._w.Eval(context) if self._w.HasValue(context) else np.zeros(3)
+        v = self._v.Eval(context) if self._v.HasValue(context) else np.zeros(3)
+        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(v))):
+            w, v = np.zeros(3), np.zeros(3)
+        w_held, v_held = saturate_twist(w, v, self._max_w, self._max_v)
+        limited = not (np.array_equal(w_held, w) and np.array_equal(v_held, v))
+        X_next = X @ screw_motion(w_held, v_held, self._period)
+        new = np.empty(_SIZE)
+        new[_R], new[_P] = X[:3, :3].ravel(), X[:3, 3]
+        new[_R_NEXT], new[_P_NEXT] = X_next[:3, :3].ravel(), X_next[:3, 3]
+        new[_W], new[_V] = w_held, v_held
+        new[_T_NEXT], new[_LIMITED] = t_k + self._period, float(limited)
+        discrete_state.get_mutable_vector(self._state).SetFromVector(new)
+
+    def _calc_positions(self, context, output):
+        output.SetFromVector(_positions(self._now(context)))
+
+    def _calc_state(self, context, output):
+        x = context.get_discrete_state(self._state).get_value()
+        X = self._now(context)
+        R = X[:3, :3]
+        output.SetFromVector(np.concatenate([_positions(X), R @ x[_W], R @ x[_V]]))
+
+    def _calc_pose(self, context, output):
+        output.SetFromVector(self._now(context).ravel())
+
+    def _calc_bound(self, context, output):
+        flags = np.zeros(len(CONSTRAINTS))
+        flags[CONSTRAINTS.index("velocity")] = context.get_discrete_state(
+            self._state).get_value()[_LIMITED]
+        output.SetFromVector(flags)
+
+    def _calc_body_poses(self, context, output):
+        poses = list(self._welded)
+        poses[self._body] = RigidTransform(self._now(context))
+        output.set_value(poses)
+
+
+def _positions(X):
+    """A free body's positions in a plant: its quaternion ``w, x, y, z``, then ``p``."""
+    q = RotationMatrix(X[:3, :3]).ToQuaternion()
+    return np.concatenate([q.wxyz(), X[:3, 3]])
+
