@@ -58,69 +58,108 @@ def refuse_old_form(data, source):
                      "FILE prints a whole file in the new form)")
 
 
-def _pick(data, names, rename=None):
+#: Why an old key has no place in the new form, when the old form ignored it for the choices
+#: made: the choice it needs.
+UNUSED = {
+    "q_teach": "only teach by showing (mode: tbs) has a teach pose",
+    **{key: "teach by showing (mode: tbs) has no fixed camera to zoom"
+       for key in ("A_f", "A_star", "X_WF", "zoom_start", "zoom_end")},
+    **{key: "only a rendered camera (camera: rendered) has it; the ideal camera projects "
+            "exactly" for key in ("features", "render_supersample", "render_backend")},
+    **{key: "a rendered camera (camera: rendered) has no pixel noise, quantisation or injected "
+            "faults: its renders and their extraction are what it sees"
+       for key in ("noise_px", "quantize", "seed", "feature_faults")},
+    **{key: "only the TBZ controller (controller: tbz) has it"
+       for key in ("gains", "rotation_estimate", "refine", "refinement", "depth_estimate")},
+    "X_WV": "only the vanishing-point rotation (rotation_estimate: vanishing_points) has a rig",
+    "depth_adaptation": "only the adaptive depth (depth_estimate: adaptive) has these settings",
+    "ibvs_interaction": "only IBVS (controller: ibvs) has it",
+    "ibvs_depths": "only IBVS (controller: ibvs) has it",
+    "baseline_gain": "only a baseline (controller: ibvs, pbvs or hbvs) has it; the TBZ "
+                     "controller's gains are under gains",
+}
+
+
+def _pick(data, names, rename=None, used=None):
     rename = rename or {}
+    if used is not None:
+        used.update(k for k in names if k in data)
     return {rename.get(k, k): data[k] for k in names if k in data}
 
 
 def upgrade(data):
-    """The new form of an old flat scenario's data (tags as :class:`~tbz_drake.schema.Tagged`).
+    """The new form of an old flat scenario's data (tags as :class:`~tbz_drake.schema.Tagged`);
+    see :func:`upgrade_report`."""
+    return upgrade_report(data)[0]
 
-    Keys the old form ignored for the choices made (``q_teach`` in teach by zooming, the TBZ
-    gains under a baseline, ...) are dropped, as the old loader ignored them. Keys already in
-    the new form pass through."""
+
+def upgrade_report(data):
+    """``(new, unused)``: the new form of an old flat scenario's data (tags as
+    :class:`~tbz_drake.schema.Tagged`), and ``{old key: why it has no place there}`` for every
+    old key the old form ignored for the choices made (``q_teach`` in teach by zooming, the
+    TBZ gains under a baseline, a rendered camera's ``noise_px``, ...). Every other key is
+    translated; keys already in the new form pass through."""
     if not old_keys(data):
-        return dict(data)
+        return dict(data), {}
     old = dict(data)
     out = {}
+    used = {"mode", "camera", "controller", "target"} & set(old)
     # Who teaches.
     mode = old.get("mode", "tbz")
-    zoom = _pick(old, ("A_f", "A_star", "X_WF", "zoom_start", "zoom_end"))
     if mode == "tbs":
-        out["teacher"] = Tagged("Showing", _pick(old, ("q_teach",)))
-    elif zoom or "mode" in old:
-        out["teacher"] = Tagged("Zooming", zoom)
+        out["teacher"] = Tagged("Showing", _pick(old, ("q_teach",), used=used))
+    else:
+        zoom = _pick(old, ("A_f", "A_star", "X_WF", "zoom_start", "zoom_end"), used=used)
+        if zoom or "mode" in old:
+            out["teacher"] = Tagged("Zooming", zoom)
     # The camera model.
     rendered = old.get("camera") == "rendered"
     if rendered:
         body = _pick(old, ("render_supersample", "render_backend"),
-                     {"render_supersample": "supersample", "render_backend": "backend"})
-        if old.get("features") == "klt":
-            body = {"extractor": Tagged("Klt", {}), **body}
+                     {"render_supersample": "supersample", "render_backend": "backend"}, used)
+        if "features" in old:
+            used.add("features")
+            if old["features"] == "klt":
+                body = {"extractor": Tagged("Klt", {}), **body}
         out["camera"] = Tagged("Rendered", body)
     else:
         body = _pick(old, ("noise_px", "quantize", "seed", "feature_faults"),
-                     {"feature_faults": "faults"})
+                     {"feature_faults": "faults"}, used)
         if body or "camera" in old:
             out["camera"] = Tagged("Ideal", body)
     # The controller.
     kind = old.get("controller", "tbz")
     if kind == "tbz":
-        body = _pick(old, ("gains",))
+        body = _pick(old, ("gains",), used=used)
+        used.update({"rotation_estimate", "refine", "depth_estimate"} & set(old))
         if old.get("rotation_estimate") == "vanishing_points":
-            body["rotation"] = Tagged("VanishingPoints", _pick(old, ("X_WV",)))
+            body["rotation"] = Tagged("VanishingPoints", _pick(old, ("X_WV",), used=used))
         if old.get("refine") == "none":
             body["refine"] = Tagged("NoRefine", {})
         elif "refinement" in old:
+            used.add("refinement")
             body["refine"] = Tagged("ImageRefine", old["refinement"] or {})
         if old.get("depth_estimate") == "adaptive":
+            used.add("depth_adaptation")
             body["depth"] = Tagged("AdaptiveDepth", old.get("depth_adaptation") or {})
         if body or any(k in old for k in ("controller", "refine", "depth_estimate",
                                           "rotation_estimate")):
             out["controller"] = Tagged("Tbz", body)
     else:
-        body = _pick(old, ("baseline_gain",), {"baseline_gain": "gain"})
+        body = _pick(old, ("baseline_gain",), {"baseline_gain": "gain"}, used)
         if kind == "ibvs":
             body.update(_pick(old, ("ibvs_interaction", "ibvs_depths"),
-                              {"ibvs_interaction": "interaction", "ibvs_depths": "depths"}))
+                              {"ibvs_interaction": "interaction", "ibvs_depths": "depths"},
+                              used))
         out["controller"] = Tagged(str(kind).capitalize(), body)
     # The arm.
-    arm = _pick(old, ("q0", "time_step", "control_rate_hz"))
+    arm = _pick(old, ("q0", "time_step", "control_rate_hz"), used=used)
     if arm:
         out["arm"] = Tagged("Simulated", arm)
     # The target.
     target = old.get("target", "discs")
     markers = old.get("markers_T")
+    used.add("markers_T")
     if target == "grid":
         out["target"] = Tagged("Grid", {})
     elif markers is not None and [[float(x) for x in m] for m in markers] != _DISCS:
@@ -130,4 +169,6 @@ def upgrade(data):
     for key, value in old.items():
         if key not in MOVED and key not in RETYPED:
             out[key] = value
-    return out
+    unused = {key: UNUSED.get(key, "the old form ignored it here") for key in old
+              if key in MOVED and key not in used}
+    return out, unused

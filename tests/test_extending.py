@@ -5,12 +5,12 @@ needed an edit. The checkout itself is never written."""
 
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import copy_of_the_project
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "extending.md"
@@ -31,19 +31,6 @@ def walkthroughs():
         if files:
             out[title] = files
     return out
-
-
-def copy_of_the_project(destination):
-    """The tracked files of the checkout, copied, as a repository of their own."""
-    listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
-                            check=True).stdout.split()
-    for name in listed:
-        target = destination / name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, target)
-    for command in (["init", "-q"], ["add", "-A"]):
-        subprocess.run(["git", *command], cwd=destination, check=True, capture_output=True)
-    return destination
 
 
 def test_the_page_has_a_controller_and_an_arm_walkthrough():

@@ -65,7 +65,7 @@ from tbz_drake.cameras import CAMERA_TYPES
 from tbz_drake.control.refine import STAGES
 from tbz_drake.controllers import controller_variants
 from tbz_drake.geometry import pose_error
-from tbz_drake.legacy import old_keys, upgrade
+from tbz_drake.legacy import old_keys, upgrade_report
 from tbz_drake.scenario import dump_scenario, load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
 from tbz_drake.systems import RendererUnavailable
@@ -403,16 +403,25 @@ def _upgrade(args):
         if not line.startswith("#"):
             break
         header.append(line)
+    unused = {}
     if not old_keys(data):
         print(f"tbz-drake: note: {args.scenario} is already in the new form", file=sys.stderr)
         new_text = text.rstrip("\n")
     else:
-        new_text = "\n".join([*header, schema.to_yaml(upgrade(data))])
+        new, unused = upgrade_report(data)
+        new_text = "\n".join([*header, schema.to_yaml(new)])
     try:
         load_scenario(text=new_text)
     except ValueError as error:
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
     print(new_text)
+    for key, why in unused.items():
+        print(f"tbz-drake: upgrade: {key}: {schema.flow(data[key])} has no place in the new "
+              f"form: {why}", file=sys.stderr)
+    if unused and not args.drop_unused:
+        print(f"tbz-drake: upgrade: {len(unused)} key(s) left out (above); check them, or "
+              "pass --drop-unused to accept that", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -546,8 +555,15 @@ def build_parser():
     upgrade_parser = sub.add_parser(
         "upgrade", help="print an old flat scenario file in the new typed form",
         description="Print a scenario of the old flat form (mode: tbs, controller: ibvs, ...) "
-                    "in the typed form with its !Type tags; a new-form file is printed as it is.")
+                    "in the typed form with its !Type tags; a new-form file is printed as it is. "
+                    "A key the old form ignored for the choices made (q_teach in teach by "
+                    "zooming, noise_px with a rendered camera, ...) is named on stderr with "
+                    "why, and the command exits 1 unless --drop-unused is given.")
     upgrade_parser.add_argument("scenario", help="scenario YAML of the old form")
+    upgrade_parser.add_argument(
+        "--drop-unused", action="store_true",
+        help="exit 0 even when keys that the old form ignored for the choices made are left "
+             "out (each is named on stderr, with why, either way)")
     return parser
 
 

@@ -204,6 +204,31 @@ def test_upgrade_prints_an_old_scenario_in_the_new_form(tmp_path, capsys):
     assert captured.out == printed and "already in the new form" in captured.err
 
 
+@pytest.mark.parametrize("old, kept, named", [
+    ("mode: tbs\nnoise_px: 0.5\nfeatures: klt\n", ["teacher: !Showing {}",
+                                                  "camera: !Ideal {noise_px: 0.5}"],
+     ["features: klt has no place in the new form: only a rendered camera"]),
+    ("camera: rendered\nfeatures: klt\nnoise_px: 0.5\n",
+     ["camera: !Rendered {extractor: !Klt {}}"],
+     ["noise_px: 0.5 has no place in the new form: a rendered camera"]),
+    ("mode: tbz\ncontroller: ibvs\ngains: {lambda_w: 2.0}\nq_teach: [0, 0, 0, 0, 0, 0, 0]\n"
+     "baseline_gain: 0.5\n", ["controller: !Ibvs {gain: 0.5}"],
+     ["gains: {lambda_w: 2.0} has no place in the new form: only the TBZ controller",
+      "q_teach: [0, 0, 0, 0, 0, 0, 0] has no place in the new form: only teach by showing"])])
+def test_upgrade_keeps_every_value_or_names_it_and_fails(tmp_path, capsys, old, kept, named):
+    path = tmp_path / "old.yaml"
+    path.write_text(old)
+    assert main(["upgrade", str(path)]) == 1
+    captured = capsys.readouterr()
+    assert all(line in captured.out for line in kept), captured.out
+    for line in named:
+        assert f"tbz-drake: upgrade: {line}" in captured.err, captured.err
+    assert f"{len(named)} key(s) left out" in captured.err
+    assert main(["upgrade", str(path), "--drop-unused"]) == 0
+    err = capsys.readouterr().err
+    assert all(f"tbz-drake: upgrade: {line}" in err for line in named) and "left out" not in err
+
+
 
 def test_a_run_again_from_its_scenario_yaml_gives_the_same_results_json(tmp_path):
     first, again = tmp_path / "first", tmp_path / "again"
