@@ -4,12 +4,13 @@
 
     tbz-drake run [SCENARIO.yaml] [--scenario_text YAML] [--out DIR] [--meshcat]
                   [--camera ideal|rendered] [--no-replay] [--no-figures]
-    tbz-drake diagram SCENARIO.yaml [--out FILE.svg]
+    tbz-drake diagram [SCENARIO.yaml] [--out FILE.svg]
     tbz-drake sweep SCENARIO.yaml --runs N --controllers tbz,ibvs,pbvs --workers K --out DIR
                     [--tilt DEG] [--depth REL] [--executor dask://HOST:PORT]
     tbz-drake station SCENARIO.yaml [--scenario_text YAML] [--drop_images FRACTION]
                       [--seed N] [--duration S]
-    tbz-drake upgrade OLD_SCENARIO.yaml
+    tbz-drake upgrade OLD_SCENARIO.yaml [--drop-unused]
+    tbz-drake --version
 
 (``sweep``'s options: :mod:`tbz_drake.app.sweep`.) Every command reads a scenario file and
 ``--scenario_text`` through the same deep merge (:func:`tbz_drake.scenario.load_scenario`).
@@ -33,6 +34,7 @@ LCM failed during the run (the watchdog; what ran is written).
 """
 
 import argparse
+import importlib.metadata
 import json
 import logging
 import signal
@@ -44,6 +46,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import StartMeshcat
 
+import tbz_drake
 from tbz_drake import schema
 from tbz_drake.app.figures import write_figures
 from tbz_drake.app.interrupt import Interrupted, interruptible
@@ -248,7 +251,12 @@ def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=No
 
 def _diagram(args):
     scenario = _load(args)
-    path = Path(args.out) if args.out else Path(args.scenario).with_suffix(".svg")
+    if args.out:
+        path = Path(args.out)
+    elif args.scenario is None:
+        path = Path("diagram.svg")
+    else:
+        path = Path(args.scenario).with_suffix(".svg")
     try:
         # An arm over LCM is drawn on a bus of this process, from its expected start.
         built = build_diagram(scenario, offline=True)
@@ -445,10 +453,19 @@ exit status: 0 when the run converged, 1 when it did not, 2 for bad input (one l
 `tbz-drake COMMAND --help` describes each command's options."""
 
 
+def _drake_version():
+    try:
+        return importlib.metadata.version("drake")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def build_parser():
     """The ``tbz-drake`` argument parser; every option's help names its meaning and values."""
     parser = argparse.ArgumentParser(prog="tbz-drake", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version",
+                        version=f"tbz-drake {tbz_drake.__version__} (drake {_drake_version()})")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run_parser = sub.add_parser(
         "run", help="simulate a scenario and write its outputs",
@@ -476,9 +493,11 @@ def build_parser():
         "diagram", help="write the picture of a scenario's Diagram",
         description="Build a scenario's Diagram and write its picture as SVG (Graphviz dot; "
                     "without it, the .dot text). The same scenario gives the same bytes.")
-    diagram_parser.add_argument("scenario", help="scenario YAML")
+    diagram_parser.add_argument("scenario", nargs="?",
+                                help="scenario YAML (default: the built-in teach by zooming)")
     diagram_parser.add_argument("--out", metavar="FILE.svg",
-                                help="SVG path (default: beside the YAML, same name)")
+                                help="SVG path (default: beside the YAML, same name; without a "
+                                     "scenario, diagram.svg here)")
     diagram_parser.set_defaults(scenario_text=None, camera=None)
     names = ", ".join(controller_variants())
     sweep_parser = sub.add_parser(

@@ -16,6 +16,7 @@
 """
 
 import os
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -34,10 +35,39 @@ COMPONENTS = ("x", "y", "z")
 MARKER_COLORS = ("tab:red", "tab:green", "tab:blue", "goldenrod")
 
 
+#: [px] the least room a title keeps from the figure's left and right edges.
+TITLE_MARGIN = 4.0
+
+
+def fit_titles(fig):
+    """Wrap the figure's title and its axes' titles, where one drawn on one line would run past
+    the figure's left or right edge, onto as many lines as it needs; then lay the figure out
+    again. Returns whether any was wrapped."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    width = fig.bbox.width - 2.0 * TITLE_MARGIN
+    wrapped = False
+    for text in [fig._suptitle] + [ax.title for ax in fig.axes]:
+        if text is None or not text.get_text():
+            continue
+        box = text.get_window_extent(renderer)
+        if box.x0 >= TITLE_MARGIN and box.x1 <= fig.bbox.width - TITLE_MARGIN:
+            continue
+        line = text.get_text().replace("\n", " ")
+        chars = max(12, int(len(line) * width / box.width * 0.95))
+        text.set_text("\n".join(textwrap.wrap(line, chars)))
+        wrapped = True
+    if wrapped:
+        fig.tight_layout()
+    return wrapped
+
+
 def save_figure(fig, path):
     """Write ``fig`` as a PNG whose ``Title`` text chunk holds its titles, so that a reader (or a
-    test) can tell which run a picture came from without looking at it."""
+    test) can tell which run a picture came from without looking at it; titles too wide for the
+    figure are wrapped first (:func:`fit_titles`)."""
     titles = [fig.get_suptitle()] + [ax.get_title() for ax in fig.axes]
+    fit_titles(fig)
     fig.savefig(path, dpi=110, metadata={"Title": " | ".join(t for t in titles if t)})
 
 

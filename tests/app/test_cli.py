@@ -103,6 +103,23 @@ def test_diagram_writes_svg_beside_the_scenario_or_dot_without_graphviz(tmp_path
     assert "install graphviz" in capsys.readouterr().err
 
 
+def test_diagram_without_a_file_draws_the_default_scenario_and_version_is_printed(
+        tmp_path, monkeypatch, capsys):
+    import importlib.metadata
+
+    import tbz_drake
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["diagram"]) == 0
+    assert "fixed_camera" in (tmp_path / "diagram.svg").read_text()  # teach by zooming
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out.strip() == (
+        f"tbz-drake {tbz_drake.__version__} (drake {importlib.metadata.version('drake')})")
+
+
 def test_the_committed_diagram_pictures_are_current_and_drawn_the_same_every_time(tmp_path):
     """``tbz-drake diagram`` on a shipped scenario writes the committed SVG byte for byte, in
     fresh processes with different hash seeds (so running it leaves git status clean)."""
