@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tbz_drake.scenario import load_scenario
+
 ROOT = Path(__file__).resolve().parents[2]
 # docs/extending.md's examples are files of a new controller: tests/test_extending.py runs them.
 SOURCES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").glob("*.md")
@@ -76,6 +78,28 @@ def _summary_blocks(path):
             if "realizability residual" in block]
 
 
+def probe_starts(scenario):
+    """The times [s] of the frames at which the precision stage's probes start in a run of
+    ``scenario``: its probe counter (in the controller's state) at 1."""
+    from pydrake.systems.analysis import Simulator
+
+    from tbz_drake.builder import build_diagram
+
+    built = build_diagram(scenario)
+    system = built.controller.diagram.GetSubsystemByName("tbz_controller")
+    tick = system.tick
+    fit, skip = tick.stage.fit, 2 * len(tick.stage.layout) + 8
+    simulator = Simulator(built.diagram)
+    context = simulator.get_mutable_context()
+    starts, rate = [], scenario.camera_rate_hz
+    for k in range(1, int(scenario.duration * rate)):
+        simulator.AdvanceTo((k + 0.5) / rate)
+        state = system.get_output_port().Eval(system.GetMyContextFromRoot(context))
+        if fit.probe_frame(np.asarray(state)[tick._stage_memory][skip:]) == 1:
+            starts.append(k / rate)
+    return starts
+
+
 def _claim(pattern, *paths):
     """The numbers that ``pattern`` finds, the same on every page of ``paths``."""
     found = {tuple(re.search(pattern, " ".join(p.read_text().split())).groups()) for p in paths}
@@ -102,7 +126,7 @@ def test_what_the_pages_say_of_the_demo_is_what_the_demo_does(tmp_path, capsys):
                 assert max(quoted) < 1e-12 and max(measured) < 1e-12, (line, got)
                 continue
             assert line in printed, line
-    # "they level off by 3 s at 3.4e-2 rad and 3.6e-3 ... probes at 4.6 and 6.5 s ... e_w and
+    # "they level off by 3 s at 3.4e-2 rad and 3.6e-3 ... probes from 4.6 and 6.5 s ... e_w and
     # e_v end at 5.1e-2 rad and 6.0e-3" (Figs. 3-5)
     results = json.loads((tmp_path / "demo" / "results.json").read_text())
     t = np.asarray(results["t"])
@@ -115,11 +139,20 @@ def test_what_the_pages_say_of_the_demo_is_what_the_demo_does(tmp_path, capsys):
         # level: flat from 3 s until the first probe
         assert abs(norm[np.searchsorted(t, 4.5)] / norm[np.searchsorted(t, 3.0)] - 1) < 0.05, key
         assert norm[np.searchsorted(t, 1.1)] > 3.0 * norm[-1], key
+    # "probes from 4.6 and 6.5 s ... the wiggles of Fig. 5 from 5.0 and 6.9 s": the frames
+    # where the precision stage's probe counter starts, read from the controller's state
+    starts = probe_starts(load_scenario())
+    claimed = _claim(r"probes from (\S+) and (\S+) s", *pages)
+    assert np.allclose(starts, claimed, atol=0.05), (starts, claimed)
     w = np.linalg.norm(np.asarray(results["w_E"]), axis=1)
-    for start in _claim(r"probes at (\S+) and (\S+) s", *pages):
-        # the twist has nearly died out before a probe and is back during it (0.8 s)
-        during = w[(t >= start) & (t <= start + 0.8)]
-        assert during.max() > 5.0 * w[np.searchsorted(t, start - 0.05)]
+    for start, wiggle in zip(starts, _claim(r"wiggles of Fig\. 5 from (\S+) and (\S+) s",
+                                            *pages)):
+        # within the probe (0.8 s), the first frame whose twist is ten times its first
+        # frame's (the log samples each frame before its update: the probe's first twist is
+        # the sample after its start)
+        during = (t > start) & (t <= start + 0.8)
+        big = t[during][w[during] > 10.0 * w[during][0]]
+        assert big.size and abs(big[0] - wiggle) < 0.05, (start, wiggle, big[:1])
     # "With the paper's laws alone both keep falling, to 4e-10 and 1.4e-10 at 20 s, |e_w| in a
     # straight line on the log scale"
     assert main(["run", "--out", str(tmp_path / "paper"), "--no-replay", "--no-figures",
@@ -198,7 +231,7 @@ def test_every_command_the_pages_show_runs_as_written_from_a_fresh_clone():
             try:
                 args = build_parser().parse_args(words[1:])
             except SystemExit as stop:
-                if stop.code == 0 and "--help" in words:
+                if stop.code == 0 and ("--help" in words or "--version" in words):
                     continue
                 raise AssertionError(f"{where}: the options do not parse") from None
             scenario = getattr(args, "scenario", None)
