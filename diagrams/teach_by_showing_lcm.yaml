@@ -4,4 +4,4 @@
 teacher: !Showing {}
 camera: !LcmImages {}
 arm: !LcmIiwa {}
-duration: 10.0
+duration: 20.0

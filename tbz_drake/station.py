@@ -44,8 +44,9 @@ class StationDiagram:
     scenario: object
     """The scenario it simulates (:func:`station_scenario`)."""
     counters: dict = field(default_factory=dict)
-    """Name -> an output port of counts: the arm's commands ``[taken, ignored]``, each
-    camera's images ``[published, dropped]``."""
+    """Name -> what counts it: an output port, or a callable of the root context (a device
+    outside the diagram): the arm's commands ``[taken, ignored]``, each camera's images
+    ``[sent, dropped, late]``."""
 
     @property
     def plant(self):
@@ -53,8 +54,12 @@ class StationDiagram:
 
     def counts(self, root_context):
         """``{name: [counts...]}`` of :attr:`counters`, now."""
-        return {name: [int(x) for x in port.Eval(port.get_system().GetMyContextFromRoot(
-            root_context))] for name, port in self.counters.items()}
+        out = {}
+        for name, counter in self.counters.items():
+            values = (counter(root_context) if callable(counter) else counter.Eval(
+                counter.get_system().GetMyContextFromRoot(root_context)))
+            out[name] = [int(x) for x in values]
+        return out
 
 
 def build_station(scenario, lcm=None, drop_fraction=0.0, seed=0):

@@ -12,15 +12,10 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, Optional, Union
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, TrajectorySource
-from pydrake.systems.sensors import ImageRgba8U
-from pydrake.trajectories import PiecewisePolynomial
 
 from tbz_drake.config import Intrinsics, Pose
 from tbz_drake.scene import desired_pixels, marker_positions, onboard_camera_pose
-from tbz_drake.signals import NO, YES
-from tbz_drake.systems import ZoomingRenderedCamera, ZoomSchedule
+from tbz_drake.systems import ZoomSchedule
 from tbz_drake.vision.realizability import best_camera_pose
 
 
@@ -143,22 +138,10 @@ class Zooming:
         return TeacherPorts(ports.pixels, ports.valid, self.zoom_end, self.teach_frames,
                             recorded=ports.recorded, frame_time=ports.frame_time, camera=ports)
 
-    def add_image_source(self, builder, scene):
-        """The fixed camera's images, for a station that sends them: rendered through the zoom
-        (with ``scene.scenario.camera``'s supersampling), then, :data:`HOLD_AFTER_ZOOM` after
-        it, held (rendered no more). Returns ``(color_image, frames_rendered)`` output
-        ports."""
-        s = scene.scenario
-        fixed = builder.AddNamedSystem("fixed_camera", ZoomingRenderedCamera(
-            schedule=self.schedule(), X_PC=self.X_WF.transform(), width=s.image_width,
-            height=s.image_height, rate_hz=s.camera_rate_hz, supersample=s.camera.supersample))
-        builder.Connect(scene.scene_graph.get_query_output_port(),
-                        fixed.GetInputPort("query_object"))
-        stop = self.zoom_end + HOLD_AFTER_ZOOM
-        stops = builder.AddNamedSystem("fixed_camera_stops", TrajectorySource(
-            PiecewisePolynomial.ZeroOrderHold([0.0, stop, stop + 1.0], [[NO, YES, YES]])))
-        builder.Connect(stops.get_output_port(), fixed.GetInputPort("recorded"))
-        return fixed.GetOutputPort("color_image"), fixed.GetOutputPort("frames_rendered")
+    def still_after(self):
+        """When the teaching camera's image stops changing [s]: :data:`HOLD_AFTER_ZOOM` after
+        the zoom ends (a station's fixed camera renders until then, and holds its image)."""
+        return self.zoom_end + HOLD_AFTER_ZOOM
 
     def overlay_camera(self):
         """``(schedule, X_WF)`` of the fixed camera to draw in Meshcat."""
@@ -225,18 +208,10 @@ class Showing:
                             vanishing_points=ports.vanishing_points,
                             frame_time=ports.frame_time, camera=ports)
 
-    def add_image_source(self, builder, scene):
-        """The on-board camera's image at the teach pose, for a station that sends it: rendered
-        once (``scene.scenario.camera.render_at_pose``) and held. Returns ``(color_image,
-        frames_rendered)`` output ports."""
-        s = scene.scenario
-        rgba = s.camera.render_at_pose(s, self.teach_positions(s))[2]
-        still = ImageRgba8U(s.image_width, s.image_height)
-        still.mutable_data[:] = rgba
-        image = builder.AddNamedSystem("teach_image", ConstantValueSource(
-            AbstractValue.Make(still))).get_output_port()
-        count = builder.AddNamedSystem("teach_image_count", ConstantVectorSource([1.0]))
-        return image, count.get_output_port()
+    def still_after(self):
+        """When the teaching camera's image stops changing [s]: never changes (one still
+        image at the teach pose)."""
+        return 0.0
 
     def overlay_camera(self):
         """``(None, None)``: no fixed camera to draw."""

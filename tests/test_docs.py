@@ -188,6 +188,26 @@ def test_the_tutorial_notebook_ran_on_the_site_and_its_text_holds(site):
     assert pbvs[2] > 1.1 * max(tbz[2], ibvs[2]), rows
 
 
+def test_the_tutorials_controller_cell_says_what_its_picture_shows():
+    """"Inside the controller box: one LeafSystem, `tbz_controller`, ... and a Demultiplexer":
+    the default controller's Diagram holds exactly those; the run is recorded for Meshcat."""
+    import json
+
+    from tbz_drake.controllers.base import Calibration
+    from tbz_drake.controllers.tbz import Tbz
+    from tbz_drake.scenario import Scenario
+
+    notebook = json.loads((DOCS / "tutorials" / "first_hour.ipynb").read_text())
+    texts = ["".join(c["source"]) for c in notebook["cells"]]
+    k = next(i for i, t in enumerate(texts) if t.startswith("Inside the controller box"))
+    said = set(re.findall(r"`(\w+)`", texts[k]))
+    diagram = Tbz().build(Calibration.of(Scenario())).diagram
+    systems = {system.get_name(): type(system).__name__ for system in diagram.GetSystems()}
+    assert said & set(systems) == {"tbz_controller"} and len(systems) == 2, systems
+    assert "Demultiplexer" in texts[k] and "Demultiplexer" in systems.values()
+    assert any("record=True" in t for t in texts)  # the Meshcat run can be replayed
+
+
 WIDTH_PROBE = """<script>
 window.addEventListener('load', function () { setTimeout(function () {
   var article = document.querySelector('article').getBoundingClientRect();

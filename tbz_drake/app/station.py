@@ -12,6 +12,11 @@ from tbz_drake.station import build_station
 FOREVER = 1e9
 
 
+def _images(name, sent, dropped, late):
+    return (f"{name.replace('_publisher', '')} {sent} sent, {dropped} dropped"
+            + (f" ({late} not rendered in time)" if late else ""))
+
+
 def run_station(*, scenario, duration=None, drop_fraction=0.0, seed=0, lcm=None, out=print):
     """Build the station for ``scenario`` and simulate it in real time for ``duration`` [s]
     (default: until SIGINT or SIGTERM). Prints one line when it is serving and one when it
@@ -38,8 +43,8 @@ def run_station(*, scenario, duration=None, drop_fraction=0.0, seed=0, lcm=None,
     context = simulator.get_context()
     counts = station.counts(context)
     valid, ignored = counts["iiwa_command"]
-    images = ", ".join(f"{name.replace('_publisher', '')} {sent} sent, {lost} dropped"
-                       for name, (sent, lost) in counts.items() if name != "iiwa_command")
+    images = ", ".join(_images(name, *values) for name, values in counts.items()
+                       if name != "iiwa_command")
     out(f"station: stopped{' by ' + stopped_by if stopped_by else ''} at "
         f"{context.get_time():.2f} s (real-time factor {context.get_time() / wall:.2f}); "
         f"commands {valid} taken, {ignored} ignored; {images}", flush=True)

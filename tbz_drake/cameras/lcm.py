@@ -10,11 +10,11 @@ from pydrake.systems.lcm import LcmSubscriberSystem
 
 from tbz_drake.cameras.base import CameraModel, CameraPorts
 from tbz_drake.cameras.rendered import Detection, Klt, Rendered
+from tbz_drake.cameras.station_cameras import StationCameras
 from tbz_drake.config import check_channels
 from tbz_drake.phases import Phase, phase_offset
 from tbz_drake.systems.lcm_link import LcmImageReader
-from tbz_drake.systems.lcm_station import LcmImagePublisher
-from tbz_drake.systems.rendered_camera import OnboardRenderedCamera
+from tbz_drake.systems.lcm_station import CameraTrigger
 
 
 @dataclass
@@ -86,30 +86,24 @@ class LcmImages(CameraModel):
 
     def add_station_cameras(self, builder, scene, lcm, drop_fraction=0.0, seed=0):
         """The far end of the images in a station (:mod:`tbz_drake.station`), on the stand-in's
-        ``scene`` (whose camera model is :meth:`stand_in`'s): the on-board camera rendered at
-        the frame rate, the teacher's images (the teacher's ``add_image_source``), each sent on
-        its channel by a :class:`~tbz_drake.systems.lcm_station.LcmImagePublisher` that drops
-        ``drop_fraction`` of the frames (seeded by ``seed``). Returns the counters
-        ``{"<camera>_publisher": [published, dropped]}``."""
+        ``scene`` (whose camera model is :meth:`stand_in`'s): a
+        :class:`~tbz_drake.systems.lcm_station.CameraTrigger` that hands each frame to the
+        cameras' own process (:class:`~tbz_drake.cameras.station_cameras.StationCameras`),
+        which renders the on-board camera and the teacher's and drops ``drop_fraction`` of the
+        frames (seeded by ``seed``), and any frame it cannot render in time: the arm keeps real
+        time. Returns ``{"<camera>_publisher": counts}``, each a callable of the root context
+        giving ``[sent, dropped, late]``."""
         s = scene.scenario
         rate = s.camera_rate_hz
-        publish = dict(lcm=lcm, rate_hz=rate, offset=phase_offset(Phase.TRACK, rate),
-                       drop_fraction=drop_fraction)
-        onboard = builder.AddNamedSystem("onboard_camera", OnboardRenderedCamera(
-            parent_frame_id=scene.plant.GetBodyFrameIdOrThrow(scene.flange),
-            X_PC=scene.mount(s.X_EC.transform()), A=s.A.matrix(), width=s.image_width,
-            height=s.image_height, rate_hz=rate, supersample=self.supersample))
-        builder.Connect(scene.scene_graph.get_query_output_port(),
-                        onboard.GetInputPort("query_object"))
-        sources = {"onboard_camera": (self.onboard_channel, onboard.GetOutputPort("color_image"),
-                                      onboard.GetOutputPort("frames_rendered")),
-                   "teacher_camera": (self.teacher_channel,
-                                      *s.teacher.add_image_source(builder, scene))}
-        counters = {}
-        for k, (name, (channel, image, rendered)) in enumerate(sources.items()):
-            out = builder.AddNamedSystem(f"{name}_publisher", LcmImagePublisher(
-                channel=channel, frame_name=name, seed=seed + k, **publish))
-            builder.Connect(image, out.GetInputPort("color_image"))
-            builder.Connect(rendered, out.GetInputPort("frames_rendered"))
-            counters[f"{name}_publisher"] = out.GetOutputPort("frames")
-        return counters
+        device = StationCameras(s, channels={"onboard_camera": self.onboard_channel,
+                                             "teacher_camera": self.teacher_channel},
+                                drop_fraction=drop_fraction, seed=seed)
+        kinematics = s.arm.kinematics()
+        trigger = builder.AddNamedSystem("cameras", CameraTrigger(
+            device=device, lcm=lcm, num_positions=kinematics.num_positions,
+            num_velocities=kinematics.num_velocities, rate_hz=rate,
+            offset=phase_offset(Phase.TRACK, rate)))
+        builder.Connect(scene.state, trigger.get_input_port())
+        scene.parts["cameras"] = device  # its process lives as long as the scene
+        return {f"{name}_publisher": (lambda _, name=name: device.counts[name])
+                for name in ("onboard_camera", "teacher_camera")}

@@ -116,11 +116,33 @@ class FusedTick:
                 self.depth.outputs(memory)
         return state
 
-    def step(self, state, pixels, valid, p_star, recorded, q=None, q_star=None, X_WE=None):
+    def probing(self, state):
+        """Whether the precision stage is in the middle of a probe (its measured Jacobian's
+        motions, docs/design.md section 18)."""
+        if self.stage is None or self.stage.fit is None:
+            return False
+        memory = state[self._stage_memory][2 * self.num_markers + 8:]
+        return 1 <= self.stage.fit.probe_frame(memory) <= self.stage.fit.probe_length
+
+    def hold(self, state):
+        """The state to keep over a tick with no new camera frame: the same, its twist held,
+        but for a probe's motion, which is zeroed: each of a probe's motions is one frame long,
+        and held longer it would not end where it began."""
+        if not self.probing(state):
+            return state
+        held = np.array(state, dtype=float)
+        held[self._out["w_E"]] = 0.0
+        held[self._out["v_E"]] = 0.0
+        return held
+
+    def step(self, state, pixels, valid, p_star, recorded, q=None, q_star=None, X_WE=None,
+             measure=True):
         """The state after one frame: ``pixels``, ``p_star`` (2N), ``valid`` (N), ``recorded``
         (the recorder's yes/no), ``q``, ``q_star`` (3M, vanishing-point mode) and ``X_WE`` (16,
-        with the adaptive depth or the measured Jacobian: :attr:`needs_pose`). Never raises on
-        finite input of matching sizes."""
+        with the adaptive depth or the measured Jacobian: :attr:`needs_pose`). ``measure``
+        false runs the precision stage without its measured Jacobian
+        (:meth:`~tbz_drake.control.refine.PrecisionStage.frame`). Never raises on finite input
+        of matching sizes."""
         out = self._out
         new = np.array(state, dtype=float)
         normal = state[self._normal]
@@ -157,7 +179,7 @@ class FusedTick:
             w_E, v_E, status, memory = self.stage.frame(
                 state[self._stage_memory], status, pixels, valid, p_star, w_E, v_E,
                 est.alpha_1 if ok else 0.0, Z1_star_hat=Z1_star if self.depth else None,
-                g_row=g_row, use=use, X_WE=X_WE)
+                g_row=g_row, use=use, X_WE=X_WE, measure=measure)
             new[self._stage_memory] = memory
             new[out["stage"]] = memory[0]
         new[out["w_E"]], new[out["v_E"]] = w_E, v_E

@@ -485,7 +485,7 @@ class PrecisionStage:
         return self.fit.update(memory, p.ravel(), X_WE, counts=stage == "image")
 
     def frame(self, memory, status, pixels, valid, p_star, w_tbz, v_tbz, alpha_1, *,
-              Z1_star_hat=None, g_row=None, use=None, X_WE=None):
+              Z1_star_hat=None, g_row=None, use=None, X_WE=None, measure=True):
         """One frame as the loop runs it: ``(w_E, v_E, status code, memory)``.
 
         ``memory`` is what the last frame returned (:meth:`initial_memory` at the start): the
@@ -499,8 +499,11 @@ class PrecisionStage:
         :func:`~tbz_drake.control.visibility.select_visible`. ``g_row`` as in :meth:`step`.
         ``X_WE`` (16, row-major) is the flange's measured pose, for the measured Jacobian
         (``jacobian`` at construction; after the stage's memory comes the
-        :class:`~tbz_drake.control.measured_jacobian.JacobianFit`'s).
-        Never raises on finite input of matching sizes."""
+        :class:`~tbz_drake.control.measured_jacobian.JacobianFit`'s). With ``measure`` false
+        the frame does without the measured Jacobian, as ``!ModelJacobian`` does, and leaves
+        its memory as it is: for frames that come late or not at all (over a link), which its
+        probe and its noise estimate would read as taken one frame apart at the flange's
+        present pose. Never raises on finite input of matching sizes."""
         n2 = 2 * len(self.layout)
         stage = STAGES[int(memory[0])]
         # Python floats: a tick's scalar arithmetic on numpy scalars costs several times more.
@@ -519,7 +522,7 @@ class PrecisionStage:
                 rows, p, p_star = use if use is not None else select_visible(p, p_star, valid)
             elif is_yes(memory[n2 + 1]):
                 prediction = memory[1:n2 + 1].reshape(-1, 2)
-            if self.fit is not None:
+            if self.fit is not None and measure:
                 fit = self._fit_frame(memory[n2 + 8:], stage, p, visible, X_WE)
             w_E, v_E, tick = self.step(
                 p, p_star, w_tbz, v_tbz, alpha_1, stage=stage, Z1_star_hat=Z1_star_hat,
@@ -534,12 +537,14 @@ class PrecisionStage:
             status, stage = STATUS[tick.status], tick.stage
             if rows is None and tick.prediction is not None:
                 ahead = np.asarray(tick.prediction).ravel()
-        elif self.fit is not None:
+        elif self.fit is not None and measure:
             fit = self.fit.update(memory[n2 + 8:], None, None)
         frames = frames + 1 if stage == "image" else 0
         out = np.empty(len(memory))
         if fit is not None:
             out[n2 + 8:] = fit
+        elif self.fit is not None:
+            out[n2 + 8:] = memory[n2 + 8:]
         out[0] = STAGES.index(stage)
         if ahead is not None:
             out[1:n2 + 1], out[n2 + 1] = ahead, YES

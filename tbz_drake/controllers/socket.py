@@ -32,7 +32,10 @@ SOCKET = SocketSpec(
             "recorded": "yes once p_star holds the desired image (1)"},
     optional_inputs={"X_WE": "E's measured pose in W (16, row-major), from the arm",
                      "vanishing_points": "the rig's vanishing points in the on-board image (3M)",
-                     "q_star": "the rig's vanishing points in the desired image (3M)"},
+                     "q_star": "the rig's vanishing points in the desired image (3M)",
+                     "frame_time": "when the on-board camera's current frame was taken [s] "
+                                   "(1), where its images come over a link: a controller "
+                                   "that has it acts only on a new frame"},
     outputs={"w_E": "the end effector's angular velocity command, in E [rad/s] (3)",
              "v_E": "its linear velocity command, in E [m/s] (3)",
              "e_w": "the paper's rotation error of the same frame, eq. (39) (3)",

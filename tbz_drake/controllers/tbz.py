@@ -253,6 +253,7 @@ class Tbz(ControllerConfig):
                            for port in ("vanishing_points", "q_star")})
         if tick.tick.needs_pose:
             inputs["X_WE"] = [tick.GetInputPort("X_WE")]
+        inputs["frame_time"] = [tick.GetInputPort("frame_time")]
         outputs = {name: split.get_output_port(names.index(name)) for name in wanted}
         return export_socket(builder, inputs=inputs, outputs=outputs)
 

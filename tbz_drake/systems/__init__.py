@@ -19,8 +19,8 @@ from tbz_drake.systems.lcm_link import (
     add_command_writer,
 )
 from tbz_drake.systems.lcm_station import (
+    CameraTrigger,
     IiwaCommandReader,
-    LcmImagePublisher,
     add_status_publisher,
 )
 from tbz_drake.systems.marker_extractor import MarkerFeatureExtractor
@@ -45,7 +45,7 @@ __all__ = [
     "EndEffectorTwistToJointVelocity", "FreeFlyingBody", "FusedTbzController",
     "HomographyEstimator", "IdealPointCamera",
     "IiwaCommandReader", "IiwaCommandWriter", "IiwaStatusReader",
-    "LcmImagePublisher", "LcmImageReader",
+    "CameraTrigger", "LcmImageReader",
     "JointVelocityIntegrator", "KltFeatureTracker", "MarkerFeatureExtractor", "MeshcatOverlay",
     "OnboardRenderedCamera", "PrecisionStageSystem", "ProcessRenderedCamera",
     "RendererUnavailable",

@@ -11,18 +11,13 @@ from pydrake.manipulation import IiwaStatusSender
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.lcm import LcmPublisherSystem
 from pydrake.systems.primitives import Demultiplexer
-from pydrake.systems.sensors import ImageRgba8U
 
 from tbz_drake._checks import finite_array, positive_scalar
 from tbz_drake.messages import (
     command_positions,
-    compress_image,
-    dropped,
     frame_index,
-    image_message,
     utime,
 )
-from tbz_drake.systems.lcm_link import AFTER_UPDATE
 
 
 class IiwaCommandReader(LeafSystem):
@@ -97,69 +92,35 @@ def add_status_publisher(builder, *, lcm, channel, num_joints, period, state,
     return sender
 
 
-class LcmImagePublisher(LeafSystem):
-    """A camera's image on its ``lcmt_image_array`` channel, once a frame, dropping a given
-    fraction of the frames.
+class CameraTrigger(LeafSystem):
+    """Triggers a camera device once a frame with the arm's joints, and publishes what it
+    delivers.
 
     .. pydrake_system::
 
-        name: LcmImagePublisher
+        name: CameraTrigger
         input_ports:
-        - color_image
-        - frames_rendered
-        output_ports:
-        - frames
+        - arm_state
 
-    Once a frame (``rate_hz``, ``offset``) an update compresses the image when
-    ``frames_rendered`` (the camera's count) has changed -- a held image is compressed once --
-    and decides whether this frame is dropped (:func:`~tbz_drake.messages.dropped`:
-    ``drop_fraction`` of the frames, the same ones for the same ``seed``). A publish event
-    :data:`AFTER_UPDATE` later sends the frame unless it is dropped, stamped with that time.
-    ``frames`` is ``[published, dropped]``. All of it is this system's state.
+    Once a frame (``rate_hz``, ``offset``) a publish event hands ``device.frame(index, t, q)``
+    the frame's index, its time and the arm's positions (the first ``num_positions`` of
+    ``arm_state``) and publishes on ``lcm`` the ``(channel, bytes)`` messages it returns. The
+    device (:class:`~tbz_drake.cameras.station_cameras.StationCameras`: a process that renders
+    the cameras) is hardware to this system, as a camera on a trigger line is: whatever it
+    counts is its own; this system holds nothing that changes.
     """
 
-    def __init__(self, *, lcm, channel, frame_name, rate_hz, offset=0.0, drop_fraction=0.0,
-                 seed=0):
+    def __init__(self, *, device, lcm, num_positions, num_velocities=None, rate_hz, offset=0.0):
         super().__init__()
-        self._lcm, self._channel, self._frame_name = lcm, channel, frame_name
+        self._device, self._lcm = device, lcm
+        self._nq = int(num_positions)
+        nv = self._nq if num_velocities is None else int(num_velocities)
         self._rate = positive_scalar(rate_hz, "rate_hz")
-        if not 0.0 <= drop_fraction < 1.0:
-            raise ValueError(f"drop_fraction: must be from 0 to below 1, got {drop_fraction:g}")
-        self._drop, self._seed = float(drop_fraction), int(seed)
-        self._image = self.DeclareAbstractInputPort("color_image",
-                                                    AbstractValue.Make(ImageRgba8U()))
-        self._rendered = self.DeclareVectorInputPort("frames_rendered", 1)
-        # {"rendered": the count compressed, "data": (width, height, bytes), "send": bool}
-        self._held = self.DeclareAbstractState(AbstractValue.Make(
-            {"rendered": -1.0, "data": None, "send": False}))
-        self._counts = self.DeclareDiscreteState([0.0, 0.0])
-        self.DeclareVectorOutputPort("frames", 2, self._calc_counts,
-                                     {self.discrete_state_ticket(self._counts)})
-        period = 1.0 / self._rate
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, float(offset), self._update)
-        self.DeclarePeriodicPublishEvent(period, float(offset) + AFTER_UPDATE, self._publish)
+        self._state = self.DeclareVectorInputPort("arm_state", self._nq + nv)
+        self.DeclarePeriodicPublishEvent(1.0 / self._rate, float(offset), self._trigger)
 
-    def _update(self, context, state):
-        held = dict(context.get_abstract_state(int(self._held)).get_value())
-        rendered = float(self._rendered.Eval(context)[0])
-        if rendered != held["rendered"]:
-            held["data"] = compress_image(self._image.Eval(context).data)
-            held["rendered"] = rendered
-        published, lost = context.get_discrete_state(self._counts).get_value()
-        index = frame_index(utime(context.get_time()), self._rate)
-        held["send"] = held["data"] is not None and not dropped(index, self._drop, self._seed)
-        if held["send"]:
-            published += 1
-        elif held["data"] is not None:
-            lost += 1
-        state.get_mutable_abstract_state(int(self._held)).set_value(held)
-        state.get_mutable_discrete_state(int(self._counts)).SetFromVector([published, lost])
-
-    def _publish(self, context):
-        held = context.get_abstract_state(int(self._held)).get_value()
-        if held["send"]:
-            message = image_message(context.get_time(), held["data"], self._frame_name)
-            self._lcm.Publish(self._channel, message.encode())
-
-    def _calc_counts(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._counts).get_value())
+    def _trigger(self, context):
+        t = context.get_time()
+        q = self._state.Eval(context)[:self._nq]
+        for channel, data in self._device.frame(frame_index(utime(t), self._rate), t, q):
+            self._lcm.Publish(channel, data)

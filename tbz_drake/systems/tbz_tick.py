@@ -1,7 +1,7 @@
 """The whole ``!Tbz`` controller as one system (``structure: !Fused``; docs/design.md
 section 17)."""
 
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control.fused import OUTPUTS, FusedTick
@@ -26,6 +26,7 @@ class FusedTbzController(LeafSystem):
         - vanishing_points (only with num_directions > 0)
         - q_star (only with num_directions > 0)
         - X_WE (only with the adaptive depth or the measured Jacobian)
+        - frame_time (optional)
         output_ports:
         - tick
 
@@ -36,6 +37,16 @@ class FusedTbzController(LeafSystem):
     Demultiplexer splits it in C++ (:meth:`tbz_drake.controllers.tbz.Tbz.build`), so one
     Python call a frame does the whole controller. ``fused_tick_kwargs`` go to
     :class:`~tbz_drake.control.fused.FusedTick`.
+
+    ``frame_time`` (connected where the images come over a link that may drop frames): when it
+    has not changed since the last update, the camera has no new frame: the controller's
+    outputs, its twist among them, are held, as a loop at the camera's own rate would hold
+    them, and its memory (the measured Jacobian's sums) sees each frame once; only a probe's
+    motion is not held (:meth:`~tbz_drake.control.fused.FusedTick.hold`). Over such a link the
+    precision stage does without its measured Jacobian, as ``!ModelJacobian`` does: a frame that
+    comes late cannot be paired with the flange's pose when it was taken, and frames that come
+    at uneven times read as noise to its estimate (rendered images reject the measurement
+    anyway, docs/design.md section 18). Left unconnected, every update is a frame.
     """
 
     def __init__(self, *, rate_hz=30.0, offset=0.0, num_directions=0, **fused_tick_kwargs):
@@ -53,7 +64,9 @@ class FusedTbzController(LeafSystem):
             self._q_star_in = self.DeclareVectorInputPort("q_star", 3 * num_directions)
         if self.tick.needs_pose:
             self._pose_in = self.DeclareVectorInputPort("X_WE", 16)
+        self._frame_time_in = self.DeclareVectorInputPort("frame_time", 1)
         self._state = self.DeclareDiscreteState(self.tick.initial_state())
+        self._last_frame = self.DeclareDiscreteState([-1.0])  # the frame_time acted on
         self.DeclareStateOutputPort("tick", self._state)
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate, offset, self._update)
 
@@ -65,6 +78,15 @@ class FusedTbzController(LeafSystem):
         return sizes + [state_size - sum(sizes)]
 
     def _update(self, context, discrete_state):
+        over_link = self._frame_time_in.HasValue(context)
+        if over_link:
+            frame_time = self._frame_time_in.Eval(context)[0]
+            if frame_time == context.get_discrete_state(self._last_frame).get_value()[0]:
+                state = context.get_discrete_state(self._state).get_value()
+                discrete_state.get_mutable_vector(self._state).SetFromVector(
+                    self.tick.hold(state))  # no new frame: hold (a probe's motion stops)
+                return EventStatus.Succeeded()
+            discrete_state.get_mutable_vector(self._last_frame).SetFromVector([frame_time])
         recorded = self._recorded_in.Eval(context)[0]
         state = context.get_discrete_state(self._state).get_value()
         pixels = valid = p_star = q = q_star = X_WE = None
@@ -77,4 +99,6 @@ class FusedTbzController(LeafSystem):
         if self._pose_in is not None:
             X_WE = self._pose_in.Eval(context)
         discrete_state.get_mutable_vector(self._state).SetFromVector(
-            self.tick.step(state, pixels, valid, p_star, recorded, q, q_star, X_WE))
+            self.tick.step(state, pixels, valid, p_star, recorded, q, q_star, X_WE,
+                           measure=not over_link))
+        return EventStatus.Succeeded()

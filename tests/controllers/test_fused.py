@@ -100,3 +100,49 @@ def test_the_precision_stage_needs_a_layout_of_every_feature():
         FusedTick(num_markers=4, A_hat=s.A_hat.matrix(), R_EC_hat=np.eye(3),
                   p_EC_hat=np.zeros(3), Z1_star_hat=0.6, refine=s.controller.refine,
                   layout=np.zeros((3, 2)))
+
+
+def test_a_tick_with_no_new_frame_holds_the_twist_and_does_without_the_measurement():
+    """Over a link (``frame_time`` connected) a tick whose frame is the last one's holds the
+    controller's state; a probe's motion alone is not held; and the precision stage runs as
+    with the model's Jacobian."""
+    from tbz_drake.controllers.base import Calibration
+    from tbz_drake.controllers.tbz import Tbz
+    from tbz_drake.scene import marker_positions, onboard_camera_pose
+    from tbz_drake.signals import YES
+    from tbz_drake.vision.camera import project_points
+
+    s = Scenario()
+    socket = Tbz().build(Calibration.of(s))
+    system = socket.diagram.GetSubsystemByName("tbz_controller")
+    context = system.CreateDefaultContext()
+    p_star = project_points(marker_positions(s), onboard_camera_pose(
+        s, np.asarray(s.arm.q0) + 0.01), s.A.matrix())[0].ravel()
+    pixels = project_points(marker_positions(s), onboard_camera_pose(s, s.arm.q0),
+                            s.A.matrix())[0].ravel()
+    for name, value in (("pixels", pixels), ("valid", np.ones(4)), ("p_star", p_star),
+                        ("recorded", [YES]), ("X_WE", np.eye(4).ravel()),
+                        ("frame_time", [0.0])):
+        system.GetInputPort(name).FixValue(context, value)
+
+    def tick():
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+        return np.array(system.get_output_port().Eval(context))
+
+    first = tick()
+    w = output_slices()["w_E"]
+    assert np.linalg.norm(first[w]) > 0
+    np.testing.assert_array_equal(tick(), first)  # the same frame: held
+    system.GetInputPort("frame_time").FixValue(context, [1.0 / 30.0])
+    assert not np.array_equal(tick(), first)  # a new frame: a tick
+    fused = system.tick
+    np.testing.assert_array_equal(fused.hold(first), first)  # not probing: the twist is held
+    probing = first.copy()
+    memory = probing[fused._stage_memory]
+    memory[2 * fused.num_markers + 8 + fused.stage.fit._probe] = 1.0  # a probe's first frame
+    probing[fused._stage_memory] = memory
+    held = fused.hold(probing)
+    assert not held[w].any() and not held[output_slices()["v_E"]].any()
+    v = output_slices()["v_E"]
+    held[w], held[v] = probing[w], probing[v]
+    np.testing.assert_array_equal(held, probing)  # the rest is held

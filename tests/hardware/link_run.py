@@ -2,13 +2,17 @@
 as one JSON line. Run inside a network namespace of its own (test_two_processes.py does):
 
     python link_run.py SCENARIO OUT [--drop F] [--kill_after S] [--scenario_text YAML]
+
+``--kill_after S`` kills the station S seconds after the controller has begun to simulate.
 """
 
 import argparse
 import json
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 CLI = [sys.executable, "-m", "tbz_drake.app.cli"]
@@ -31,12 +35,28 @@ def main():
     run = subprocess.Popen(
         [*CLI, "run", args.scenario, "--scenario_text", args.scenario_text, "--out", args.out,
          "--no-figures"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The run's progress lines ("simulated 2.50 / 20.00 s ...") on stderr, read as they come.
+    err_lines, started = [], threading.Event()
+
+    def read_errors():
+        for line in run.stderr:
+            err_lines.append(line)
+            if re.search(r"simulated \S+ /", line):  # the first comes as the simulation starts
+                started.set()
+        started.set()
+
+    reader = threading.Thread(target=read_errors, daemon=True)
+    reader.start()
     killed_at = None
-    if args.kill_after is not None:
+    if args.kill_after is not None:  # counted from when the controller has begun to simulate
+        started.wait(timeout=300)
         time.sleep(args.kill_after)
         station.kill()
         killed_at = time.monotonic()
-    out, err = run.communicate(timeout=600)
+    out = run.stdout.read()
+    run.wait(timeout=600)
+    reader.join(timeout=60)
+    err = "".join(err_lines)
     ended = time.monotonic()
     if station.poll() is None:
         station.send_signal(signal.SIGINT)

@@ -5,14 +5,12 @@ and the scenario's checks. The two-process runs are in test_two_processes.py."""
 import numpy as np
 import pytest
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image, lcmt_image_array
-from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import IiwaStatusReceiver
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmSubscriberSystem
-from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
-from pydrake.systems.sensors import ImageRgba8U
+from pydrake.systems.primitives import ConstantVectorSource
 
 from tbz_drake.arms.lcm_iiwa import LcmIiwa, LinkError, check_start, check_url, wait_for_start
 from tbz_drake.messages import (
@@ -32,7 +30,7 @@ from tbz_drake.systems.lcm_link import (
     LcmImageReader,
     add_command_writer,
 )
-from tbz_drake.systems.lcm_station import IiwaCommandReader, LcmImagePublisher
+from tbz_drake.systems.lcm_station import IiwaCommandReader
 
 Q0 = np.array([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654])
 
@@ -203,29 +201,44 @@ def test_the_image_reader_counts_received_missed_and_bad_frames():
     assert list(frames()) == [5, 2, 1] and image().max() == 0
 
 
-def test_the_image_publisher_drops_its_fraction_and_compresses_a_held_image_once():
-    lcm = DrakeLcm("memq://")
-    builder = DiagramBuilder()
-    still = ImageRgba8U(8, 6)
-    still.mutable_data[:] = 77
-    publisher = builder.AddSystem(LcmImagePublisher(
-        lcm=lcm, channel="IMAGES", frame_name="cam", rate_hz=100.0, drop_fraction=0.3, seed=1))
-    builder.Connect(builder.AddSystem(ConstantValueSource(AbstractValue.Make(still)))
-                    .get_output_port(), publisher.GetInputPort("color_image"))
-    builder.Connect(builder.AddSystem(ConstantVectorSource([1.0])).get_output_port(),
-                    publisher.GetInputPort("frames_rendered"))
-    got = []
-    lcm.Subscribe("IMAGES", lambda data: got.append(lcmt_image_array.decode(data)))
-    diagram, simulator, _ = _simulate(builder, 9.995)
-    while lcm.HandleSubscriptions(0) > 0:
-        pass
-    sent, lost = publisher.GetOutputPort("frames").Eval(
-        publisher.GetMyContextFromRoot(simulator.get_context()))
-    assert sent + lost == 1000 and sent == len(got) and abs(lost / 1000 - 0.3) < 0.05
-    assert len({bytes(m.images[0].data) for m in got}) == 1  # compressed once
-    assert np.all(image_from_message(got[-1]) == 77)
-    times = [m.header.utime for m in got]
+def test_the_station_cameras_render_in_their_own_process_and_drop_what_comes_late():
+    """The station's camera process renders the on-board camera at the joints it is given, as
+    the loop's own camera does, sends the teach image, drops its fraction of the frames, and
+    drops (and counts) a frame asked for while it still renders the last."""
+
+    from conftest import scenario_of
+
+    from tbz_drake.cameras.station_cameras import StationCameras
+    from tbz_drake.station import station_scenario
+
+    s = station_scenario(scenario_of("{teacher: !Showing {}, arm: !LcmIiwa {lcm_url: "
+                                     "'memq://'}, camera: !LcmImages {}}"))
+    device = StationCameras(s, channels={"onboard_camera": "ON", "teacher_camera": "TEACH"},
+                            drop_fraction=0.25, seed=1)
+    q = s.arm.start_positions()
+    messages = []
+    for k in range(40):  # one frame at a time, each waited for
+        messages += device.frame(k, k / 30.0, q) + device.flush()
+    counts = device.counts
+    sent, lost, late = counts["onboard_camera"]
+    assert late == 0 and sent + lost == 40, counts
+    decoded = [(channel, lcmt_image_array.decode(data)) for channel, data in messages]
+    onboard = [m for channel, m in decoded if channel == "ON"]
+    teach = [m for channel, m in decoded if channel == "TEACH"]
+    assert len(onboard) == sent and len(teach) == counts["teacher_camera"][0]
+    assert 0.1 < (40 - sent) / 40 < 0.4  # a quarter dropped on purpose
+    expected = s.camera.render_at_pose(s, q)[2]
+    assert np.array_equal(image_from_message(onboard[-1]), expected)
+    taught = s.camera.render_at_pose(s, s.teacher.teach_positions(s))[2]
+    assert np.array_equal(image_from_message(teach[0]), taught)
+    times = [m.header.utime for m in onboard]
     assert times == sorted(times) and len(set(times)) == len(times)
+    device.frame(40, 40 / 30.0, q)
+    device.frame(41, 41 / 30.0, q)  # asked while it renders frame 40: late, dropped
+    device.flush()
+    assert device.counts["onboard_camera"][2] == 1
+    assert sum(device.counts["onboard_camera"][:2]) == 42
+    device.close()
 
 
 def test_the_station_ignores_a_command_it_cannot_follow():
@@ -281,6 +294,8 @@ def test_station_and_controller_on_one_bus_close_the_loop():
     """The station and the control diagram, stepped in turn on one in-process bus: the teach
     image crosses the link as the in-process rendered camera sees it, and the arm moves toward
     the teach pose."""
+    import time
+
     from conftest import scenario_of
 
     from tbz_drake.builder import build_diagram
@@ -297,11 +312,12 @@ def test_station_and_controller_on_one_bus_close_the_loop():
     assert not built.diagram.HasSubsystemNamed("plant")  # the control diagram holds no plant
     control_sim = Simulator(built.diagram)
     control_sim.Initialize()
-    t = 0.0
+    t, start = 0.0, time.monotonic()
     while t < s.duration - 1e-9:
         t += 0.005
         station_sim.AdvanceTo(t)
         control_sim.AdvanceTo(t)
+        time.sleep(max(0.0, start + t - time.monotonic()))  # real time: the cameras keep up
     _, series = built.logs(control_sim.get_context())
     expected, valid, _ = s.camera.stand_in().render_at_pose(
         station.scenario, s.teacher.teach_positions(s))
@@ -311,7 +327,8 @@ def test_station_and_controller_on_one_bus_close_the_loop():
     assert after < 0.25 * before
     report = built.link_report(control_sim.get_context())
     frames = report["onboard_camera"]
-    assert frames["received"] >= 40 and frames["received"] + frames["missed"] >= 55
+    # The camera process renders what it can in time (here 20-40 of the 60 frames).
+    assert frames["received"] >= 12 and frames["received"] + frames["missed"] >= 55
     assert frames["bad"] == 0 and report["held"] is False
     assert station.counts(station_sim.get_context())["iiwa_command"][0] >= 300
 

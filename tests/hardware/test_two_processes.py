@@ -1,9 +1,15 @@
 """The station and the controller as two processes, over UDP multicast on loopback inside a
 network namespace of their own (``unshare --net``, lo up with multicast, ``224.0.0.0/4``
 routed to lo), so that no packet can leave it. Rendered images, real time: each test takes
-its scenario's duration and a few seconds (about 75 s together on 2 cores)."""
+its scenario's duration and a few seconds (about 105 s together on 2 cores).
+
+Every test runs with both cores kept busy by two other processes it starts (plain busy loops,
+bounded in time), as on a loaded machine: the station's arm must keep real time (it renders its
+cameras in a process of their own and drops the frames that process cannot render in time),
+and the runs must converge all the same."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -32,6 +38,28 @@ pytestmark = [
 ]
 
 
+#: [s] how long a busy loop runs at most (each test stops its own well before).
+BUSY_S = 240
+
+
+@pytest.fixture(autouse=True)
+def busy_cores():
+    """Two processes that keep both cores busy for the test's while."""
+    loops = [subprocess.Popen([sys.executable, "-c", "import time\n"
+                               f"end = time.monotonic() + {BUSY_S}\n"
+                               "while time.monotonic() < end:\n    pass\n"])
+             for _ in range(2)]
+    yield
+    for loop in loops:
+        loop.kill()
+        loop.wait()
+
+
+def station_realtime_factor(report):
+    """The real-time factor the station printed when it stopped."""
+    return float(re.search(r"real-time factor (\S+)\)", report["station"]).group(1))
+
+
 def link_run(scenario, out, *options):
     """:mod:`link_run` in a network namespace of its own; its report."""
     command = " ".join([sys.executable, str(HERE / "link_run.py"), str(scenario), str(out),
@@ -49,10 +77,12 @@ def test_teach_by_showing_reaches_the_teach_pose_over_lcm(tmp_path):
     distance, angle = pose_error(np.array(results["final"]["X_WC"]),
                                  np.array(results["truth"]["X_WC_teach"]))
     assert distance < 2e-3 and np.degrees(angle) < 0.2, (distance, np.degrees(angle))
-    # Frames flowed the whole run (the station, behind real time, sends 0.6-0.85 of 300).
+    # Frames flowed the whole run: of the 300 the camera process renders what the busy machine
+    # leaves it time for (100-150 here), and the station's arm kept real time.
     frames = results["link"]["onboard_camera"]
-    assert frames["received"] > 120 and frames["bad"] == 0, frames
+    assert frames["received"] > 50 and frames["bad"] == 0, frames
     assert "commands" in report["station"] and " 0 ignored" in report["station"]
+    assert station_realtime_factor(report) >= 0.95, report["station"]
 
 
 def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
@@ -61,6 +91,7 @@ def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["final"]["converged"] and results["final"]["status"] == "ok"
     assert results["link"]["held"] is False
+    assert station_realtime_factor(report) >= 0.95, report["station"]
 
 
 def test_a_run_converges_with_a_fifth_of_the_images_lost_and_counts_them(tmp_path):
