@@ -36,11 +36,12 @@ figures: $(STAMP)
 	    --screenshot=docs/figures/replay.png file://$(CURDIR)/out/docs_default/replay.html
 	for f in diagrams/*.yaml; do $(BIN)/tbz-drake diagram $$f; done
 
-# The linter first (ruff, configured in pyproject.toml), then the whole suite;
+# The linter first (ruff, configured in pyproject.toml), then the whole suite on two worker
+# processes, a test file to a worker (tests marked alone run with nothing beside them);
 # `$(BIN)/python -m pytest -m "not slow"` skips the multi-minute rendered runs.
 test: $(STAMP)
 	$(BIN)/ruff check tbz_drake tests benchmarks docs/_ext
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadfile
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_tick.py

@@ -176,9 +176,7 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
                "q_star": lambda: recorder.GetOutputPort("q_star"),
                "frame_time": lambda: onboard.frame_time}
     for name in controller.inputs:
-        source = sources[name]()
-        if source is not None:  # an optional input this scene has no source for stays open
-            builder.Connect(source, controller.input(name))
+        builder.Connect(sources[name](), controller.input(name))
     for name, port in arm.inputs.items():  # e.g. the QP mapper's view of the features
         builder.Connect(sources[name](), port)
 

@@ -41,18 +41,20 @@ def test_the_page_has_a_controller_and_an_arm_walkthrough():
         assert not any((ROOT / p).exists() for p in files)
 
 
-@pytest.mark.slow  # about 45 s each: the scenario, builder and layer tests run in the copy
-@pytest.mark.parametrize("title", ["A controller in three files", "An arm in three files"])
-def test_the_walkthrough_is_three_new_files_and_no_other_edit(title, tmp_path):
-    files = walkthroughs()[title]
+@pytest.mark.slow  # about 45 s: the scenario, builder and layer tests run in the copy
+def test_the_walkthroughs_are_three_new_files_each_and_no_other_edit(tmp_path):
+    """Every walkthrough's files at once, in one copy: each new type is found beside the
+    others, its test passes, and so do the tests that list the known types."""
     copy = copy_of_the_project(tmp_path / "project")
-    for name, text in files.items():
-        (copy / name).parent.mkdir(parents=True, exist_ok=True)
-        (copy / name).write_text(text)
-    test = next(name for name in files if name.startswith("tests/"))
+    tests = []
+    for files in walkthroughs().values():
+        for name, text in files.items():
+            (copy / name).parent.mkdir(parents=True, exist_ok=True)
+            (copy / name).write_text(text)
+        tests += [name for name in files if name.startswith("tests/")]
     env = {**os.environ, "PYTHONPATH": str(copy)}  # the copy's package, not the checkout's
     done = subprocess.run([sys.executable, "-m", "pytest", "-o", "addopts=", "-q", "-p",
-                           "no:cacheprovider", "-m", "not slow", test, *ALONGSIDE],
+                           "no:cacheprovider", "-m", "not slow", *tests, *ALONGSIDE],
                           capture_output=True, text=True, cwd=copy, env=env, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
     assert " failed" not in done.stdout and " passed" in done.stdout

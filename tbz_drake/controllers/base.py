@@ -25,6 +25,10 @@ class Calibration(NamedTuple):
     teach_frames: int = 1
     """How many frames the desired image averages (the teacher's ``teach_frames``): its
     noise is a frame's over ``sqrt(teach_frames)``."""
+    over_link: bool = False
+    """Whether the camera's frames come over a link (the camera model's ``over_link``): they
+    may come late or not at all, and each carries the time it was taken (the socket's
+    ``frame_time``)."""
 
     @property
     def num_markers(self):
@@ -44,7 +48,7 @@ class Calibration(NamedTuple):
         s = scenario
         return cls(np.asarray(s.target.markers_T, dtype=float), s.A_hat.matrix(),
                    s.X_EC_hat.matrix(), float(s.Z1_star_hat), float(s.camera_rate_hz),
-                   int(s.teacher.teach_frames))
+                   int(s.teacher.teach_frames), bool(s.camera.over_link))
 
 
 class ControllerConfig(Registered):

@@ -234,6 +234,7 @@ class Tbz(ControllerConfig):
             depth=self.depth if adaptive else None, rate_hz=cal.rate_hz,
             jacobian=self.refine.measured_jacobian() if refine else None,
             teach_frames=cal.teach_frames, offset=phase_offset(Phase.ESTIMATE, cal.rate_hz),
+            over_link=cal.over_link,
             **(dict(normal_policy=self.rotation.normal_policy,
                     reestimate_threshold=self.rotation.reestimate_threshold) if planar else {})))
         size = tick.get_output_port().size()
@@ -253,7 +254,8 @@ class Tbz(ControllerConfig):
                            for port in ("vanishing_points", "q_star")})
         if tick.tick.needs_pose:
             inputs["X_WE"] = [tick.GetInputPort("X_WE")]
-        inputs["frame_time"] = [tick.GetInputPort("frame_time")]
+        if cal.over_link:
+            inputs["frame_time"] = [tick.GetInputPort("frame_time")]
         outputs = {name: split.get_output_port(names.index(name)) for name in wanted}
         return export_socket(builder, inputs=inputs, outputs=outputs)
 

@@ -26,7 +26,7 @@ class FusedTbzController(LeafSystem):
         - vanishing_points (only with num_directions > 0)
         - q_star (only with num_directions > 0)
         - X_WE (only with the adaptive depth or the measured Jacobian)
-        - frame_time (optional)
+        - frame_time (only with over_link)
         output_ports:
         - tick
 
@@ -38,7 +38,7 @@ class FusedTbzController(LeafSystem):
     Python call a frame does the whole controller. ``fused_tick_kwargs`` go to
     :class:`~tbz_drake.control.fused.FusedTick`.
 
-    ``frame_time`` (connected where the images come over a link that may drop frames): when it
+    ``frame_time`` (with ``over_link``: the images come over a link that may drop frames): when it
     has not changed since the last update, the camera has no new frame: the controller's
     outputs, its twist among them, are held, as a loop at the camera's own rate would hold
     them, and its memory (the measured Jacobian's sums) sees each frame once; only a probe's
@@ -46,10 +46,11 @@ class FusedTbzController(LeafSystem):
     precision stage does without its measured Jacobian, as ``!ModelJacobian`` does: a frame that
     comes late cannot be paired with the flange's pose when it was taken, and frames that come
     at uneven times read as noise to its estimate (rendered images reject the measurement
-    anyway, docs/design.md section 18). Left unconnected, every update is a frame.
+    anyway, docs/design.md section 18). Without ``over_link``, every update is a frame.
     """
 
-    def __init__(self, *, rate_hz=30.0, offset=0.0, num_directions=0, **fused_tick_kwargs):
+    def __init__(self, *, rate_hz=30.0, offset=0.0, num_directions=0, over_link=False,
+                 **fused_tick_kwargs):
         super().__init__()
         rate = positive_scalar(rate_hz, "rate_hz")
         self.tick = FusedTick(rate_hz=rate, **fused_tick_kwargs)
@@ -64,7 +65,9 @@ class FusedTbzController(LeafSystem):
             self._q_star_in = self.DeclareVectorInputPort("q_star", 3 * num_directions)
         if self.tick.needs_pose:
             self._pose_in = self.DeclareVectorInputPort("X_WE", 16)
-        self._frame_time_in = self.DeclareVectorInputPort("frame_time", 1)
+        self._frame_time_in = None
+        if over_link:
+            self._frame_time_in = self.DeclareVectorInputPort("frame_time", 1)
         self._state = self.DeclareDiscreteState(self.tick.initial_state())
         self._last_frame = self.DeclareDiscreteState([-1.0])  # the frame_time acted on
         self.DeclareStateOutputPort("tick", self._state)
@@ -78,7 +81,7 @@ class FusedTbzController(LeafSystem):
         return sizes + [state_size - sum(sizes)]
 
     def _update(self, context, discrete_state):
-        over_link = self._frame_time_in.HasValue(context)
+        over_link = self._frame_time_in is not None
         if over_link:
             frame_time = self._frame_time_in.Eval(context)[0]
             if frame_time == context.get_discrete_state(self._last_frame).get_value()[0]:

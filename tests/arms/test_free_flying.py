@@ -169,7 +169,7 @@ def test_it_is_shown_in_meshcat():
 @pytest.mark.slow
 def test_teach_by_showing_with_rendered_cameras_returns_to_the_teach_pose():
     s = scenario_of("{arm: !FreeFlying {}, teacher: !Showing {}, "
-                    "camera: !Rendered {supersample: 2}, duration: 10}")
+                    "camera: !Rendered {supersample: 2}, duration: 7}")
     results = run_quietly(s)
     assert results["final"]["converged"], results["final"]["verdict"]
     distance, angle = pose_error(np.asarray(results["final"]["X_WC"]),

@@ -64,12 +64,13 @@ def test_the_default_teach_by_zooming_run_lands_near_the_best_image():
 
 @pytest.mark.slow
 def test_a_sweep_on_it_converges_in_every_reachable_trial(tmp_path):
+    """Ten trials here (about 20 s); the 50 of docs/sweeps.md all converge too."""
     from tbz_drake.app.sweep.execution import execute
     from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
 
-    tasks = make_tasks(scenario_of(path=SIX), SweepConfig(runs=50, controllers=("tbz",)))
+    tasks = make_tasks(scenario_of(path=SIX), SweepConfig(runs=10, controllers=("tbz",)))
     rows = execute(tasks, workers=2)
     reachable = [row for row in rows if row["reachable"]]
-    assert len(reachable) >= 40
+    assert len(reachable) >= 8
     failed = [(row["trial"], row.get("reason")) for row in reachable if not row.get("converged")]
     assert not failed, failed

@@ -113,7 +113,9 @@ def test_a_tick_with_no_new_frame_holds_the_twist_and_does_without_the_measureme
     from tbz_drake.vision.camera import project_points
 
     s = Scenario()
-    socket = Tbz().build(Calibration.of(s))
+    socket = Tbz().build(Calibration.of(s)._replace(over_link=True))
+    assert socket.inputs[-1] == "frame_time"
+    assert "frame_time" not in Tbz().build(Calibration.of(s)).inputs
     system = socket.diagram.GetSubsystemByName("tbz_controller")
     context = system.CreateDefaultContext()
     p_star = project_points(marker_positions(s), onboard_camera_pose(

@@ -68,13 +68,12 @@ MODEL = ImageRefine(jacobian=ModelJacobian())
 
 
 @pytest.mark.parametrize("config, inputs, outputs, systems", [
-    (Tbz(), ("X_WE", "frame_time"), ("stage",), FUSED),
-    (Tbz(refine=MODEL), ("frame_time",), ("stage",), FUSED),
-    (Tbz(refine=NoRefine()), ("frame_time",), (), FUSED),
-    (Tbz(depth=AdaptiveDepth()), ("X_WE", "frame_time"), ("stage", "z1_star_hat", "caution"),
+    (Tbz(), ("X_WE",), ("stage",), FUSED),
+    (Tbz(refine=MODEL), (), ("stage",), FUSED),
+    (Tbz(refine=NoRefine()), (), (), FUSED),
+    (Tbz(depth=AdaptiveDepth()), ("X_WE",), ("stage", "z1_star_hat", "caution"), FUSED),
+    (Tbz(rotation=VanishingPoints(), refine=NoRefine()), ("vanishing_points", "q_star"), (),
      FUSED),
-    (Tbz(rotation=VanishingPoints(), refine=NoRefine()),
-     ("vanishing_points", "q_star", "frame_time"), (), FUSED),
     (Tbz(structure=Chain()), ("X_WE",), ("stage",),
      {"homography_estimator", "rotation_controller", "translation_controller",
       "precision_stage"}),

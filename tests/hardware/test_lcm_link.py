@@ -290,6 +290,7 @@ def test_a_scenario_over_lcm_needs_both_halves_and_a_local_bus():
             scenario_of(text)
 
 
+@pytest.mark.alone  # paced to real time
 def test_station_and_controller_on_one_bus_close_the_loop():
     """The station and the control diagram, stepped in turn on one in-process bus: the teach
     image crosses the link as the in-process rendered camera sees it, and the arm moves toward
@@ -312,6 +313,7 @@ def test_station_and_controller_on_one_bus_close_the_loop():
     assert not built.diagram.HasSubsystemNamed("plant")  # the control diagram holds no plant
     control_sim = Simulator(built.diagram)
     control_sim.Initialize()
+    station.scene.parts["cameras"].wait_ready()  # its process has built its scene
     t, start = 0.0, time.monotonic()
     while t < s.duration - 1e-9:
         t += 0.005

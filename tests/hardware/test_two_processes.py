@@ -33,6 +33,7 @@ def _can_unshare():
 
 pytestmark = [
     pytest.mark.slow,
+    pytest.mark.alone,  # real time, with its own busy loops: nothing else beside it
     pytest.mark.skipif(not _can_unshare(), reason="needs unshare --net (root) and ip, to keep "
                                                   "the LCM traffic inside its own namespace"),
 ]
