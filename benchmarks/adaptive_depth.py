@@ -22,9 +22,9 @@ import argparse
 
 import numpy as np
 
-from tbz_drake.app.run import run
 from tbz_drake.scenario import load_scenario
 from tbz_drake.scene import desired_depth, true_image_errors
+from tbz_drake.simulation import simulate
 
 
 def settle_time(t, values, bound):
@@ -44,7 +44,7 @@ def measure(mode, refine, Z1_star_hat, depth_estimate):
     s = load_scenario(text=f"{{teacher: {TEACHERS[mode]}, Z1_star_hat: {float(Z1_star_hat)!r}, "
                            f"controller: !Tbz {{refine: {REFINE[refine]}, "
                            f"depth: {DEPTH[depth_estimate]}}}}}")
-    r = run(scenario=s)
+    r = simulate(scenario=s)
     t = np.asarray(r["t"])
     e_v = np.linalg.norm(np.asarray(r["e_v"]), axis=1)
     rms = np.sqrt((true_image_errors(s, np.asarray(r["q"])) ** 2).mean(axis=1))

@@ -20,10 +20,10 @@ import argparse
 
 import numpy as np
 
-from tbz_drake.app.run import run
 from tbz_drake.scenario import load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
 from tbz_drake.schema import Tagged
+from tbz_drake.simulation import simulate
 
 CONTROLLERS = {"default": "{}", "tbz_paper": "{controller: !Tbz {refine: !NoRefine {}}}",
                "ibvs": "{controller: !Ibvs {}}", "pbvs": "{controller: !Pbvs {}}",
@@ -49,7 +49,7 @@ def steady_state(mode, sigma, duration, seed, overrides="{}", features=4):
     if grid(features) is not None:
         data["target"] = Tagged("Points", {"markers_T": grid(features)})
     s = merge_scenario(load_scenario(text=overrides), data, "noise.py")
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     t = np.asarray(results["t"])
     errors = true_image_errors(s, np.asarray(results["q"])[t >= duration - 5.0])
     return float(np.sqrt((errors ** 2).mean())), results["final"]["status"]

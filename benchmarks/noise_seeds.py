@@ -19,10 +19,11 @@ import warnings
 
 import numpy as np
 
-from tbz_drake.app.run import AT_LIMIT, run
+from tbz_drake.evaluation import AT_LIMIT
 from tbz_drake.scenario import load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
 from tbz_drake.schema import Tagged
+from tbz_drake.simulation import simulate
 
 CONTROLLERS = {"default": "{}", "tbz_paper": "{controller: !Tbz {refine: !NoRefine {}}}",
                "ibvs": "{controller: !Ibvs {}}", "pbvs": "{controller: !Pbvs {}}",
@@ -46,7 +47,7 @@ def one_run(mode, sigma, seed, frames, duration, controller):
     s = merge_scenario(load_scenario(text=CONTROLLERS[controller]), data, "noise_seeds.py")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        r = run(scenario=s)
+        r = simulate(scenario=s)
     t, q = np.asarray(r["t"]), np.asarray(r["q"])
     steady = float(np.sqrt((true_image_errors(s, q[t >= t[-1] - 5.0]) ** 2).mean()))
     kinematics = s.arm.kinematics()

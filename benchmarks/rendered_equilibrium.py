@@ -13,13 +13,13 @@ import argparse
 
 import numpy as np
 
-from tbz_drake.app.run import run
 from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario
+from tbz_drake.simulation import simulate
 
 
 def final(text):
-    results = run(scenario=load_scenario(text=text))
+    results = simulate(scenario=load_scenario(text=text))
     return np.array(results["final"]["X_WC"]), results
 
 

@@ -18,8 +18,8 @@ import warnings
 
 import pytest
 
-from tbz_drake.app.run import run
 from tbz_drake.scenario import load_scenario
+from tbz_drake.simulation import simulate
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 DIAGRAMS = ROOT / "diagrams"
@@ -76,10 +76,10 @@ def scenario_of(text=None, path=None):
 
 
 def run_quietly(scenario, **kwargs):
-    """:func:`tbz_drake.app.run.run` with its calibration warnings silenced."""
+    """:func:`tbz_drake.simulation.simulate` with its calibration warnings silenced."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return run(scenario=scenario, **kwargs)
+        return simulate(scenario=scenario, **kwargs)
 
 
 @pytest.fixture(scope="session")

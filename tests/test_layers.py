@@ -72,7 +72,8 @@ LAYERS = [
     {"arms", "cameras", "teachers"},
     {"controllers"},
     {"scenario"},
-    {"builder", "station"},
+    {"builder", "station", "evaluation", "provenance"},
+    {"simulation"},
     {"app"},
 ]
 LAYER = {part: k for k, parts in enumerate(LAYERS) for part in parts}
@@ -114,10 +115,23 @@ def test_no_import_runs_up_the_layers(path):
     assert not bad, f"{path.relative_to(ROOT)} imports up or across the layers: {bad}"
 
 
+def test_the_library_judges_its_runs_and_the_tests_do_not_climb_into_the_application():
+    """The ground truth, the teach floor, the verdict and the diagnosis are the library's
+    (tbz_drake.evaluation): no application module defines them, and the tests' shared helpers
+    import nothing of the application."""
+    judged = {"truth", "add_teach_floor", "teach_floor", "verdict", "diagnose"}
+    for path in sorted((PACKAGE / "app").rglob("*.py")):
+        defined = {node.name for node in ast.walk(ast.parse(path.read_text()))
+                   if isinstance(node, ast.FunctionDef)}
+        assert not defined & judged, (path.name, defined & judged)
+    helpers = imported_modules(ROOT / "tests" / "conftest.py")
+    assert not [name for name in helpers if name.startswith("tbz_drake.app")], helpers
+
+
 def test_the_check_itself_catches_a_lazy_import(tmp_path):
     probe = tmp_path / "probe.py"
-    probe.write_text("def f():\n    from tbz_drake.app.run import run\n    return run\n")
-    assert "tbz_drake.app.run" in imported_modules(probe)
+    probe.write_text("def f():\n    from tbz_drake.app.cli import main\n    return main\n")
+    assert "tbz_drake.app.cli" in imported_modules(probe)
 
 
 def tracked_files():

@@ -14,14 +14,15 @@ from hypothesis import strategies as st
 
 from tbz_drake import schema
 from tbz_drake.app.cli import main
-from tbz_drake.app.run import AT_LIMIT, SINGULAR, CalibrationWarning, run
 from tbz_drake.builder import build_diagram
 from tbz_drake.control import TbzController
+from tbz_drake.evaluation import AT_LIMIT, SINGULAR, CalibrationWarning
 from tbz_drake.geometry import pose_error
 from tbz_drake.kinematics import iiwa_like
 from tbz_drake.scenario import Scenario, load_scenario
 from tbz_drake.scene import true_image_errors
 from tbz_drake.schema import Tagged
+from tbz_drake.simulation import simulate
 from tbz_drake.vision.camera import intrinsic_matrix
 from tbz_drake.vision.homography import estimate_homography
 
@@ -110,7 +111,7 @@ def assert_all_finite(results):
 def test_a_hidden_marker_stops_the_arm_and_the_loop_resumes_when_it_is_back():
     s = load_scenario(text="{teacher: !Showing {}, duration: 20, camera: !Ideal {faults: "
                            "[{marker: 2, start: 1.5, end: 3.0}]}}")
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     assert_all_finite(results)
     (lost,) = results["intervals"]["features_lost"]
     assert abs(lost[0] - 1.5) < 0.1 and abs(lost[1] - 3.0) < 0.1
@@ -129,7 +130,7 @@ def test_a_hidden_marker_stops_the_arm_and_the_loop_resumes_when_it_is_back():
 
 def test_a_marker_that_leaves_the_view_is_reported_and_nothing_diverges():
     # A desired image rotated by 170 deg: the markers leave the view on the way.
-    results = run(scenario=load_scenario(
+    results = simulate(scenario=load_scenario(
         text="{teacher: !Zooming {X_WF: {rpy_deg: [180, 0, 260]}}, duration: 6}"))
     assert_all_finite(results)
     assert results["final"]["status"] == "features_lost"
@@ -146,7 +147,7 @@ def test_a_marker_that_leaves_the_view_is_reported_and_nothing_diverges():
 def test_collinear_features_mid_run_are_flagged_and_the_run_continues():
     s = load_scenario(text="{teacher: !Showing {}, duration: 16, camera: !Ideal {faults: "
                            "[{marker: 3, start: 2.0, end: 2.5, kind: collinear}]}}")
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     assert_all_finite(results)
     (span,) = results["intervals"]["degenerate"]
     assert abs(span[0] - 2.0) < 0.1 and abs(span[1] - 2.5) < 0.1
@@ -180,7 +181,7 @@ def test_an_unreachable_goal_is_reported_and_the_arm_stays_inside_its_limits():
     # down: joint 6 reaches its limit and the arm straightens towards a singularity.
     s = load_scenario(text=f"{{teacher: !Zooming {{X_WF: {{xyz: [0.6, 0.0, 1.8]}}}}, "
                            f"arm: {{q0: {EQUILIBRIUM_Q}}}, duration: 8}}")
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     assert_all_finite(results)
     reason = results["final"]["reason"]
     assert reason.startswith("goal unreachable") and "joint 6 at its limit" in reason
@@ -209,7 +210,7 @@ def test_a_start_next_to_the_wrist_singularity_is_damped_and_converges():
     assert wrist[-1] < 0.03 and np.linalg.svd(J, compute_uv=False)[-1] > SINGULAR
     s = load_scenario(text=f"{{teacher: !Showing {{q_teach: [0.0, 0.6, 0.0, -1.95, 0.0, 0.15, "
                            f"0.05]}}, arm: {{q0: {q0}}}, duration: 15}}")
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     assert_all_finite(results)
     qdot = np.abs(np.asarray(results["qdot"]))
     assert np.all(qdot <= plant.GetVelocityUpperLimits() * 1.05)
@@ -224,7 +225,7 @@ BAD_CALIBRATION = "{X_EC_hat: {rpy_deg: [0, 0, 100]}, duration: 4}"
 
 def test_beta0_at_or_below_zero_warns_before_the_run_and_the_outcome_is_reported():
     with pytest.warns(CalibrationWarning, match=r"beta0 = -0.218 <= 0"):
-        results = run(scenario=load_scenario(text=BAD_CALIBRATION))
+        results = simulate(scenario=load_scenario(text=BAD_CALIBRATION))
     assert results["truth"]["beta0"] < 0
     final = results["final"]
     ends = np.linalg.norm(final["e_w"]) < 1e-4 and np.linalg.norm(final["e_v"]) < 1e-4
@@ -244,7 +245,7 @@ def test_the_cli_prints_the_calibration_warning_in_one_line(tmp_path, capsys):
 def test_good_calibration_does_not_warn():
     with warnings.catch_warnings():
         warnings.simplefilter("error", CalibrationWarning)
-        run(scenario=load_scenario(text="{duration: 1.5}"))
+        simulate(scenario=load_scenario(text="{duration: 1.5}"))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -253,7 +254,7 @@ def test_good_calibration_does_not_warn():
 def steady_error(text):
     """RMS over the last 5 s of the noise-free image error of the run of ``text``."""
     s = load_scenario(text=text)
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     assert_all_finite(results)
     assert results["final"]["status"] == "ok"
     t = np.asarray(results["t"])
@@ -282,7 +283,7 @@ def test_with_pixel_noise_the_image_error_settles_within_a_multiple_of_sigma(sig
 def test_under_noise_the_default_controller_lands_near_its_teach_floor(teacher, seed):
     s = load_scenario(text=f"{{teacher: !{teacher} {{}}, camera: !Ideal {{noise_px: 0.5, "
                            f"seed: {seed}}}, duration: 15}}")
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     assert results["final"]["status"] == "ok"
     t = np.asarray(results["t"])
     errors = true_image_errors(s, np.asarray(results["q"])[t >= t[-1] - 5.0])
@@ -350,7 +351,7 @@ def fuzzed_text_runs_or_gets_a_value_error(text):
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", CalibrationWarning)  # tested on its own above
-            results = run(scenario=scenario)
+            results = simulate(scenario=scenario)
     except ValueError as error:
         assert "\n" not in str(error).strip()
         return
@@ -428,7 +429,7 @@ def test_fuzzed_point_sets_give_a_finite_twist_or_a_value_error(points, desired)
 
 def test_noisy_runs_that_settle_read_converged_and_report_their_teach_floor():
     s = load_scenario(text="{camera: !Ideal {noise_px: 2.0}, duration: 20}")
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     final, truth = results["final"], results["truth"]
     assert final["converged"], final["verdict"]
     assert "noise explains" in final["verdict"]
@@ -443,7 +444,7 @@ def test_noisy_runs_that_settle_read_converged_and_report_their_teach_floor():
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_at_2_px_the_default_run_reads_converged_at_other_seeds(seed):
     s = load_scenario(text=f"{{camera: !Ideal {{noise_px: 2.0, seed: {seed}}}, duration: 20}}")
-    final = run(scenario=s)["final"]
+    final = simulate(scenario=s)["final"]
     assert final["converged"] and "noise explains" in final["verdict"], final["verdict"]
 
 
@@ -460,7 +461,7 @@ def test_at_2_px_the_damped_image_law_keeps_joint_6_off_its_limit():
         s = load_scenario(text="{teacher: !Showing {}, camera: !Ideal {noise_px: 2.0, seed: 5}, "
                                "duration: 25, controller: !Tbz {refine: !ImageRefine "
                                f"{{noise_damping: {damping}}}}}}}")
-        results = run(scenario=s)
+        results = simulate(scenario=s)
         t, q = np.asarray(results["t"]), np.asarray(results["q"])
         errors = true_image_errors(s, q[t >= t[-1] - 5.0])
         margin = float(np.min(np.minimum(q[-1] - lower, upper - q[-1])))
@@ -474,7 +475,7 @@ def test_at_2_px_the_damped_image_law_keeps_joint_6_off_its_limit():
 
 
 def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_not_converged():
-    from tbz_drake.app.run import verdict
+    from tbz_drake.evaluation import verdict
 
     s = load_scenario(text="{camera: !Ideal {noise_px: 1.0}}")
     plant = iiwa_like().plant

@@ -106,7 +106,7 @@ def test_teach_by_zooming_with_rendered_cameras_reaches_the_ideal_runs_equilibri
     ideal = run(load_scenario(text=text % "!Ideal {}"))
     rendered = run(load_scenario(text=text % "!Rendered {}"))
     assert rendered["final"]["status"] == "ok"
-    assert rendered["final"]["converged"]  # under the rendered bounds of tbz_drake.app.run
+    assert rendered["final"]["converged"]  # under the rendered bounds of tbz_drake.evaluation
     distance, angle = pose_error(np.array(rendered["final"]["X_WC"]),
                                  np.array(ideal["final"]["X_WC"]))
     assert distance < 2e-3 and np.degrees(angle) < 0.2, (distance, np.degrees(angle))

@@ -52,9 +52,7 @@ from tbz_drake.app.figures import write_figures
 from tbz_drake.app.interrupt import Interrupted, interruptible
 from tbz_drake.app.pictures import render_camera_views, write_diagram_picture
 from tbz_drake.app.progress import SimulationProgress, SweepProgress
-from tbz_drake.app.provenance import provenance
 from tbz_drake.app.replay import write_replay
-from tbz_drake.app.run import CalibrationWarning, run
 from tbz_drake.app.station import run_station
 from tbz_drake.app.sweep.execution import dask_address, execute
 from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
@@ -67,10 +65,13 @@ from tbz_drake.builder import build_diagram
 from tbz_drake.cameras import CAMERA_TYPES
 from tbz_drake.control.refine import STAGES
 from tbz_drake.controllers import controller_variants
+from tbz_drake.evaluation import CalibrationWarning
 from tbz_drake.geometry import pose_error
 from tbz_drake.legacy import old_keys, upgrade_report
+from tbz_drake.provenance import provenance
 from tbz_drake.scenario import dump_scenario, load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
+from tbz_drake.simulation import simulate
 from tbz_drake.systems import RendererUnavailable
 
 #: ``--camera`` names -> camera model types.
@@ -183,9 +184,9 @@ def _run(args):
         built = build_diagram(scenario, meshcat=meshcat)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", CalibrationWarning)
-            results = run(scenario=scenario, meshcat=meshcat, record=not args.no_replay,
-                          realtime_rate=1.0 if args.meshcat else 0.0, monitor=progress,
-                          built=built, command=args.command_line)
+            results = simulate(scenario, meshcat=meshcat, record=not args.no_replay,
+                               realtime_rate=1.0 if args.meshcat else 0.0, monitor=progress,
+                               built=built, command=args.command_line)
     except ValueError as error:  # the scenario cannot start (tbz_drake.builder.check_geometry)
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
     except (RendererUnavailable, ImportError, LinkError) as error:
@@ -216,7 +217,7 @@ def _run(args):
 def write_outputs(results, scenario, out, meshcat=None, figures=True, diagram=None):
     """Write everything a run produces into ``out``; returns the paths written.
 
-    ``results`` is :func:`tbz_drake.app.run.run`'s dictionary (its ``wall_time_s`` goes to
+    ``results`` is :func:`tbz_drake.simulation.simulate`'s dictionary (its ``wall_time_s`` goes to
     ``timing.json``, the rest to ``results.json``); ``meshcat`` a recorded instance for
     ``replay.html``; ``diagram`` the run's Diagram for ``diagram.svg`` (default: built again).
     """

@@ -4,23 +4,9 @@ sweep writes what it finished, prints one line and exits with ``128 + signal`` (
 import contextlib
 import signal
 
+from tbz_drake.simulation import Interrupted
 
-class Interrupted(BaseException):
-    """SIGINT or SIGTERM arrived (a ``BaseException``, as ``KeyboardInterrupt`` is, so that no
-    ``except Exception`` swallows it)."""
-
-    def __init__(self, signum):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = int(signum)
-
-    @property
-    def exit_code(self):
-        """The shell's code for a process ended by this signal: ``128 + signum``."""
-        return 128 + self.signum
-
-    @property
-    def name(self):
-        return signal.Signals(self.signum).name
+__all__ = ["Interrupted", "interruptible"]
 
 
 @contextlib.contextmanager

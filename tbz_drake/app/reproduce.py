@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from tbz_drake.app.figures import write_figures
-from tbz_drake.app.run import run
 from tbz_drake.control import predicted_rotation_rate
 from tbz_drake.scenario import load_scenario
+from tbz_drake.simulation import simulate
 
 PAPER = Path(__file__).resolve().parents[2] / "diagrams" / "paper_experiment.yaml"
 
@@ -42,7 +42,7 @@ def main(argv=None):
     parser.add_argument("--out", default="docs/reproduction")
     args = parser.parse_args(argv)
     s = load_scenario(PAPER)
-    results = run(scenario=s)
+    results = simulate(scenario=s)
     write_figures(results, s, args.out)
     t = np.asarray(results["t"])
     teach = results["intervals"]["waiting_for_desired_image"][0][1]
@@ -66,7 +66,7 @@ def main(argv=None):
     print(f"peak |w_E| = {np.linalg.norm(results['w_E'], axis=1).max():.3f} rad/s, peak |v_E| = "
           f"{np.linalg.norm(results['v_E'], axis=1).max():.3f} m/s")
     tbs = load_scenario(PAPER, text="{teacher: !Showing {}}")
-    shown = run(scenario=tbs)
+    shown = simulate(scenario=tbs)
     print(f"teach by showing, same controller: converged {shown['final']['converged']}, "
           f"|e_w| decays at {decay_rate(shown['t'], shown['e_w'], 0.5):.3f} 1/s")
     print(f"figures in {args.out}/")

@@ -5,7 +5,7 @@ import time
 
 from pydrake.systems.analysis import Simulator
 
-from tbz_drake.app.interrupt import Interrupted
+from tbz_drake.simulation import Interrupted
 from tbz_drake.station import build_station
 
 #: [s] how long the station runs when no duration is given: until it is stopped.

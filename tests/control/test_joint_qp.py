@@ -142,16 +142,16 @@ def test_in_the_optical_axis_turn_the_qp_keeps_the_image_error_from_rising_after
     more than 1 px above its value at the hand-over, and the run converges."""
     from pathlib import Path
 
-    from tbz_drake.app.run import run
     from tbz_drake.control.refine import STAGES
     from tbz_drake.scenario import load_scenario, merge_scenario
     from tbz_drake.scene import true_image_errors
+    from tbz_drake.simulation import simulate
 
     path = Path(__file__).resolve().parents[2] / "diagrams" / "optical_axis_rotation.yaml"
     rises = {}
     for mapper in ("!Dls {}", "!Qp {}"):
         s = merge_scenario(load_scenario(path), f"{{arm: !Simulated {{mapper: {mapper}}}}}")
-        results = run(scenario=s)
+        results = simulate(scenario=s)
         rms = np.sqrt(np.mean(true_image_errors(s, results["q"]) ** 2, axis=1))
         k = int(np.argmax(np.asarray(results["stage"]) == STAGES.index("image")))
         rises[mapper] = rms[k:].max() - rms[k]
@@ -168,17 +168,17 @@ def test_a_tilted_trial_held_at_a_limit_by_the_qp_hands_over_and_converges():
     the limit to the best image (docs/design.md section 15)."""
     from pathlib import Path
 
-    from tbz_drake.app.run import run
     from tbz_drake.app.sweep.execution import trial_scenario
     from tbz_drake.app.sweep.sampling import SweepConfig, make_tasks
     from tbz_drake.control.refine import STAGES
     from tbz_drake.scenario import load_scenario, merge_scenario
+    from tbz_drake.simulation import simulate
 
     path = Path(__file__).resolve().parents[2] / "diagrams" / "teach_by_zooming.yaml"
     s = merge_scenario(load_scenario(path), "{arm: !Simulated {mapper: !Qp {}}}")
     task = [t for t in make_tasks(s, SweepConfig(runs=190, controllers=("tbz",), tilt=35.0))
             if t["trial"] == 189][0]
-    results = run(scenario=trial_scenario(task))
+    results = simulate(scenario=trial_scenario(task))
     t, stage = np.asarray(results["t"]), np.asarray(results["stage"])
     first = t[np.argmax(stage == STAGES.index("image"))]
     assert results["mapper_bound_frames"]["position"] > 0  # the limit held the arm

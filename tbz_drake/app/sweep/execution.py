@@ -12,12 +12,12 @@ import warnings
 
 import numpy as np
 
-from tbz_drake.app.run import run
 from tbz_drake.controllers import controller_variants
 from tbz_drake.controllers.base import variant_override
 from tbz_drake.geometry import pose_error
 from tbz_drake.scenario import load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
+from tbz_drake.simulation import simulate
 
 
 def limit_margin(scenario, q):
@@ -73,7 +73,7 @@ def run_trial(task):
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            results = run(scenario=scenario, monitor=monitor)
+            results = simulate(scenario, monitor=monitor)
     except Exception as error:  # noqa: BLE001 - a sweep records any failure and goes on
         row.update(outcome="failed", reason=f"{type(error).__name__}: "
                                             f"{' '.join(str(error).split())[:200]}",

@@ -1,20 +1,15 @@
-"""Simulate a Scenario's diagram and collect the ``results.json`` contract."""
-
-import time
-import warnings
+"""How a run is judged: its ground truth at teach time, what its recorded desired image allows
+(the teach floor), its verdict over the last second, and why it ended where it did
+(docs/design.md section 10.4). :func:`tbz_drake.simulation.simulate` calls these on every run;
+they need only the scenario and the run's logged series.
+"""
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
 
-from tbz_drake.app.interrupt import Interrupted
-from tbz_drake.app.provenance import provenance
-from tbz_drake.builder import build_diagram
-from tbz_drake.cameras.render_worker import RenderProcessError
 from tbz_drake.control import beta0
-from tbz_drake.control.joint_qp import CONSTRAINTS
 from tbz_drake.control.refine import STAGES
 from tbz_drake.scene import marker_positions, onboard_camera_pose, teach_floor
-from tbz_drake.signals import STATUS, status_name
+from tbz_drake.signals import STATUS
 from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.realizability import predicted_teach_floor
 
@@ -141,11 +136,11 @@ def add_teach_floor(scenario, built, context, truths, recorded, status):
             truths["realizability_residual_px"], sigma, len(recorded), s.teacher.teach_frames)
 
 
-def _jsonable(value):
+def jsonable(value):
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
+        return {k: jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)) and any(isinstance(v, str) for v in value):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, (np.ndarray, list, tuple)):
         return np.asarray(value, dtype=float).tolist()
     if isinstance(value, (np.floating, np.integer)):
@@ -209,118 +204,3 @@ def diagnose(scenario, q, converged, status, intervals=None):
     if ending:
         return f"ended with {ending}"
     return "not converged within the duration"
-
-
-def run(*, scenario, meshcat=None, record=False, realtime_rate=0.0, monitor=None, built=None,
-        command=None):
-    """Build and simulate ``scenario``; return the ``results.json`` dictionary plus
-    ``wall_time_s`` (which the CLI writes to ``timing.json``, so that ``results.json`` is the
-    same for the same scenario and seed).
-
-    Keys: ``t``, ``e_w``, ``e_v``, ``e_p`` (pixel error of point 1 against the recorded desired
-    image, from the start), ``w_E``, ``v_E``, ``q``,
-    ``qdot`` (time series), ``desired_pixels`` (the recorded ``p*``, N x 2), ``intervals``
-    (:func:`status_intervals`), ``final`` (``X_WC``,
-    ``pixel_error`` per marker, ``e_w``, ``e_v``, ``converged``, ``status``, ``reason`` from
-    :func:`diagnose`), ``truth`` (see :func:`truth`).
-    ``monitor(context)`` is called every simulator step, e.g. for a progress bar.
-
-    With ``meshcat`` the run is shown there (arm, target, frustums, rays); with ``record`` it
-    is also recorded and the recording published, ready for
-    :func:`tbz_drake.app.replay.write_replay`. ``realtime_rate`` > 0 paces the simulation (1.0 to
-    watch it live).
-
-    ``command`` is the command line recorded in ``provenance`` (default ``sys.argv``).
-
-    ``built`` is an already built :class:`~tbz_drake.builder.TbzDiagram` of ``scenario`` (with
-    the same ``meshcat``), to simulate in place of building one; it is used once.
-
-    Warns with :class:`CalibrationWarning` before simulating when ``beta0 <= 0`` (eq. 45's
-    condition fails, so exponential convergence is not guaranteed).
-    """
-    if built is None:
-        built = build_diagram(scenario, meshcat=meshcat)
-    truths = truth(scenario)
-    if truths["beta0"] <= 0:
-        warnings.warn(
-            f"beta0 = {truths['beta0']:.3f} <= 0: with these estimates of A and R_EC the "
-            "rotation controller's stability condition (Property 1, eq. 45) fails; the run "
-            "may not converge", CalibrationWarning, stacklevel=2)
-    simulator = Simulator(built.diagram)  # a fresh context: every run starts the same
-    context = simulator.get_mutable_context()
-    if monitor is not None:
-        simulator.set_monitor(monitor)
-    # An arm behind LCM lives in real time: the loop keeps its pace.
-    simulator.set_target_realtime_rate(1.0 if built.link is not None else realtime_rate)
-    recording = record and built.visualizer is not None
-    if recording:
-        built.visualizer.StartRecording(set_transforms_while_recording=realtime_rate > 0)
-    simulator.Initialize()
-    start = time.perf_counter()
-    interrupted = None
-    # Why the diagram itself ended the run early (the link's watchdog, a dead render process).
-    stopped = None
-    try:
-        status = simulator.AdvanceTo(scenario.duration)
-        if status.reason() == status.ReturnReason.kReachedTerminationCondition:
-            stopped = " ".join(status.message().split())
-    except Interrupted as error:  # SIGINT or SIGTERM under tbz_drake.app.interrupt
-        interrupted = error
-    except RenderProcessError as error:  # the camera's render process died: keep what ran
-        stopped = " ".join(str(error).split())
-    wall = time.perf_counter() - start
-    if recording:
-        built.visualizer.StopRecording()
-        built.visualizer.PublishRecording()
-
-    t, series = built.logs(context)
-    add_teach_floor(scenario, built, context, truths, series["p_star"][-1].reshape(-1, 2),
-                    series["status"])
-    kinematics = scenario.arm.kinematics()
-    nq = kinematics.num_positions
-    pixels, p_star = series["pixels"].copy(), series["p_star"]
-    if len(pixels) > 1:
-        # The log's sample at t = 0 holds the camera's initial state, from before its first
-        # frame (all zeros); the frame at t = 0 is the next sample's.
-        pixels[0] = pixels[1]
-    # Against the recorded desired image throughout (p* is logged as zeros until it is held).
-    e_p = pixels[:, :2] - p_star[-1, :2]
-    q_final = built.positions(context)
-    X_WC = onboard_camera_pose(scenario, q_final)
-    final_pixels = project_points(marker_positions(scenario), X_WC, scenario.A.matrix())[0]
-    pixel_error = np.linalg.norm(final_pixels - p_star[-1].reshape(-1, 2), axis=1)
-    e_w, e_v = series["e_w"][-1], series["e_v"][-1]
-    status_code = series["status"][-1][0]
-    converged, detail = verdict(scenario, t, series, truths,
-                                (kinematics.lower, kinematics.upper))
-    if interrupted is not None:
-        converged, detail = False, f"interrupted by {interrupted.name} at {t[-1]:.2f} s"
-    elif stopped is not None:
-        converged, detail = False, f"stopped at {context.get_time():.2f} s: {stopped}"
-    converged = bool(converged)
-    status = status_name(status_code)
-    intervals = status_intervals(t, series["status"])
-    results = {
-        "t": t, "e_w": series["e_w"], "e_v": series["e_v"], "e_p": e_p,
-        "w_E": series["w_E"], "v_E": series["v_E"], "q": series["state"][:, :nq],
-        "qdot": series["state"][:, nq:],
-        "desired_pixels": p_star[-1].reshape(-1, 2),
-        # Which limits held the mapper's joint velocities, frame by frame, and how often.
-        "mapper_bound": series["mapper_bound"],
-        "mapper_bound_frames": {name: int(series["mapper_bound"][:, k].sum())
-                                for k, name in enumerate(CONSTRAINTS)},
-        "intervals": intervals,
-        **{name: series[name][:, 0] for name in ("stage", "z1_star_hat", "caution",
-                                                  "features_in_use") if name in series},
-        "final": {"X_WC": X_WC, "pixel_error": pixel_error, "e_w": e_w, "e_v": e_v,
-                  "converged": converged, "verdict": detail, "status": status,
-                  "reason": (detail if interrupted is not None or stopped is not None else
-                             diagnose(scenario, q_final, converged, status, intervals)),
-                  "interrupted": None if interrupted is None else interrupted.name,
-                  "stopped": stopped},
-        "truth": truths,
-        **({} if built.link is None else {"link": built.link_report(context)}),
-        "provenance": provenance(scenario, command),
-        "wall_time_s": wall,
-    }
-    return _jsonable(results)
