@@ -71,7 +71,7 @@ def main():
                 m = measure(mode, refine, factor * truth, how)
                 ref = ref or m
 
-                def ratio(key):
+                def ratio(key, m=m, ref=ref):
                     return m[key] / ref[key] if np.isfinite(ref[key]) and ref[key] > 0 else np.nan
 
                 print(f"{mode:<5}{refine:<7}{factor:>6.1f}x{how:>10}{m['t_ev']:>13.2f}"

@@ -70,18 +70,20 @@ def main():
             X = look_at(eye, [0.01 * (1 - s), 0.0, 0.0], up_W=(1.0, 0.1 * (1 - s), 0.0))
             frames.append(project_points(P, X, A)[0] + rng.normal(scale=0.3, size=(n, 2)))
         ctrl = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=0.6)
-        ours = per_frame_us(lambda p: ctrl.step(p, p_star), frames, args.repeats)
+        ours = per_frame_us(lambda p, c=ctrl, d=p_star: c.step(p, d), frames, args.repeats)
 
         saved = _homography_kernel._KERNEL[:]
         _homography_kernel._KERNEL[:] = [None]  # the fast path's numpy code
         try:
-            numpy_path = per_frame_us(lambda p: ctrl.step(p, p_star), frames, args.repeats)
+            numpy_path = per_frame_us(lambda p, c=ctrl, d=p_star: c.step(p, d), frames,
+                                      args.repeats)
         finally:
             _homography_kernel._KERNEL[:] = saved
         general = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=0.6, fast=False)
-        cold = per_frame_us(lambda p: general.step(p, p_star), frames, max(1, args.repeats // 3))
+        cold = per_frame_us(lambda p, c=general, d=p_star: c.step(p, d), frames,
+                           max(1, args.repeats // 3))
 
-        def opencv_pair(p):
+        def opencv_pair(p, p_star=p_star):
             G, _ = cv2.findHomography(p_star, p, 0)
             cv2.decomposeHomographyMat(G, A)
 

@@ -69,7 +69,7 @@ def numpy_loop(scenario):
     p_star_view = project_points(p_WM, teacher.X_WF.matrix(), teacher.A_star.matrix())[0]
     X_WE = s.arm.kinematics().flange_pose(s.arm.start_positions())
     period = 1.0 / s.camera_rate_hz
-    steps = int(round(s.duration * s.camera_rate_hz))
+    steps = round(s.duration * s.camera_rate_hz)
     valid = np.ones(len(p_WM))
     start = time.perf_counter()
     state = tick.initial_state()
@@ -108,7 +108,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     scenario = load_scenario(text=SCENARIO.format(duration=args.duration))
-    steps = int(round(args.duration * scenario.camera_rate_hz))
+    steps = round(args.duration * scenario.camera_rate_hz)
     ibvs = load_scenario(text=SCENARIO_IBVS.format(duration=args.duration))
     times = {"drake": [], "numpy": [], "drake_ibvs": [], "mvtb": []}
     final, mvtb_steps = {}, steps

@@ -159,7 +159,8 @@ class Timers:
 
 def process_cpu_s(pid):
     """User and system CPU time [s] of process ``pid`` and its threads so far (Linux)."""
-    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    with open(f"/proc/{pid}/stat") as stat:
+        fields = stat.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
@@ -246,7 +247,7 @@ def frame_costs(scenario, frames=60):
         t2 = time.perf_counter()
         extract_markers(image, layout=layout)
         t3 = time.perf_counter()
-        for name, cost in zip(costs, (t1 - t0, t2 - t1, t3 - t2)):
+        for name, cost in zip(costs, (t1 - t0, t2 - t1, t3 - t2), strict=False):
             costs[name].append(cost)
     usage = resource.getrusage(resource.RUSAGE_SELF)
     result = {name: 1e3 * float(np.min(values)) for name, values in costs.items()}
@@ -332,7 +333,7 @@ def main():
         for _ in range(repeats):
             for k, scenario in enumerate((tbz, paper, idle, qp)):
                 walls[k].append(wall_time(scenario))
-        rows = [(name, min(w)) for name, w in zip(names, walls)]
+        rows = [(name, min(w)) for name, w in zip(names, walls, strict=False)]
         print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")
         paired = np.array(walls[3]) / np.array(walls[0])

@@ -30,7 +30,8 @@ def main():
     try:
         import cv2
     except ImportError:
-        raise SystemExit("bench_tick needs opencv-python-headless (pip install -e '.[test]')")
+        raise SystemExit("bench_tick needs opencv-python-headless (pip install -e '.[test]')"
+                         ) from None
 
     A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
     A_hat = intrinsic_matrix(900.0, 850.0, 330.0, 255.0, 1.55)

@@ -35,7 +35,7 @@ def grid(count):
     """``markers_T`` for ``count`` features: the default 4, or a square grid over +-6 cm."""
     if count == 4:
         return None
-    side = int(round(np.sqrt(count)))
+    side = round(np.sqrt(count))
     if side * side != count:
         raise SystemExit(f"noise.py: --features: {count} is not 4 or a square")
     g = np.linspace(-0.06, 0.06, side)

@@ -75,7 +75,7 @@ def main():
             for controller in args.controllers.split(","):
                 rows = [one_run(mode, sigma, seed, args.teach_frames, args.duration, controller)
                         for seed in seeds]
-                steady, floor, converged, limit = (np.array(c) for c in zip(*rows))
+                steady, floor, converged, limit = (np.array(c) for c in zip(*rows, strict=False))
                 per_seed = " / ".join(f"{x:.2f}" for x in steady)
                 print(f"{sigma:5.2f} {mode:4s} {controller:10s} {per_seed:48s} "
                       f"{converged.sum():>2d}/{len(seeds):<2d} {limit.sum():>5d} "

@@ -17,7 +17,7 @@ def finite_array(value, name, shape=None):
         raise ValueError(f"{name} must be numeric ({error})") from None
     if shape is not None:
         ok = array.ndim == len(shape) and all(
-            want is None or want == have for want, have in zip(shape, array.shape))
+            want is None or want == have for want, have in zip(shape, array.shape, strict=False))
         if not ok:
             want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
             raise ValueError(f"{name} must have shape {want}, got {array.shape}")

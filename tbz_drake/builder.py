@@ -94,7 +94,7 @@ def _add_logger(builder, logged, period):
     sizes = [port.size() for _, port in logged]
     mux = builder.AddNamedSystem("log_signals", Multiplexer(sizes))
     log_slices, start = {}, 0
-    for k, ((name, port), size) in enumerate(zip(logged, sizes)):
+    for k, ((name, port), size) in enumerate(zip(logged, sizes, strict=False)):
         builder.Connect(port, mux.get_input_port(k))
         log_slices[name] = slice(start, start + size)
         start += size

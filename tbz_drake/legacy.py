@@ -2,9 +2,12 @@
 them now.
 
 An old scenario named its choices with strings and kept every option flat: ``mode: tbs``,
-``controller: ibvs``, ``refine: none``, ``noise_px: 0.5``, ``q0: [...]``. Loading one raises a
-one-line error that gives the new spelling of the first old key; :func:`upgrade` turns a whole
-old scenario into the new form (``tbz-drake upgrade FILE`` prints it).
+``controller: ibvs``, ``refine: none``, ``noise_px: 0.5``, ``q0: [...]``. Later forms kept five
+choices inside the typed ones as strings (:data:`STRING_CHOICES`: ``!Planar {normal_policy:
+first}``, ``!Ibvs {interaction: current, depths: layout}``, ``!ImageRefine {interaction: ...}``,
+``!Qp {solver: osqp}`` and a fault's ``kind: hidden``). Loading either raises a one-line error
+that gives the new spelling of the first old key; :func:`upgrade` turns a whole old scenario into
+the new form (``tbz-drake upgrade FILE`` prints it).
 """
 
 from tbz_drake.schema import Tagged, flow
@@ -36,10 +39,87 @@ RETYPED = ("camera", "controller", "target")
 _DISCS = [[-0.05, -0.05, 0.0], [0.05, -0.05, 0.0], [0.05, 0.05, 0.0], [-0.05, 0.05, 0.0]]
 
 
+#: The choices that were strings inside a typed config, and their types now: ``{tag: {field:
+#: {old string: new tag}}}``.
+STRING_CHOICES = {
+    "Ibvs": {"interaction": {"mean": "AtMean", "current": "AtCurrent", "desired": "AtDesired"},
+             "depths": {"homography": "HomographyDepths", "layout": "LayoutDepths"}},
+    "ImageRefine": {"interaction": {"mean": "AtMean", "current": "AtCurrent",
+                                    "desired": "AtDesired"}},
+    "Planar": {"normal_policy": {"prior": "PriorNormal", "first": "FirstNormal",
+                                 "reestimate": "ReestimatedNormal"}},
+    "Qp": {"solver": {"clarabel": "Clarabel", "osqp": "Osqp"}},
+}
+#: A fault's ``kind`` strings and their types.
+FAULT_KINDS = {"hidden": "Hidden", "collinear": "Collinear"}
+
+
 def old_keys(data):
-    """The top-level keys of ``data`` that belong to the old flat form, in order."""
+    """The top-level keys of ``data`` that belong to an old form, in order: the flat form's,
+    and those whose value holds a string choice (:func:`string_choices`)."""
     return [key for key, value in data.items()
-            if key in MOVED or (key in RETYPED and isinstance(value, str))]
+            if key in MOVED or (key in RETYPED and isinstance(value, str))
+            or string_choices(value, key)]
+
+
+def string_choices(node, path=""):
+    """``[(path, old value, {old string: new tag})]`` of the string choices of the earlier
+    typed form under ``node`` (data with tags as :class:`~tbz_drake.schema.Tagged`);
+    ``reestimate_threshold`` comes with no choices (None)."""
+    found = []
+    if isinstance(node, Tagged):
+        body = node.value if isinstance(node.value, dict) else {}
+        for name, names in STRING_CHOICES.get(node.tag, {}).items():
+            if isinstance(body.get(name), str):
+                found.append((f"{path}.{name}", body[name], names))
+        if node.tag == "Planar" and "reestimate_threshold" in body:
+            found.append((f"{path}.reestimate_threshold", body["reestimate_threshold"], None))
+        if node.tag == "Ideal":
+            for k, fault in enumerate(body.get("faults") or []):
+                if isinstance(fault, dict) and isinstance(fault.get("kind"), str):
+                    found.append((f"{path}.faults[{k}].kind", fault["kind"], FAULT_KINDS))
+        for name, value in body.items():
+            found += string_choices(value, f"{path}.{name}")
+    elif isinstance(node, dict):
+        for name, value in node.items():
+            found += string_choices(value, f"{path}.{name}" if path else str(name))
+    return found
+
+
+def retype(node, unused=None, path=""):
+    """``node`` with every string choice of the earlier typed form (:func:`string_choices`)
+    turned into its type; a value that names no type is kept as it is (loading it then says
+    what is allowed), and ``reestimate_threshold`` beside another policy than ``reestimate``
+    goes into ``unused`` (``{path: why}``)."""
+    unused = {} if unused is None else unused
+    if isinstance(node, dict):
+        return {k: retype(v, unused, f"{path}.{k}" if path else str(k)) for k, v in node.items()}
+    if isinstance(node, list):
+        return [retype(v, unused, f"{path}[{k}]") for k, v in enumerate(node)]
+    if not isinstance(node, Tagged) or not isinstance(node.value, dict):
+        return node
+    body = dict(node.value)
+    for name, names in STRING_CHOICES.get(node.tag, {}).items():
+        old = body.get(name)
+        if isinstance(old, str) and old in names:
+            del body[name]
+            body["normal" if name == "normal_policy" else name] = Tagged(names[old], {})
+    if node.tag == "Planar" and "reestimate_threshold" in body:
+        threshold = body.pop("reestimate_threshold")
+        normal = body.get("normal")
+        if isinstance(normal, Tagged) and normal.tag == "ReestimatedNormal":
+            normal.value = {**(normal.value or {}), "threshold": threshold}
+        else:
+            unused[f"{path}.reestimate_threshold"] = (
+                f"it was {flow(threshold)}, and only the reestimate policy "
+                "(!ReestimatedNormal {threshold}) has a threshold")
+    if node.tag == "Ideal" and isinstance(body.get("faults"), list):
+        body["faults"] = [
+            {**f, "kind": Tagged(FAULT_KINDS[f["kind"]], {})}
+            if isinstance(f, dict) and isinstance(f.get("kind"), str) and f["kind"] in FAULT_KINDS
+            else f
+            for f in body["faults"]]
+    return Tagged(node.tag, {k: retype(v, unused, f"{path}.{k}") for k, v in body.items()})
 
 
 def refuse_old_form(data, source):
@@ -49,6 +129,17 @@ def refuse_old_form(data, source):
     if not keys:
         return
     key = keys[0]
+    choices = [] if key in MOVED else string_choices(data[key], key)
+    if choices:
+        where, old, names = choices[0]
+        if names is not None and old not in names:
+            tags = [f"!{tag} {{}}" for tag in names.values()]
+            raise ValueError(f"{source}: {where}: must be {', '.join(tags[:-1])} or {tags[-1]}, "
+                             f"got {old!r}")
+        new = retype(data[key], path=key)
+        raise ValueError(f"{source}: {where}: {flow(old)}: a string choice of an earlier form; "
+                         f"write {key}: {flow(new)} (tbz-drake upgrade FILE prints a whole file "
+                         "in the new form)")
     home = MOVED.get(key, key)
     new = upgrade(data)
     if home not in new:  # the key did nothing here: say where it goes when it matters
@@ -101,6 +192,10 @@ def upgrade_report(data):
     translated; keys already in the new form pass through."""
     if not old_keys(data):
         return dict(data), {}
+    if not any(key in MOVED or (key in RETYPED and isinstance(value, str))
+               for key, value in data.items()):
+        unused = {}
+        return retype(dict(data), unused), unused
     old = dict(data)
     out = {}
     used = {"mode", "camera", "controller", "target"} & set(old)
@@ -171,4 +266,4 @@ def upgrade_report(data):
             out[key] = value
     unused = {key: UNUSED.get(key, "the old form ignored it here") for key in old
               if key in MOVED and key not in used}
-    return out, unused
+    return retype(out, unused), unused

@@ -18,7 +18,7 @@ ZLIB_LEVEL = 1
 
 def utime(t):
     """Seconds to LCM's integer microseconds."""
-    return int(round(float(t) * 1e6))
+    return round(float(t) * 1e6)
 
 
 def status_message(t, q, v, q_commanded, torque=None):
@@ -148,7 +148,7 @@ def command_positions(message, num_joints):
 
 def frame_index(message_utime, rate_hz):
     """A camera frame's index from its ``utime`` at ``rate_hz`` frames a second."""
-    return int(round(message_utime * 1e-6 * rate_hz))
+    return round(message_utime * 1e-6 * rate_hz)
 
 
 def dropped(index, fraction, seed):

@@ -18,7 +18,6 @@ are degrees; lengths metres; pixels pixels.
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
 
 from tbz_drake import schema
 from tbz_drake.arms import ARM_TYPES, ArmChoice
@@ -78,7 +77,7 @@ class Scenario:
     """The controller's estimate of ``X_EC`` (its rotation is ``R_EC_hat``, eq. 63)."""
     X_WT: Pose = field(default_factory=lambda: Pose([0.6, 0.0, 0.0], [0.0, 0.0, 0.0]))
     """The target plate's pose in the world W."""
-    occluder: Optional[Pose] = None
+    occluder: Pose | None = None
     """Where to put an occluder (models/occluder.sdf, a dark 1 cm sphere) in the world, to test
     features hidden behind another object; none by default."""
     Z1_star_hat: float = 0.6
@@ -89,12 +88,12 @@ class Scenario:
     """Frame rate of both cameras, and the rate of the estimator and the controllers [Hz]."""
     duration: float = 20.0
     """Simulated time [s]."""
-    converged_e_w: Optional[float] = None
+    converged_e_w: float | None = None
     """A run of the paper's laws alone has converged when ``|e_w|`` ends below this [rad];
     default the camera model's (1e-4 ideal, 1e-2 rendered)."""
-    converged_e_v: Optional[float] = None
+    converged_e_v: float | None = None
     """Likewise for ``|e_v|``; default 1e-4 ideal, 2e-3 rendered."""
-    converged_twist: Optional[float] = None
+    converged_twist: float | None = None
     """A twist-settled controller (IBVS, PBVS, HBVS, TBZ with the precision stage) has converged
     when its twist, averaged over the last second, is below this [rad/s and m/s]; default the
     camera model's (1e-4 ideal noise-free, 2e-3 rendered or quantised, 0.02 per px of noise)."""

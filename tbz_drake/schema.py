@@ -24,6 +24,7 @@ import difflib
 import json
 import math
 import re
+import types
 import typing
 
 import yaml
@@ -71,7 +72,7 @@ def read_yaml(text, source):
     Raises ``ValueError`` with one line naming ``source`` for a syntax error or a top level
     that is not a mapping."""
     try:
-        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        data = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -94,10 +95,15 @@ def type_name(value):
                 type(value), type(value).__name__)
 
 
+def is_union(annotation):
+    """Whether ``annotation`` is a union, ``Union[A, B]`` or ``A | B``."""
+    return typing.get_origin(annotation) in (typing.Union, types.UnionType)
+
+
 def choices_of(annotation):
     """The member dataclasses of a choice field's ``Union`` annotation (``None`` excluded), or
     ``None`` when the field is not a choice."""
-    if typing.get_origin(annotation) is not typing.Union:
+    if not is_union(annotation):
         return None
     members = [a for a in typing.get_args(annotation) if a is not type(None)]
     if len(members) > 1 and all(dataclasses.is_dataclass(a) for a in members):
@@ -113,7 +119,7 @@ def tags(members):
 
 def _optional_member(annotation):
     """``X`` for ``Optional[X]`` (a Union of one type and None), else ``None``."""
-    if typing.get_origin(annotation) is typing.Union:
+    if is_union(annotation):
         members = [a for a in typing.get_args(annotation) if a is not type(None)]
         if len(members) == 1 and type(None) in typing.get_args(annotation):
             return members[0]
@@ -200,10 +206,9 @@ def _check_value(value, annotation, current, name):
         if not isinstance(value, bool):
             raise ValueError(f"{name}: expected true or false, got {type_name(value)} "
                              f"({_show(value)})")
-    elif annotation is str:
-        if not isinstance(value, str):
-            raise ValueError(f"{name}: expected a string, got {type_name(value)} "
-                             f"({_show(value)})")
+    elif annotation is str and not isinstance(value, str):
+        raise ValueError(f"{name}: expected a string, got {type_name(value)} "
+                         f"({_show(value)})")
     return value
 
 

@@ -6,7 +6,7 @@ any coplanar layout (``!Points``, on the discs' plate).
 """
 
 from dataclasses import dataclass, field
-from typing import ClassVar, Union
+from typing import ClassVar
 
 import numpy as np
 
@@ -83,7 +83,7 @@ class Points:
 
 
 #: The ``target`` choice.
-TargetChoice = Union[Discs, Grid, Points]
+TargetChoice = Discs | Grid | Points
 
 
 def check_marker_plane(p, name="markers_T"):

@@ -9,7 +9,7 @@ itself.
 """
 
 from dataclasses import dataclass, field
-from typing import NamedTuple, Optional, Union
+from typing import NamedTuple
 
 import numpy as np
 
@@ -44,7 +44,7 @@ class TeachTruth(NamedTuple):
     """The pose that best reproduces the desired image (least squares over the features)."""
     residual_px: float
     """The RMS image error at ``X_WC_best``: the best any pose can do [px]."""
-    X_WC_teach: Optional[np.ndarray]
+    X_WC_teach: np.ndarray | None
     """The on-board camera's pose when it took the image (teach by showing), else None."""
 
 
@@ -153,7 +153,7 @@ class Showing:
     """Teach by showing: the on-board camera takes the desired image itself, with the arm at
     ``q_teach``."""
 
-    q_teach: Optional[list[float]] = None
+    q_teach: list[float] | None = None
     """Where the arm is when the desired image is taken, in the arm's own terms (its joint
     angles [rad]; for ``arm: !FreeFlying`` the flange's ``[x, y, z]`` [m] and roll, pitch, yaw
     [deg]). By default the arm's own teach pose (for ``!Simulated``: ``[0.135, 0.419, -0.294,
@@ -219,7 +219,7 @@ class Showing:
 
 
 #: The ``teacher`` choice.
-TeacherChoice = Union[Zooming, Showing]
+TeacherChoice = Zooming | Showing
 
 #: [s] a station's fixed camera renders this long after its zoom ends, then holds its image.
 HOLD_AFTER_ZOOM = 1.0

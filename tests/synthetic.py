@@ -114,7 +114,7 @@ def disc_image(A, X_WC, centres_W, normal_W, radius, colors, width=640, height=4
     A_inv = np.linalg.inv(A)
     n_C = X_CW[:3, :3] @ np.asarray(normal_W, dtype=float)
     offsets = (np.arange(supersample) + 0.5) / supersample
-    for centre_W, color in zip(centres_W, colors):
+    for centre_W, color in zip(centres_W, colors, strict=False):
         c_C = X_CW[:3, :3] @ centre_W + X_CW[:3, 3]
         # Bounding box from the projected rim.
         t = np.linspace(0, 2 * np.pi, 64, endpoint=False)
@@ -155,7 +155,7 @@ def _grid():
     colors = [GRID_FILL_COLOR] * 16
     for row, color in GRID_ANCHORS:
         colors[row] = color
-    return np.asarray(GRID_MARKERS_T) + [0.6, 0.0, 0.0], colors
+    return [*np.asarray(GRID_MARKERS_T), 0.6, 0.0, 0.0], colors
 
 
 GRID_MARKERS_W, GRID_COLORS = _grid()

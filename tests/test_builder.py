@@ -177,8 +177,8 @@ def test_the_mapper_solves_once_a_control_tick_and_logs_the_flags_it_applied(map
 
     applied, original = [], EndEffectorTwistToJointVelocity.solve
 
-    def counting(self, *args):
-        result = original(self, *args)
+    def counting(self, *args, **kwargs):
+        result = original(self, *args, **kwargs)
         applied.append(np.array(result[1], float))
         return result
 
@@ -188,7 +188,7 @@ def test_the_mapper_solves_once_a_control_tick_and_logs_the_flags_it_applied(map
     simulator = Simulator(built.diagram)
     simulator.AdvanceTo(s.duration)
     t, series = built.logs(simulator.get_context())
-    ticks = int(round(s.duration * s.arm.control_rate_hz)) + 1
+    ticks = round(s.duration * s.arm.control_rate_hz) + 1
     assert len(applied) <= ticks, (len(applied), ticks)
     logged = series["mapper_bound"]
     assert len(logged) == len(t) and np.all((logged == 0.0) | (logged == 1.0))

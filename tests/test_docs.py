@@ -17,11 +17,11 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 sys.path.insert(0, str(DOCS / "_ext"))
 
-from pydrake_system import parse_block, port_diagram_html  # noqa: E402
-from scenario_reference import dataclass_tree, reference_rows  # noqa: E402
+from pydrake_system import parse_block, port_diagram_html  # noqa: E402 (after docs/_ext goes on sys.path)
+from scenario_reference import dataclass_tree, reference_rows  # noqa: E402 (after docs/_ext goes on sys.path)
 
-import tbz_drake.systems  # noqa: E402
-from tbz_drake.scenario import Scenario  # noqa: E402
+import tbz_drake.systems  # noqa: E402 (after docs/_ext goes on sys.path)
+from tbz_drake.scenario import Scenario  # noqa: E402 (after docs/_ext goes on sys.path)
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_every_scenario_field_has_a_docstring_and_a_row(site):
     for cls in classes:
         rows = reference_rows(cls)
         assert [r[0] for r in rows] == [f.name for f in dataclasses.fields(cls)]
-        for name, kind, default, doc in rows:
+        for name, _kind, _default, doc in rows:
             assert doc, f"{cls.__name__}.{name} has no docstring"
             assert f'<span class="pre">{name}</span>' in text, f"{cls.__name__}.{name}"
     assert "!AdaptiveDepth</span>" in text and "!FixedDepth</span>" in text

@@ -146,7 +146,7 @@ def test_a_marker_that_leaves_the_view_is_reported_and_nothing_diverges():
 
 def test_collinear_features_mid_run_are_flagged_and_the_run_continues():
     s = load_scenario(text="{teacher: !Showing {}, duration: 16, camera: !Ideal {faults: "
-                           "[{marker: 3, start: 2.0, end: 2.5, kind: collinear}]}}")
+                           "[{marker: 3, start: 2.0, end: 2.5, kind: !Collinear {}}]}}")
     results = simulate(scenario=s)
     assert_all_finite(results)
     (span,) = results["intervals"]["degenerate"]
@@ -361,7 +361,8 @@ def fuzzed_text_runs_or_gets_a_value_error(text):
 near = st.floats(-0.3, 0.3)
 faults = st.lists(st.fixed_dictionaries({
     "marker": st.integers(-1, 5), "start": st.floats(-0.1, 0.2), "end": st.floats(-0.1, 0.3),
-    "kind": st.sampled_from(["hidden", "collinear", "x"])}), max_size=2)
+    "kind": st.sampled_from([Tagged("Hidden", {}), Tagged("Collinear", {}), "hidden", "x"])}),
+    max_size=2)
 plausible = st.fixed_dictionaries({}, optional={
     "teacher": st.one_of(
         st.fixed_dictionaries({}, optional={"zoom_end": st.floats(-0.1, 0.2)}).map(
@@ -377,7 +378,7 @@ plausible = st.fixed_dictionaries({}, optional={
         "time_step": st.floats(0.0, 0.05),
         "q0": st.lists(near, min_size=7, max_size=7).map(
             lambda d: [a + b for a, b in zip([0.223, 0.323, -0.351, -0.949, 0.071, 1.926, 1.654],
-                                             d)])}),
+                                             d, strict=False)])}),
     "A_hat": st.fixed_dictionaries({"l1": st.floats(-100.0, 3000.0),
                                     "phi": st.floats(-0.5, 3.5)}),
     "X_EC_hat": st.fixed_dictionaries({"rpy_deg": st.lists(st.floats(-180, 180), min_size=3,
@@ -496,11 +497,11 @@ def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_
     assert not verdict(s, t, moving, truths, limits)[0]  # far from its image: still moving
     drifting = dict(series, w_E=series["w_E"] + 0.2)
     assert not verdict(s, t, drifting, truths, limits)[0]
-    at_limit = dict(series, state=np.hstack([q + [0, 0, 0, 0, 0, 0.19, 0], np.zeros_like(q)]))
+    at_limit = dict(series, state=np.hstack([[*q, 0, 0, 0, 0, 0, 0.19, 0], np.zeros_like(q)]))
     converged, detail = verdict(s, t, at_limit, truths, limits)
     assert not converged and detail == "joint 6 at its limit"
 
 
 def test_teach_frames_are_checked():
-    with pytest.raises(ValueError, match="teacher.teach_frames: must be an integer from 1"):
+    with pytest.raises(ValueError, match=r"teacher\.teach_frames: must be an integer from 1"):
         load_scenario(text="{teacher: !Showing {teach_frames: 0}}")

@@ -143,7 +143,7 @@ def test_a_renderer_that_cannot_start_says_so_and_suggests_ideal_cameras(monkeyp
     with pytest.raises(RendererUnavailable, match=r"could not start \(.*display.*\); use "
                                                   "camera: !Ideal {}"):
         add_renderer(SceneGraph(), backend="GLX")
-    with pytest.raises(RendererUnavailable, match="use camera: !Ideal {}"):
+    with pytest.raises(RendererUnavailable, match=r"use camera: !Ideal \{\}"):
         build_diagram(load_scenario(text="{camera: !Rendered {backend: GLX}}"))
 
 

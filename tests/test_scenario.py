@@ -11,9 +11,10 @@ from tbz_drake import schema
 from tbz_drake.cameras import CAMERA_TYPES, CameraChoice
 from tbz_drake.cameras.ideal import Ideal
 from tbz_drake.cameras.rendered import Klt, Rendered
+from tbz_drake.control.interaction import AtCurrent
 from tbz_drake.controllers import CONTROLLER_TYPES, ControllerChoice, controller_variants
 from tbz_drake.controllers.base import ControllerConfig
-from tbz_drake.controllers.ibvs import Ibvs
+from tbz_drake.controllers.ibvs import Ibvs, LayoutDepths
 from tbz_drake.controllers.tbz import AdaptiveDepth, NoRefine, Tbz
 from tbz_drake.legacy import upgrade
 from tbz_drake.scenario import Scenario, dump_scenario, load_scenario, merge_scenario
@@ -94,7 +95,7 @@ def test_bad_scenarios_are_refused_with_the_field_named(text, match):
     ("{target: grid}", "target: !Grid {}"),
     ("{rotation_estimate: vanishing_points}", "controller: !Tbz {rotation: "
                                               "!VanishingPoints {}}"),
-    ("{ibvs_depths: layout}", "controller: !Ibvs {depths: layout}"),
+    ("{ibvs_depths: layout}", "controller: !Ibvs {depths: !LayoutDepths {}}"),
 ])
 def test_an_old_flat_key_gets_one_line_with_its_new_spelling(old, new):
     key = old[1:].split(":")[0]
@@ -125,7 +126,7 @@ def test_upgrade_keeps_every_setting_of_an_old_scenario():
     assert (s.Z1_star_hat, s.duration) == (0.7, 5.0)
     ibvs = load_scenario(text=schema.flow(upgrade(
         {"controller": "ibvs", "ibvs_interaction": "current", "gains": {"k_n0": 2.0}})))
-    assert ibvs.controller == Ibvs(interaction="current")  # the TBZ gains did nothing there
+    assert ibvs.controller == Ibvs(interaction=AtCurrent())  # the TBZ gains did nothing there
     markers = [[-0.05, -0.05, 0], [0.05, -0.05, 0], [0.0, 0.06, 0], [-0.05, 0.05, 0]]
     assert isinstance(load_scenario(text=schema.flow(upgrade({"markers_T": markers}))).target,
                       Points)
@@ -133,14 +134,14 @@ def test_upgrade_keeps_every_setting_of_an_old_scenario():
 
 def test_an_untagged_choice_keeps_its_type_and_merges_deeply(tmp_path):
     path = tmp_path / "s.yaml"
-    path.write_text("controller: !Ibvs {gain: 0.5, depths: layout}\n"
+    path.write_text("controller: !Ibvs {gain: 0.5, depths: !LayoutDepths {}}\n"
                     "A_hat: {l1: 800, l2: 800}\n")
     s = load_scenario(path, "{controller: {gain: 0.7}, A_hat: {l1: 900}}")
-    assert s.controller == Ibvs(gain=0.7, depths="layout")
+    assert s.controller == Ibvs(gain=0.7, depths=LayoutDepths())
     assert (s.A_hat.l1, s.A_hat.l2) == (900.0, 800.0)
     # A tag of another type starts that type afresh; the same tag merges.
     assert load_scenario(path, "{controller: !Tbz {}}").controller == Tbz()
-    assert load_scenario(path, "{controller: !Ibvs {gain: 2}}").controller.depths == "layout"
+    assert load_scenario(path, "{controller: !Ibvs {gain: 2}}").controller.depths == LayoutDepths()
 
 
 def test_merging_returns_a_new_scenario_and_leaves_the_old_one():

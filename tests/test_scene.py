@@ -52,7 +52,7 @@ def test_vp_rig_bars_follow_the_declared_directions():
     root = ET.parse(MODELS / "vp_rig.sdf").getroot()
     bars = root.findall(".//visual")
     assert len(bars) == len(VP_DIRECTIONS) == 4
-    for bar, direction in zip(bars, VP_DIRECTIONS):
+    for bar, direction in zip(bars, VP_DIRECTIONS, strict=False):
         values = np.array(bar.find("pose").text.split(), dtype=float)
         axis = RollPitchYaw(values[3:]).ToRotationMatrix().matrix()[:, 2]
         assert abs(abs(axis @ direction) - 1.0) < 1e-3
@@ -69,5 +69,5 @@ def test_grid_target_markers_match_the_model():
         if visual.get("name", "").startswith("marker"):
             xyz = np.array(visual.find("pose").text.split(), dtype=float)[:3]
             thickness = float(visual.find(".//length").text)
-            centres.append(xyz + [0.0, 0.0, thickness / 2])
+            centres.append([*xyz, 0.0, 0.0, thickness / 2])
     np.testing.assert_allclose(np.array(centres), np.array(GRID_MARKERS_T), atol=1e-9)

@@ -9,6 +9,7 @@ subpackages'. A package's own page entry has no members (its modules document th
 
 import importlib
 import pkgutil
+from typing import ClassVar
 
 from docutils import nodes
 from docutils.parsers.rst import Directive, directives
@@ -45,7 +46,7 @@ def module_rst(names):
 class ApiModules(Directive):
     required_arguments = 1
     optional_arguments = 10
-    option_spec = {"exclude": directives.unchanged, "shallow": directives.flag}
+    option_spec: ClassVar[dict] = {"exclude": directives.unchanged, "shallow": directives.flag}
 
     def run(self):
         exclude = [e.strip() for e in self.options.get("exclude", "").split(",") if e.strip()]

@@ -15,6 +15,8 @@ import typing
 from docutils.parsers.rst import Directive
 from docutils.statemachine import StringList
 
+from tbz_drake.schema import is_union
+
 
 def field_docstrings(cls):
     """``{field: docstring}`` of a dataclass, from the literals after its fields (in the class
@@ -25,7 +27,7 @@ def field_docstrings(cls):
             continue
         tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
         body = tree.body[0].body
-        for node, after in zip(body, body[1:] + [None]):
+        for node, after in zip(body, [*body[1:], None], strict=False):
             if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
                     and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
                     and isinstance(after.value.value, str)):
@@ -37,10 +39,10 @@ def _short(annotation):
     if isinstance(annotation, type) and not typing.get_args(annotation):
         return annotation.__name__
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
-    if origin is typing.Union:
+    if is_union(annotation):
         members = [a for a in args if a is not type(None)]
         if len(members) == 1:
-            return f"Optional[{_short(members[0])}]"
+            return f"{_short(members[0])} | None"
         if all(dataclasses.is_dataclass(a) for a in members):
             return " | ".join(f"!{a.__name__}" for a in members)
     if origin is list:
@@ -49,7 +51,7 @@ def _short(annotation):
 
 
 def type_name(annotation):
-    """A short name of a field's type: ``float``, ``list[list[float]]``, ``Optional[Pose]``,
+    """A short name of a field's type: ``float``, ``list[list[float]]``, ``Pose | None``,
     ``!Zooming | !Showing`` for a choice."""
     return _short(annotation)
 

@@ -425,8 +425,9 @@ def _upgrade(args):
         raise SystemExit(f"tbz-drake: bad scenario: {_first_line(error)}") from None
     print(new_text)
     for key, why in unused.items():
-        print(f"tbz-drake: upgrade: {key}: {schema.flow(data[key])} has no place in the new "
-              f"form: {why}", file=sys.stderr)
+        shown = f"{key}: {schema.flow(data[key])}" if key in data else key
+        print(f"tbz-drake: upgrade: {shown} has no place in the new form: {why}",
+              file=sys.stderr)
     if unused and not args.drop_unused:
         print(f"tbz-drake: upgrade: {len(unused)} key(s) left out (above); check them, or "
               "pass --drop-unused to accept that", file=sys.stderr)

@@ -23,13 +23,13 @@ import matplotlib
 
 if not os.environ.get("MPLBACKEND"):  # a notebook's inline backend (or the user's) is kept
     matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from tbz_drake.control.refine import STAGES  # noqa: E402
-from tbz_drake.scene import marker_positions, onboard_camera_pose  # noqa: E402
-from tbz_drake.vision.camera import project_points  # noqa: E402
+from tbz_drake.control.refine import STAGES
+from tbz_drake.scene import marker_positions, onboard_camera_pose
+from tbz_drake.vision.camera import project_points
 
 COMPONENTS = ("x", "y", "z")
 MARKER_COLORS = ("tab:red", "tab:green", "tab:blue", "goldenrod")
@@ -241,7 +241,7 @@ def write_figures(results, scenario, out_dir):
     points = np.vstack([positions, p_WM, goal[:3, 3]])
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     half = 0.55 * np.ptp(points, axis=0).max()
-    for axis, c in zip("xyz", centre):  # a cube: equal scales on all three axes
+    for axis, c in zip("xyz", centre, strict=False):  # a cube: equal scales on all three axes
         getattr(ax, f"set_{axis}lim")(c - half, c + half)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

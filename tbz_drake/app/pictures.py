@@ -104,9 +104,9 @@ def render_camera_views(scenario, q_start, q_end, p_star, path):
               ("on-board camera at the end", view(q_end, onboard_camera_pose(s, q_end), A))]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.7))
     p_star = np.asarray(p_star, dtype=float).reshape(-1, 2)
-    for ax, (title, (image, features)) in zip(axes, panels):
+    for ax, (title, (image, features)) in zip(axes, panels, strict=False):
         ax.imshow(image[..., :3], extent=(0, s.image_width, s.image_height, 0))
-        for k, color in enumerate(MARKER_COLORS[:len(p_star)]):
+        for k, _color in enumerate(MARKER_COLORS[:len(p_star)]):
             if np.all(np.isfinite(features[k])):
                 ax.plot(*features[k], "o", mfc="none", color="k", ms=10, mew=1.2)
             ax.plot(*p_star[k], "+", color="k", ms=12, mew=1.5)

@@ -23,6 +23,6 @@ for _module in sorted(m.name for m in pkgutil.iter_modules(__path__)):
 ARM_TYPES = ArmConfig.registered()
 
 #: The ``arm`` choice.
-ArmChoice = Union[ARM_TYPES]
+ArmChoice = Union[ARM_TYPES]  # noqa: UP007 (the registered types, a tuple known at import)
 
 __all__ = ["ARM_TYPES", "ArmChoice", "ArmConfig", "ArmSocket"]

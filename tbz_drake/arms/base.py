@@ -1,6 +1,7 @@
 """What every arm type provides (:class:`ArmConfig`) and returns (:class:`ArmSocket`)."""
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -49,7 +50,7 @@ class ArmConfig(Registered):
     and adds itself to the diagram (:meth:`add_to`), returning an :class:`ArmSocket`.
     """
 
-    _registry = []
+    _registry: ClassVar[list] = []
 
     #: Whether the arm is simulated in this process: it can be swept, shown in Meshcat and run
     #: faster than real time. An arm behind a link (LCM) lives elsewhere, in real time.

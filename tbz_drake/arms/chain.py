@@ -5,7 +5,6 @@ mapper (``mapper: !Dls {}`` or ``!Qp {...}``) ->
 """
 
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
 from pydrake.systems.controllers import InverseDynamicsController
@@ -14,7 +13,12 @@ from pydrake.systems.primitives import ZeroOrderHold
 from tbz_drake.arms.base import ArmSocket
 from tbz_drake.control.joint_qp import CONSTRAINTS
 from tbz_drake.systems import EndEffectorTwistToJointVelocity, JointVelocityIntegrator
-from tbz_drake.systems.twist_to_joint_velocity import SOLVERS, ImageBounds, JointVelocityQp
+from tbz_drake.systems.twist_to_joint_velocity import (
+    Clarabel,
+    ImageBounds,
+    JointVelocityQp,
+    Solver,
+)
 from tbz_drake.vision.markers import plane_layout
 
 #: InverseDynamicsController gains (per joint): stiff enough to track the integrated command.
@@ -38,8 +42,8 @@ class Qp:
     max_acceleration: float = 10.0
     """Each joint's acceleration limit [rad/s^2], from the measured joint velocity over one
     control period."""
-    solver: str = "clarabel"
-    """``clarabel`` (interior point, the default) or ``osqp``."""
+    solver: Solver = field(default_factory=Clarabel)
+    """``!Clarabel {}`` (interior point, the default) or ``!Osqp {}``."""
     keep_in_view: bool = True
     """Keep each feature's pixel, predicted over ``view_horizon``, inside the image less
     ``image_margin`` (linearised through the estimated intrinsics and camera pose, at the
@@ -66,13 +70,10 @@ class Qp:
         if not isinstance(self.keep_in_view, bool):
             raise ValueError(f"{name}.keep_in_view: must be true or false, got "
                              f"{self.keep_in_view!r}")
-        if self.solver not in SOLVERS:
-            raise ValueError(f"{name}.solver: must be one of {', '.join(SOLVERS)}, got "
-                             f"{self.solver!r}")
 
 
 #: The ``mapper`` choice of a jointed arm.
-MapperChoice = Union[Dls, Qp]
+MapperChoice = Dls | Qp
 
 
 @dataclass

@@ -10,7 +10,6 @@ the body), and its body poses go to the ideal cameras (docs/design.md section 20
 """
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 from pydrake.geometry import SceneGraph
@@ -53,10 +52,10 @@ class FreeFlying(ArmConfig):
     """The flange's pose at the start: ``[x, y, z]`` [m] in the world, then roll, pitch and yaw
     [deg] (as a ``Pose``'s ``xyz`` and ``rpy_deg``). The default is where ``!Simulated``'s
     default ``q0`` puts the iiwa's flange."""
-    max_linear_speed: Optional[float] = None
+    max_linear_speed: float | None = None
     """The top linear speed of the flange [m/s] (none by default): a faster command is scaled
     down, keeping its direction."""
-    max_angular_speed: Optional[float] = None
+    max_angular_speed: float | None = None
     """The top angular speed [rad/s] (none by default)."""
 
     order = 1

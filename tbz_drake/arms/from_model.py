@@ -4,7 +4,6 @@ URDF or SDFormat file, simulated as ``!Simulated`` is, through the same twist-to
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
 
 from tbz_drake.arms.base import ArmConfig
 from tbz_drake.arms.chain import Dls, MapperChoice, add_jointed_arm, check_chain_fields
@@ -26,7 +25,7 @@ class FromModel(ArmConfig):
     it)."""
     q0: list[float] = field(default_factory=list)
     """The joint angles at the start [rad], one a joint of the model."""
-    q_teach: Optional[list[float]] = None
+    q_teach: list[float] | None = None
     """Where teach by showing takes its image when the teacher names no ``q_teach`` [rad]."""
     time_step: float = 2e-3
     """The multibody plant's discrete time step [s]."""

@@ -27,6 +27,6 @@ for _module in sorted(m.name for m in pkgutil.iter_modules(__path__)):
 CAMERA_TYPES = CameraModel.registered()
 
 #: The ``camera`` choice.
-CameraChoice = Union[CAMERA_TYPES]
+CameraChoice = Union[CAMERA_TYPES]  # noqa: UP007 (the registered types, a tuple known at import)
 
 __all__ = ["CAMERA_TYPES", "CameraChoice", "CameraModel", "CameraPorts"]

@@ -1,6 +1,7 @@
 """What every camera model provides (:class:`CameraModel`) and returns (:class:`CameraPorts`)."""
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from tbz_drake.config import Registered
 
@@ -39,7 +40,7 @@ class CameraModel(Registered):
     #: Whether the images come over the arm's link (an arm whose ``behind_link``), not from a
     #: camera placed on the scene's plant.
     over_link = False
-    _registry = []
+    _registry: ClassVar[list] = []
 
     def check(self, scenario, name="camera"):
         """Raise ``ValueError`` naming the first invalid field (of this type, or of the

@@ -10,6 +10,7 @@ from pydrake.systems.primitives import ConstantValueSource
 from tbz_drake.cameras.base import CameraModel, CameraPorts
 from tbz_drake.scene import body_poses_at
 from tbz_drake.systems import IdealPointCamera, ZoomSchedule
+from tbz_drake.vision.faults import FaultKind, Hidden
 
 #: Below these ``|e_w|`` [rad] and ``|e_v|`` a run of the paper's laws has converged (they
 #: reach ~1e-10 without noise).
@@ -25,16 +26,14 @@ SETTLED_QUANTIZED = 2e-3
 #: over a second was measured at 2.7e-3 to 6.8e-3 for every controller, seeds 3 and 4.
 SETTLED_PER_PX = 2e-2
 
-FAULT_KINDS = ("hidden", "collinear")
-
 
 @dataclass
 class FeatureFault:
     """A deliberate feature fault of the on-board ideal camera over ``[start, end)`` [s].
 
-    ``kind: hidden`` reports marker ``marker`` (1-based) as not visible (an occlusion, or the
-    marker leaving the view); ``kind: collinear`` reports it at the midpoint of the next two
-    markers, so three image points are collinear and no homography is defined.
+    ``kind: !Hidden {}`` reports marker ``marker`` (1-based) as not visible (an occlusion, or
+    the marker leaving the view); ``kind: !Collinear {}`` reports it at the midpoint of the next
+    two markers, so three image points are collinear and no homography is defined.
     """
 
     marker: int = 1
@@ -43,13 +42,11 @@ class FeatureFault:
     """When the fault begins [s]."""
     end: float = 0.0
     """When it ends [s] (exclusive)."""
-    kind: str = "hidden"
-    """``hidden`` or ``collinear``."""
+    kind: FaultKind = field(default_factory=Hidden)
+    """``!Hidden {}`` or ``!Collinear {}``."""
 
     def check(self, num_markers, name):
         """Raise ``ValueError`` naming the first invalid field."""
-        if self.kind not in FAULT_KINDS:
-            raise ValueError(f"{name}.kind: must be 'hidden' or 'collinear', got {self.kind!r}")
         if not 1 <= self.marker <= num_markers:
             raise ValueError(f"{name}.marker: must be from 1 to {num_markers}, got "
                              f"{self.marker}")

@@ -3,7 +3,6 @@ from the station that renders them or from real cameras, into the same feature e
 ``!Rendered`` (docs/hardware.md). Goes with ``arm: !LcmIiwa``."""
 
 from dataclasses import dataclass, field
-from typing import Union
 
 from drake import lcmt_image_array
 from pydrake.systems.lcm import LcmSubscriberSystem
@@ -24,7 +23,7 @@ class LcmImages(CameraModel):
     on ``teacher_channel``; features extracted as ``!Rendered`` extracts them. The station
     renders them with ``supersample`` and ``backend``."""
 
-    extractor: Union[Detection, Klt] = field(default_factory=Detection)
+    extractor: Detection | Klt = field(default_factory=Detection)
     """How the features are found in the images: ``!Detection {}`` or ``!Klt {}``, as for
     ``!Rendered``."""
     supersample: int = 1

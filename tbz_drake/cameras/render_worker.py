@@ -11,6 +11,7 @@ sends frame k's joint angles and takes the image of frame k - 1.
 """
 
 import collections
+import contextlib
 import socket
 import subprocess
 import sys
@@ -71,7 +72,7 @@ def _serve(conn, scenario, supersample, backend, memory_name, shape):
                            X_PC=scene.mount(scenario.X_EC.transform()), A=scenario.A.matrix(),
                            width=scenario.image_width, height=scenario.image_height,
                            supersample=supersample)
-    except Exception as error:  # noqa: BLE001 -- reported to the loop in one line
+    except Exception as error:
         conn.send(StartFailed(" ".join(f"{type(error).__name__}: {error}".split())))
         return
     conn.send(Ready())
@@ -207,20 +208,16 @@ class RenderWorker:
 
 
 def _shut(conn, process, memory):
-    try:
+    with contextlib.suppress(OSError, ValueError):  # the worker is gone already
         conn.send(None)
-    except (OSError, ValueError):
-        pass
     try:
         process.wait(timeout=5.0)
     except subprocess.TimeoutExpired:
         process.kill()
         process.wait()
     conn.close()
-    try:
+    with contextlib.suppress(BufferError):  # a view of it is still alive; it goes with that
         memory.close()
-    except BufferError:  # a view of it is still alive; the block goes when that does
-        pass
     memory.unlink()
 
 

@@ -2,7 +2,6 @@
 a pixel map), and the features are extracted from the pixels (docs/cameras.md)."""
 
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -89,7 +88,7 @@ class Rendered(CameraModel):
     """Rendered images of the scene and a feature extractor on their pixels; the same outputs
     as the ideal camera, so everything downstream is unchanged."""
 
-    extractor: Union[Detection, Klt] = field(default_factory=Detection)
+    extractor: Detection | Klt = field(default_factory=Detection)
     """How the features are found in the images: ``!Detection {}`` (every frame) or
     ``!Klt {}`` (tracking)."""
     supersample: int = 1
@@ -102,7 +101,7 @@ class Rendered(CameraModel):
     """The camera-in-hand's latency in frames: with 1 (the default), the image of a frame shows
     the scene a frame before, as a real camera's readout does; 0 shows it at its own frame
     (only with ``render: !InLoop {}``)."""
-    render: Union[RenderProcess, InLoop] = field(default_factory=RenderProcess)
+    render: RenderProcess | InLoop = field(default_factory=RenderProcess)
     """Where the camera-in-hand renders: ``!RenderProcess {}`` (the default: a process of its
     own, pipelined one frame behind) or ``!InLoop {}`` (the loop's own process)."""
 

@@ -13,6 +13,7 @@ dropped and counted as late. ``drop_fraction`` drops a further share of the fram
 (:func:`~tbz_drake.messages.dropped`: the same frames in every run).
 """
 
+import contextlib
 import os
 import socket
 import subprocess
@@ -83,7 +84,7 @@ def _serve(conn, scenario, names, drop_fraction, seed):
             held = compress_image(onboard.finish(onboard.render(query_port.Eval(scene_context))))
             until = -np.inf
         # else the fixed camera renders through its zoom and a while after it, then holds
-    except Exception as error:  # noqa: BLE001 -- reported to the station in one line
+    except Exception as error:
         conn.send(StartFailed(" ".join(f"{type(error).__name__}: {error}".split())))
         return
     conn.send(Ready())
@@ -208,10 +209,8 @@ class StationCameras:
 
 
 def _shut(conn, process):
-    try:
+    with contextlib.suppress(OSError, ValueError):  # the worker is gone already
         conn.send(None)
-    except (OSError, ValueError):
-        pass
     try:
         process.wait(timeout=5.0)
     except subprocess.TimeoutExpired:

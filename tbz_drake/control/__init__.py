@@ -1,6 +1,15 @@
 """Teach-by-zooming error signals and control laws, pure numpy."""
 
-from tbz_drake.control.controller import DEFAULT_GAINS, Estimate, TbzController, TickDiagnostics
+from tbz_drake.control.controller import DEFAULT_GAINS, TbzController, TickDiagnostics
+from tbz_drake.control.estimator import (
+    Estimate,
+    FirstNormal,
+    PlanarRotation,
+    PriorNormal,
+    ReestimatedNormal,
+    TbzEstimator,
+    VanishingPointRotation,
+)
 from tbz_drake.control.rotation import (
     L_w,
     angle_axis,
@@ -18,8 +27,9 @@ from tbz_drake.control.translation import (
 )
 
 __all__ = [
-    "DEFAULT_GAINS", "Estimate", "L_v", "L_vw", "L_w", "TbzController", "TickDiagnostics",
-    "angle_axis",
+    "DEFAULT_GAINS", "Estimate", "FirstNormal", "L_v", "L_vw", "L_w", "PlanarRotation",
+    "PriorNormal", "ReestimatedNormal", "TbzController", "TbzEstimator", "TickDiagnostics",
+    "VanishingPointRotation", "angle_axis",
     "beta0", "camera_twist_from_end_effector_twist", "predicted_rotation_rate",
     "rotation_error", "rotation_law", "translation_error", "translation_law",
 ]

@@ -4,11 +4,13 @@ visual servoing, from exactly the same pixels, desired image and wrong calibrati
 * **IBVS** (Chaumette and Hutchinson, "Visual servo control I", 2006): the camera twist
   ``[v_C; w_C] = -lambda L^+ e`` with ``e = m - m*`` the normalised-coordinate error of all the
   points (through ``A_hat``, eq. 11) and ``L`` their stacked interaction matrices, evaluated at
-  the current points (``"current"``), the desired ones (``"desired"``) or the mean of the two
-  (``"mean"``). Depths are estimated the way the TBZ controller does: ``Z*_1 = Z1*_hat`` and the
-  plane's normal give ``Z*_i``, and the homography's depth ratios (eq. 22) give ``Z_i``; or,
-  given the target's ``layout``, from the layout homographies as the precision stage does
-  (:func:`tbz_drake.control.refine.layout_depths`).
+  the current points (:class:`~tbz_drake.control.interaction.AtCurrent`), the desired ones
+  (:class:`~tbz_drake.control.interaction.AtDesired`) or the mean of the two
+  (:class:`~tbz_drake.control.interaction.AtMean`). Depths are estimated the way the TBZ
+  controller does: ``Z*_1 = Z1*_hat`` and the plane's normal give ``Z*_i``, and the
+  homography's depth ratios (eq. 22) give ``Z_i``; or, given the target's ``layout``, from the
+  layout homographies as the precision stage does
+  (:func:`tbz_drake.control.layout.layout_depths`).
 * **PBVS** from the same homography decomposition: the rotation ``R_hat_d`` and its error
   ``e_w`` as in eq. (42), and the translation ``t = d* x_h`` of the desired frame's origin in the
   current camera, with ``x_h = (H_n - R_hat_d) n`` (eq. 21) and ``d* = Z1*_hat (n . m*_1)``.
@@ -31,33 +33,27 @@ from typing import NamedTuple
 
 import numpy as np
 
-from tbz_drake._checks import finite_array, positive_scalar
-from tbz_drake.control.controller import TbzController
-from tbz_drake.control.interaction import point_interaction_matrix
-from tbz_drake.control.refine import layout_depths
+from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
+from tbz_drake.control.estimator import TbzEstimator
+from tbz_drake.control.interaction import AtMean, check_interaction, point_interaction_matrix
+from tbz_drake.control.layout import layout_depths
 from tbz_drake.control.rotation import rotation_error
 from tbz_drake.control.translation import translation_error
 from tbz_drake.vision.decomposition import depth_ratios
 
-INTERACTIONS = ("current", "desired", "mean")
-#: How IBVS estimates the features' depths.
-IBVS_DEPTHS = ("homography", "layout")
 
-
-def ibvs_twist(m, m_d, Z, Z_d, lam, interaction="mean"):
-    """Camera twist ``(v_C, w_C)`` of IBVS, ``-lam L^+ (m - m_d)`` (module docstring)."""
-    if interaction not in INTERACTIONS:
-        raise ValueError(f"interaction must be one of {INTERACTIONS}, got {interaction!r}")
+def ibvs_twist(m, m_d, Z, Z_d, lam, interaction=None):
+    """Camera twist ``(v_C, w_C)`` of IBVS, ``-lam L^+ (m - m_d)`` (module docstring), with
+    ``L`` where ``interaction`` (an :data:`~tbz_drake.control.interaction.Interaction`; None:
+    :class:`~tbz_drake.control.interaction.AtMean`) evaluates it."""
+    interaction = AtMean() if interaction is None else check_interaction(interaction,
+                                                                          "interaction")
     lam = positive_scalar(lam, "lam")
     m = finite_array(m, "m")
     m_d = finite_array(m_d, "m_d", shape=m.shape)
     e = (m[:, :2] - m_d[:, :2]).ravel()
-    if interaction == "current":
-        L = point_interaction_matrix(m, Z)
-    elif interaction == "desired":
-        L = point_interaction_matrix(m_d, Z_d)
-    else:
-        L = 0.5 * (point_interaction_matrix(m, Z) + point_interaction_matrix(m_d, Z_d))
+    L = interaction.choose(lambda: point_interaction_matrix(m, Z),
+                           lambda: point_interaction_matrix(m_d, Z_d))
     twist = -lam * (np.linalg.pinv(L) @ e)
     return twist[:3], twist[3:]
 
@@ -136,15 +132,14 @@ class LawInput(NamedTuple):
 
 class IbvsLaw:
     """IBVS's camera twist ``-lam L^+ (m - m*)`` (module docstring), with ``interaction`` where
-    ``L`` is evaluated and ``depths`` from the homography's depth ratios with the held normal
-    (``"homography"``) or, with the target's ``layout``, from the layout homographies
-    (``"layout"``, the precision stage's depths)."""
+    ``L`` is evaluated (an :data:`~tbz_drake.control.interaction.Interaction`; None: the mean)
+    and the depths from the homography's depth ratios with the held normal or, given the
+    target's ``layout``, from the layout homographies (the precision stage's depths)."""
 
-    def __init__(self, *, Z1_star_hat, gain=1.0, interaction="mean", layout=None):
-        if interaction not in INTERACTIONS:
-            raise ValueError(f"interaction must be one of {INTERACTIONS}, got {interaction!r}")
+    def __init__(self, *, Z1_star_hat, gain=1.0, interaction=None, layout=None):
         self.lam = positive_scalar(gain, "gain")
-        self.interaction = interaction
+        self.interaction = (AtMean() if interaction is None
+                            else check_interaction(interaction, "interaction"))
         self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
         self.layout = None if layout is None else finite_array(layout, "layout",
                                                                shape=(None, 2))
@@ -207,10 +202,8 @@ class LawController:
     def __init__(self, law, *, A_hat, R_EC_hat, Z1_star_hat):
         self.law = law
         self.Z1_star_hat = positive_scalar(Z1_star_hat, "Z1_star_hat")
-        self._estimator = TbzController(
-            A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat,
-            gains={"lambda_w": 1.0, "k_n0": 1.0, "k_n1": 1.0, "k_n2": 1.0})
-        self.R_EC_hat = self._estimator.R_EC_hat
+        self._estimator = TbzEstimator(A_hat=A_hat)
+        self.R_EC_hat = rotation_matrix(R_EC_hat, "R_EC_hat")
         self._A_hat_inv = np.linalg.inv(self._estimator.A_hat)
 
     def step(self, p, p_star, rows=None):

@@ -3,7 +3,7 @@
 The loop can run the controller as a chain of systems (estimator, adaptive depth, the two laws,
 the precision stage), each reading the last one's ports, or as one system that calls
 :meth:`FusedTick.step` once a frame. The math is the same functions in the same order:
-:meth:`~tbz_drake.control.TbzController.estimate_frame` (eqs. 18-28, 57),
+:meth:`~tbz_drake.control.estimator.TbzEstimator.estimate_frame` (eqs. 18-28, 57),
 :meth:`~tbz_drake.control.depth.DepthTracker.frame` (Remark 2), :func:`~tbz_drake.control.
 controller.tick_laws` (eqs. 38-42, 53-61) and :meth:`~tbz_drake.control.refine.PrecisionStage.
 frame`; only the crossings between systems are saved, and the precision stage takes the current
@@ -46,7 +46,7 @@ class FusedTick:
     frame's signals to the next state.
 
     Arguments as :class:`~tbz_drake.control.TbzController` (``A_hat``, ``R_EC_hat``,
-    ``Z1_star_hat``, ``gains``, ``mode``, ``normal_policy``, ``reestimate_threshold``), with
+    ``Z1_star_hat``, ``gains``, ``rotation``), with
     ``refine`` the precision stage's :class:`~tbz_drake.control.refine.RefineParams` (None:
     the paper's laws alone), ``layout`` (N, 2) the features' plane coordinates (for the
     precision stage), ``jacobian`` the precision stage's
@@ -57,17 +57,17 @@ class FusedTick:
     """
 
     def __init__(self, *, num_markers, A_hat, R_EC_hat, p_EC_hat, Z1_star_hat, gains=None,
-                 mode="planar", normal_policy="prior", reestimate_threshold=0.02, refine=None,
+                 rotation=None, refine=None,
                  layout=None, depth=None, rate_hz=30.0, jacobian=None, teach_frames=1):
         self.num_markers = int(num_markers)
         self.controller = TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat,
-                                        Z1_star_hat=Z1_star_hat, gains=gains, mode=mode,
-                                        normal_policy=normal_policy,
-                                        reestimate_threshold=reestimate_threshold)
+                                        Z1_star_hat=Z1_star_hat, gains=gains,
+                                        rotation=rotation)
+        self.estimator = self.controller.estimator
         self.gains = self.controller.gains  # checked, with the defaults filled in
         self._R_rows = self.controller.R_EC_hat.tolist()
         self._Z1_star_hat = self.controller.Z1_star_hat
-        self._A_inv = self.controller._A_hat_inv.tolist()
+        self._A_inv = np.linalg.inv(self.controller.A_hat).tolist()
         self.stage = None
         if refine is not None:
             if layout is None or len(layout) != self.num_markers:
@@ -106,7 +106,7 @@ class FusedTick:
         state[self._out["status"]] = STATUS["waiting_for_desired_image"]
         state[self._out["z1_star_hat"]] = self._Z1_star_hat
         state[self._out["caution"]] = 1.0
-        state[self._normal] = np.r_[self.controller.n_prior, NO]
+        state[self._normal] = np.r_[self.estimator.n_prior, NO]
         if self.stage is not None:
             state[self._stage_memory] = self.stage.initial_memory()
         if self.depth is not None:
@@ -147,7 +147,7 @@ class FusedTick:
         new = np.array(state, dtype=float)
         normal = state[self._normal]
         n_held = normal[:3] if is_yes(normal[3]) else None
-        status, est, in_use, use = self.controller.estimate_frame_and_features(
+        status, est, in_use, use = self.estimator.estimate_frame_and_features(
             pixels, valid, p_star, recorded, q, q_star, n_held)
         ok = status == STATUS["ok"]
         if ok and math.isfinite(float(est.n.sum())):

@@ -1,5 +1,7 @@
 """The interaction matrix of image points (pure numpy), shared by IBVS and the precision
-stage."""
+stage, and the choice of where it is evaluated."""
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,3 +27,46 @@ def interaction_blocks(x, y, rho):
     L[:, 0, 3], L[:, 0, 4], L[:, 0, 5] = x * y, -(1.0 + x * x), y
     L[:, 1, 3], L[:, 1, 4], L[:, 1, 5] = 1.0 + y * y, -x * y, -x
     return L
+
+
+@dataclass
+class AtMean:
+    """The interaction matrix evaluated at both images and averaged (the default): ``L =
+    (L(current) + L(desired)) / 2``, which follows a straight line in the image best
+    (Chaumette and Hutchinson 2006, section IV.A)."""
+
+    def choose(self, current, desired):
+        """The matrix from the two thunks that compute it at the current and the desired
+        image."""
+        return 0.5 * (current() + desired())
+
+
+@dataclass
+class AtCurrent:
+    """The interaction matrix at the current image and depths, ``L = L(current)``."""
+
+    def choose(self, current, desired):
+        return current()
+
+
+@dataclass
+class AtDesired:
+    """The interaction matrix at the desired image and depths, ``L = L(desired)``: constant
+    over a run."""
+
+    def choose(self, current, desired):
+        return desired()
+
+
+#: Where an interaction matrix is evaluated: ``!AtMean {}``, ``!AtCurrent {}`` or
+#: ``!AtDesired {}``.
+Interaction = AtMean | AtCurrent | AtDesired
+
+
+def check_interaction(value, name):
+    """``value`` when it is one of :data:`Interaction`'s types; ``ValueError`` naming ``name``
+    otherwise."""
+    if not isinstance(value, (AtMean, AtCurrent, AtDesired)):
+        raise ValueError(f"{name}: must be !AtMean {{}}, !AtCurrent {{}} or !AtDesired {{}}, got "
+                         f"{value!r}")
+    return value

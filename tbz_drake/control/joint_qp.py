@@ -21,7 +21,7 @@ image less a margin.
 
 import numpy as np
 
-from tbz_drake.control.refine import _pixel_jacobian, layout_depths, layout_homography
+from tbz_drake.control.layout import layout_depths, layout_homography, pixel_jacobian
 from tbz_drake.control.rotation import skew
 
 #: The constraints a bound can come from, in the order the ``bound`` flags report them.
@@ -138,7 +138,7 @@ def visibility_rows(J, p, Z, A_hat, X_EC, width, height, margin, dt):
 
     ``D = L_p T J`` is the pixel velocity per joint velocity: ``L_p`` the pixel interaction
     matrix of ``p`` (N, 2) at depths ``Z`` (N,) through ``A_hat``
-    (:func:`tbz_drake.control.refine.pixel_interaction_matrix`), ``T`` the camera's twist from
+    (:func:`tbz_drake.control.layout.pixel_interaction_matrix`), ``T`` the camera's twist from
     the flange's (:func:`end_effector_to_camera_twist`, the estimated ``X_EC``) and ``J`` the
     flange Jacobian (rows ``[w; v]``). A feature already past the margin must come back
     (``h`` is negative there: the row asks for motion inwards, at its distance over ``dt``), so
@@ -186,7 +186,7 @@ class VisibilityRows:
 
     def at_depths(self, J, p, Z):
         """The rows for pixels ``p`` (N, 2) at depths ``Z`` (N,)."""
-        Lp = _pixel_jacobian(p, Z, self.A_hat, self._A_inv)
+        Lp = pixel_jacobian(p, Z, self.A_hat, self._A_inv)
         D = self.horizon * (Lp @ (self._T @ np.asarray(J, float)))
         here = p.ravel()
         high = np.tile(self._high, len(p))

@@ -38,6 +38,8 @@ def simulate_kinematic(controller, *, p_WM, A, X_EC, X_WE0, p_star, duration, dt
     Parameters
     ----------
     controller : TbzController
+        Or any object with its ``step(p, p_star, q, q_star, n_held=...)``: the plane normal a
+        tick returns (its diagnostics' ``n``) goes back in with the next.
     p_WM : (N, 3) array_like
         Marker positions in W [m]; row 0 is point 1.
     A : (3, 3) array_like
@@ -52,19 +54,22 @@ def simulate_kinematic(controller, *, p_WM, A, X_EC, X_WE0, p_star, duration, dt
         Desired camera pose, for the true rotation error.
     directions_W, q_star : array_like, optional
         World directions of a vanishing-point rig and their desired vanishing points, for a
-        controller in ``"vanishing_points"`` mode.
+        controller with the vanishing-point rotation.
 
     The twist is held over each step of ``dt`` and integrated exactly in E (body frame).
     """
     X_WE = np.array(X_WE0, dtype=float)
     X_EC = np.asarray(X_EC, dtype=float)
-    steps = int(round(duration / dt))
+    steps = round(duration / dt)
     t, poses, e_w, e_v, e_true, pixels, status = [], [], [], [], [], [], []
+    n_held = None
     for k in range(steps + 1):
         X_WC = X_WE @ X_EC
         p, _ = project_points(p_WM, X_WC, A)
         q = None if directions_W is None else project_directions(directions_W, X_WC, A)
-        w_E, v_E, diag = controller.step(p, p_star, q, q_star)
+        w_E, v_E, diag = controller.step(p, p_star, q, q_star, n_held=n_held)
+        if diag.status == "ok" and np.all(np.isfinite(diag.n)):
+            n_held = diag.n
         t.append(k * dt)
         poses.append(X_WC)
         e_w.append(diag.e_w)

@@ -5,218 +5,29 @@ behind it and the stability argument.
 
 Pure numpy. The pieces:
 
-* :func:`layout_depths`: the features' depths relative to feature 1, from the homography between
-  the target's planar layout and the current image. Its third row gives them exactly, whatever
-  the intrinsics, because every intrinsic matrix has the third row ``[0, 0, 1]``.
-* :func:`pixel_interaction_matrix`: ``d p / d [v_C; w_C]`` through ``A_hat``.
-* :class:`PrecisionStage`: the switch with hysteresis and the gain schedule.
+* :class:`RefineParams`: the switch, the gains and the noise handling.
+* :class:`PrecisionStage`: the switch with hysteresis, the gain schedule and the image law, with
+  the layout's depths of :mod:`tbz_drake.control.layout`.
 """
 
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
-from tbz_drake.control import _tick
-from tbz_drake.control.controller import TbzController
-from tbz_drake.control.interaction import interaction_blocks
+from tbz_drake.control.layout import layout_depths_h, pixel_jacobian, ratios_from_homography
 from tbz_drake.control.measured_jacobian import JacobianFit, flange_to_camera
+from tbz_drake.control.refine_params import RefineParams
 from tbz_drake.control.visibility import select_visible
 from tbz_drake.signals import STATUS, YES, is_yes, yes_flags
 from tbz_drake.vision.camera import check_intrinsics
-from tbz_drake.vision.homography import estimate_homography
 
-INTERACTIONS = ("current", "desired", "mean")
 #: The precision stage's stages: the paper's twist passed through, or the image law.
 STAGES = ("tbz", "image")
 #: The stall detector's ``progress`` at the start (:meth:`PrecisionStage.next_stage`): no
 #: least error yet, no frames counted, the parameters' own release error.
 NO_PROGRESS = (np.inf, 0, 0.0)
-
-
-def layout_depths(p, layout):
-    """Depths ``Z_i / Z_1`` (N,) of coplanar features from one image (docs/design.md
-    section 10.2).
-
-    ``p`` (N, 2) pixels; ``layout`` (N, 2) the features' coordinates in their plane, known up to
-    any affine map of the plane (for example metres along two in-plane axes). With
-    ``p ~ G [x, y, 1]`` and ``G = s A [r1 r2 t]``, the third row of ``G`` is ``s`` times that of
-    ``[r1 r2 t]`` since ``A``'s third row is ``[0, 0, 1]``, so ``G[2] . [x_i, y_i, 1] = s Z_i``:
-    no intrinsics enter. Raises ``ValueError`` for a degenerate configuration or a feature that
-    would be behind the camera.
-    """
-    p = finite_array(p, "p", shape=(None, 2))
-    layout = finite_array(layout, "layout", shape=(len(p), 2))
-    return _layout_depths(p, np.column_stack([layout, np.ones(len(p))]))
-
-
-def layout_homography(p, layout_h):
-    """``G`` (3, 3) with ``p ~ G layout_h``, for pixels ``p`` (N, 2) and the homogeneous
-    layout ``layout_h`` (N, 3), unchecked: the closed form for 4 points (a tenth of the general
-    path's cost), else :func:`~tbz_drake.vision.homography.estimate_homography`. Raises
-    ``ValueError`` for a degenerate configuration."""
-    if len(p) == 4:
-        G = _tick.four_point_homography(layout_h.tolist(),
-                                        np.column_stack([p, np.ones(4)]).tolist())
-        if G is None:
-            raise ValueError("layout_depths: three of the four points are collinear "
-                             "(degenerate configuration)")
-        return np.asarray(G)
-    return estimate_homography(layout_h[:, :2], p)
-
-
-def _layout_depths(p, layout_h):
-    """:func:`layout_depths` for checked input; ``layout_h`` (N, 3) homogeneous."""
-    G = layout_homography(p, layout_h)
-    w = layout_h @ G[2]
-    if w[0] == 0.0 or np.any(w / w[0] <= 0.0):
-        raise ValueError("layout_depths: the features do not lie in front of the camera")
-    return w / w[0]
-
-
-def _ratios_from_homography(ratios_star, p_star, g_row):
-    """``Z_i / Z_1`` (N,) of the features in the current image, from the desired image's layout
-    depths ``Z*_i / Z*_1`` and the third row ``g_row`` of the tick's homography ``G``
-    (``p ~ G p*``, eq. 18), with no second homography fitted: ``G[2] . p*_i`` is
-    ``Z_i / Z*_i`` up to one scale, whatever the intrinsics (the third rows of ``A`` and ``A*``
-    are ``[0, 0, 1]``), so ``Z_i / Z_1 = (Z*_i / Z*_1) (G[2] . p*_i) / (G[2] . p*_1)``.
-    Raises ``ValueError`` for a feature behind the camera."""
-    g = np.asarray(g_row, dtype=float)
-    d = p_star @ g[:2] + g[2]
-    if not (d[0] > 0.0 or d[0] < 0.0):
-        raise ValueError("layout_depths: the features do not lie in front of the camera")
-    d = d / d[0]
-    if not (d.min() > 0.0 and math.isfinite(d.sum())):
-        raise ValueError("layout_depths: the features do not lie in front of the camera")
-    return ratios_star * d
-
-
-def pixel_interaction_matrix(p, Z, A_hat):
-    """``(2N, 6)`` image Jacobian ``d p / d [v_C; w_C]`` of pixels ``p`` (N, 2) at depths ``Z``
-    (N,) [m], through the estimated intrinsics ``A_hat``: ``A_hat``'s upper 2x2 block times the
-    normalised-point interaction matrix at ``m_hat = A_hat^-1 p``."""
-    A_hat = check_intrinsics(A_hat, "A_hat")
-    p = finite_array(p, "p", shape=(None, 2))
-    return _pixel_jacobian(p, finite_array(Z, "Z", shape=(len(p),)), A_hat, np.linalg.inv(A_hat))
-
-
-def _pixel_jacobian(p, Z, A_hat, A_hat_inv):
-    """:func:`pixel_interaction_matrix` for checked input."""
-    m = p @ A_hat_inv[:2, :2].T + A_hat_inv[:2, 2]
-    return (A_hat[:2, :2] @ interaction_blocks(m[:, 0], m[:, 1], 1.0 / Z)).reshape(-1, 6)
-
-
-@dataclass
-class RefineParams:
-    """Switch and gains of the precision stage."""
-
-    switch_px: float = 40.0
-    """Enter the image stage when the RMS image error over the features falls below this [px]."""
-    release_px: float = 80.0
-    """Go back to the paper's laws when it rises above this [px] (hysteresis)."""
-    gain: float = 2.0
-    """The image law's gain ``lambda`` [1/s] at and above ``near_px``."""
-    gain_near: float = 0.5
-    """Its gain at zero image error [1/s]: lower near the goal, where the pixel noise is most of
-    what the law sees."""
-    near_px: float = 2.0
-    """Below this RMS error [px] the gain falls linearly from ``gain`` to ``gain_near``."""
-    interaction: str = "mean"
-    """Where the image Jacobian is evaluated: ``current`` (the current pixels and depths),
-    ``desired`` (the desired image, depths from its own layout homography and ``Z1_star_hat``)
-    or ``mean`` (the average of the two)."""
-    noise_floor_px: float = 0.1
-    """The image law acts on a filtered image error (docs/design.md section 10.7): each frame
-    predicts the error from the last frame's and the motion it commanded (``J_hat`` times the
-    camera twist), then moves the prediction a fraction ``k`` of the way to the measured error.
-    The pixel noise ``s`` is estimated from the misses of those predictions, less what the
-    motion explains (``model_miss`` of the predicted step); while it is below this [px], ``k``
-    is 1 (the measured error alone)."""
-    model_error_px: float = 0.1
-    """Above the floor, ``k = 1 / (1 + (s^2 - floor^2) / model_error_px^2)``: the expected miss
-    of one frame's prediction [px] weighed against the noise. The current image's noise is
-    averaged down by about ``sqrt(k / (2 - k))``, at no change of the equilibrium."""
-    filter_gain_min: float = 0.05
-    """The least ``k``: the filtered error never trails the measured one by more than about
-    ``1 / k`` frames, which bounds what a wrong ``J_hat`` can make its predictions drift."""
-    noise_window_s: float = 1.0
-    """The time constant of the noise estimate [s]."""
-    model_miss: float = 0.3
-    """The fraction of a frame's predicted change of the image error that the prediction may
-    miss with no noise at all (the calibration error and the arm's lag); that much of a miss
-    does not count as noise."""
-    noise_damping: float = 200.0
-    """With a noisy desired image the image law is damped (Levenberg-Marquardt):
-    ``J_hat^T J_hat`` gains ``mu^2 I``, ``mu = noise_damping sqrt(s^2 / K - floor^2)`` with
-    ``s`` the pixels' white noise [px] (the measured Jacobian's estimate from successive
-    second differences, ``JacobianFit.white_noise_var``), ``K`` the frames the desired image
-    averages (the teacher's ``teach_frames``; in teach by zooming the fixed camera's noise is
-    taken to be the on-board camera's) and ``floor`` the ``noise_floor_px`` below which
-    nothing changes (docs/design.md section 19). A direction of
-    the Jacobian whose singular value is well under ``mu`` (the tilt of a small target, which
-    the image barely shows) then hardly moves, so the desired image's noise cannot lead the
-    arm along it into a joint limit, and no direction answers a pixel of noise with more than
-    ``gain / (2 noise_damping)`` of twist [rad/s, m/s]. 0 turns it off. It needs the measured
-    Jacobian's noise estimate: with ``!ModelJacobian`` the law is undamped, as before."""
-    noise_deadband: float = 0.0
-    """An option (0, off, by default): along the directions the damping all but stops
-    (singular values under ``mu / 4``), an error within this many times the desired image's
-    noise (``sqrt(s^2 / K - floor^2)`` [px]) asks for no motion at all. The damped law creeps
-    after the desired image's noise along those directions over minutes; a band of 3 stops
-    that, at some cost in precision at low noise (docs/design.md section 19)."""
-    noise_after_s: float = 1.0
-    """The noise is estimated only after this long in the image stage [s], once the hand-over's
-    transient (the arm still moving as the paper's laws drove it) has passed."""
-
-    stall_s: float = 1.0
-    """Enter the image stage also when the paper's laws have not lowered the RMS image error
-    by ``stall_fraction`` of its least value for this long [s]: a loop held by a joint limit,
-    whose goal needs the joint past it (docs/design.md sections 10.4 and 15). The image law
-    then leads it away; it goes back only above twice the error it stalled at (and
-    ``release_px``)."""
-    stall_fraction: float = 0.02
-    """The least fall of the error, as a fraction of its least value so far, that counts
-    as progress for ``stall_s``."""
-
-    def check(self, prefix="refinement"):
-        if not np.isfinite(self.stall_s) or self.stall_s <= 0:
-            raise ValueError(f"{prefix}.stall_s: must be a positive finite number, got "
-                             f"{self.stall_s}")
-        if not (np.isfinite(self.stall_fraction) and 0.0 < self.stall_fraction < 1.0):
-            raise ValueError(f"{prefix}.stall_fraction: must be in (0, 1), got "
-                             f"{self.stall_fraction}")
-        for name in ("switch_px", "release_px", "gain", "gain_near", "near_px"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{prefix}.{name}: must be a positive finite number, got "
-                                 f"{value}")
-        if self.release_px <= self.switch_px:
-            raise ValueError(f"{prefix}.release_px: must exceed switch_px ({self.switch_px:g})"
-                             f", got {self.release_px:g}")
-        if self.interaction not in INTERACTIONS:
-            raise ValueError(f"{prefix}.interaction: must be one of {', '.join(INTERACTIONS)}, "
-                             f"got {self.interaction!r}")
-        if self.gain_near > self.gain:
-            raise ValueError(f"{prefix}.gain_near: must not exceed gain ({self.gain:g}), got "
-                             f"{self.gain_near:g}")
-        for name in ("noise_damping", "noise_deadband"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value < 0:
-                raise ValueError(f"{prefix}.{name}: must be a finite number >= 0, got {value}")
-        for name in ("model_error_px", "noise_window_s", "model_miss", "noise_after_s"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{prefix}.{name}: must be a positive finite number, got "
-                                 f"{value}")
-        if not (np.isfinite(self.filter_gain_min) and 0.0 < self.filter_gain_min <= 1.0):
-            raise ValueError(f"{prefix}.filter_gain_min: must be in (0, 1], got "
-                             f"{self.filter_gain_min}")
-        if not np.isfinite(self.noise_floor_px) or self.noise_floor_px < 0:
-            raise ValueError(f"{prefix}.noise_floor_px: must be a finite number >= 0, got "
-                             f"{self.noise_floor_px}")
-        return self
 
 
 def damped_step(J, e, mu2, band):
@@ -271,9 +82,10 @@ class PrecisionStage:
 
         ``[v_C; w_C] = -lambda J_hat^+ (p - p*)``,
 
-    with ``J_hat`` = :func:`pixel_interaction_matrix` at the current pixels, the depths
-    ``Z_i = Z1_hat (Z_i / Z_1)`` (:func:`layout_depths`, ``Z1_hat = Z1_star_hat / alpha_1`` as
-    in eq. 59), and ``lambda`` the gain schedule of :class:`RefineParams`. Its equilibrium,
+    with ``J_hat`` = :func:`~tbz_drake.control.layout.pixel_interaction_matrix` at the current
+    pixels, the depths ``Z_i = Z1_hat (Z_i / Z_1)``
+    (:func:`~tbz_drake.control.layout.layout_depths`, ``Z1_hat = Z1_star_hat / alpha_1`` as in
+    eq. 59), and ``lambda`` the gain schedule of :class:`RefineParams`. Its equilibrium,
     ``J_hat^T (p - p*) = 0``, is the least-squares pose up to the calibration error. It goes back
     to the paper's laws above ``params.release_px``.
 
@@ -309,8 +121,8 @@ class PrecisionStage:
         """``(Z*_i / Z*_1, J_hat at the desired image)`` for the features in use."""
         key = p_star.tobytes() + np.float64(Z1_star).tobytes() + layout_h.tobytes()
         if self._desired[0] != key:
-            ratios = _layout_depths(p_star, layout_h)
-            self._desired = (key, ratios, _pixel_jacobian(p_star, Z1_star * ratios, self.A_hat,
+            ratios = layout_depths_h(p_star, layout_h)
+            self._desired = (key, ratios, pixel_jacobian(p_star, Z1_star * ratios, self.A_hat,
                                                           self._A_hat_inv))
         return self._desired[1], self._desired[2]
 
@@ -365,10 +177,11 @@ class PrecisionStage:
         stage has been in its image stage before this one; ``progress`` the last tick's
         ``progress`` (the stall detector, :meth:`next_stage`); ``g_row`` the third row of the
         tick's homography, for the current depths without a second homography
-        (:func:`_ratios_from_homography`; without it, :func:`layout_depths` of the
-        current image). ``fit_memory`` is the :class:`~tbz_drake.control.measured_jacobian.
-        JacobianFit`'s memory of this frame when the stage measures its Jacobian: the law then
-        uses the measured one and commands the flange's twist directly.
+        (:func:`~tbz_drake.control.layout.ratios_from_homography`; without it,
+        :func:`~tbz_drake.control.layout.layout_depths` of the current image). ``fit_memory`` is
+        the :class:`~tbz_drake.control.measured_jacobian.JacobianFit`'s memory of this frame
+        when the stage measures its Jacobian: the law then uses the measured one and commands
+        the flange's twist directly.
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -405,18 +218,18 @@ class PrecisionStage:
         flat = e_f.ravel()
         filtered = math.sqrt(float(flat @ flat) / len(e_f))
         try:
-            how = q.interaction
             layout_h = self._layout_h if rows is None else self._layout_h[rows]
             if len(p) != len(layout_h):
                 raise ValueError(f"{len(p)} features for a layout of {len(layout_h)}")
             ratios_star, J_d = self._desired_image(p_star, Z1_star, layout_h)
-            if how != "desired":
-                ratios = (_layout_depths(p, layout_h) if g_row is None
-                          else _ratios_from_homography(ratios_star, p_star, g_row))
-                J = _pixel_jacobian(p, (Z1_star / alpha_1) * ratios, self.A_hat,
-                                    self._A_hat_inv)
-            if how != "current":
-                J = J_d if how == "desired" else 0.5 * (J + J_d)
+
+            def current():
+                ratios = (layout_depths_h(p, layout_h) if g_row is None
+                          else ratios_from_homography(ratios_star, p_star, g_row))
+                return pixel_jacobian(p, (Z1_star / alpha_1) * ratios, self.A_hat,
+                                      self._A_hat_inv)
+
+            J = q.interaction.choose(current, lambda: J_d)
             probe, measured = None, False
             if fit_memory is not None:
                 # The measured Jacobian, in the flange's coordinates [w_E; v_E], and the probe
@@ -553,41 +366,3 @@ class PrecisionStage:
         out[n2 + 2:n2 + 8] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
                         progress[2])
         return w_E, v_E, status, out
-
-
-class RefinedTbzController:
-    """:class:`~tbz_drake.control.TbzController` followed by a :class:`PrecisionStage`, as one
-    controller with ``step(p, p_star, q=None, q_star=None) -> (w_E, v_E, TickDiagnostics)``
-    (for kinematic studies, :func:`tbz_drake.control.kinematic.simulate_kinematic`). The
-    diagnostics are the paper's of the same tick, with ``status`` ``"degenerate"`` when the
-    image law has no twist; :attr:`stage` is the stage in use.
-
-    ``tbz_kwargs`` go to :class:`~tbz_drake.control.TbzController` (``gains``, ``mode``,
-    ``normal_policy``, ...).
-    """
-
-    def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None,
-                 **tbz_kwargs):
-        self.tbz = TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat,
-                                 **tbz_kwargs)
-        self.precision = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
-                                        layout=layout, Z1_star_hat=Z1_star_hat, params=params)
-        self.stage = "tbz"
-        self.progress = NO_PROGRESS
-
-    def reset(self):
-        """Start again: the paper's stage, no held normal."""
-        self.tbz.reset()
-        self.stage = "tbz"
-        self.progress = NO_PROGRESS
-
-    def step(self, p, p_star, q=None, q_star=None):
-        w_tbz, v_tbz, diag = self.tbz.step(p, p_star, q, q_star)
-        if diag.status != "ok":
-            return w_tbz, v_tbz, diag
-        w_E, v_E, tick = self.precision.step(p, p_star, w_tbz, v_tbz, diag.alpha_1,
-                                             stage=self.stage, progress=self.progress)
-        self.stage, self.progress = tick.stage, tick.progress
-        if tick.status != "ok":
-            diag.status, diag.message = tick.status, tick.message
-        return w_E, v_E, diag

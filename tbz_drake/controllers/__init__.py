@@ -22,7 +22,7 @@ for _module in sorted(m.name for m in pkgutil.iter_modules(__path__)):
 CONTROLLER_TYPES = ControllerConfig.registered()
 
 #: The ``controller`` choice.
-ControllerChoice = Union[CONTROLLER_TYPES]
+ControllerChoice = Union[CONTROLLER_TYPES]  # noqa: UP007 (the registered types, a tuple known at import)
 
 
 def controller_variants():

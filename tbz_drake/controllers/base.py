@@ -1,7 +1,7 @@
 """What every controller config type provides (:class:`ControllerConfig`), and what every
 controller knows (:class:`Calibration`)."""
 
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -60,7 +60,7 @@ class ControllerConfig(Registered):
     (:meth:`variants`). ``order`` sorts the types (the default first).
     """
 
-    _registry = []
+    _registry: ClassVar[list] = []
 
     @classmethod
     def variants(cls):

@@ -4,7 +4,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from tbz_drake._checks import positive_scalar
-from tbz_drake.control.controller import TbzController
+from tbz_drake.control.estimator import TbzEstimator, check_directions
 from tbz_drake.signals import NO, STATUS, YES, is_yes
 
 
@@ -36,9 +36,11 @@ class HomographyEstimator(LeafSystem):
     ``A_hat^-1 p*_1`` (eqs. 11, 13) of the frame estimated, for the translation controller.
     ``status`` is a :data:`~tbz_drake.signals.STATUS` code; when it is not ``ok`` the other
     outputs hold their last good values (identity and 1 at the start). The math is
-    :meth:`tbz_drake.control.TbzController.estimate`: planar mode with a plane normal chosen by
-    ``normal_policy`` (held in this system's state, so every simulation starts afresh), or,
-    with ``num_directions > 0``, vanishing-point mode (valid only in teach by showing).
+    :meth:`tbz_drake.control.estimator.TbzEstimator.estimate` with ``rotation``: a
+    :class:`~tbz_drake.control.estimator.PlanarRotation` (the default) whose plane normal is held
+    in this system's state, so every simulation starts afresh, or a
+    :class:`~tbz_drake.control.estimator.VanishingPointRotation` (valid only in teach by showing)
+    with ``num_directions > 0`` vanishing points.
 
     With more than 4 markers, hidden ones (``valid`` no) are dropped and the tick goes on with
     the visible ones while at least 4 are (:func:`~tbz_drake.control.visibility.select_visible`:
@@ -47,15 +49,12 @@ class HomographyEstimator(LeafSystem):
     visible ones it used (0 when the tick did not run).
     """
 
-    def __init__(self, *, num_markers, A_hat, rate_hz=30.0, offset=0.0, normal_policy="prior",
-                 reestimate_threshold=0.02, num_directions=0):
+    def __init__(self, *, num_markers, A_hat, rate_hz=30.0, offset=0.0, rotation=None,
+                 num_directions=0):
         super().__init__()
         n = int(num_markers)
-        # Only the controller's estimation half is used here (its gains are irrelevant).
-        self._ctrl = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=1.0,
-                                   normal_policy=normal_policy,
-                                   reestimate_threshold=reestimate_threshold,
-                                   mode="vanishing_points" if num_directions else "planar")
+        self._estimator = TbzEstimator(A_hat=A_hat, rotation=rotation)
+        check_directions(self._estimator.rotation, num_directions)
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._p_star_in = self.DeclareVectorInputPort("p_star", 2 * n)
@@ -66,7 +65,7 @@ class HomographyEstimator(LeafSystem):
             self._q_star_in = self.DeclareVectorInputPort("q_star", 3 * num_directions)
         self._R = self.DeclareDiscreteState(np.eye(3).ravel())
         self._alpha = self.DeclareDiscreteState([1.0])
-        self._normal = self.DeclareDiscreteState(self._ctrl.n_prior)
+        self._normal = self.DeclareDiscreteState(self._estimator.n_prior)
         self._holding = self.DeclareDiscreteState([NO])  # YES once a normal is held
         self._G = self.DeclareDiscreteState(np.eye(3).ravel())
         self._status = self.DeclareDiscreteState([STATUS["waiting_for_desired_image"]])
@@ -84,8 +83,8 @@ class HomographyEstimator(LeafSystem):
     def estimate(self, pixels, valid, p_star, recorded, q=None, q_star=None, n_held=None):
         """``(status, Estimate or None, features in use)`` for flattened inputs, with the plane
         normal held so far ``n_held`` (``None`` before the first):
-        :meth:`~tbz_drake.control.TbzController.estimate_frame`."""
-        return self._ctrl.estimate_frame(pixels, valid, p_star, recorded, q, q_star, n_held)
+        :meth:`~tbz_drake.control.estimator.TbzEstimator.estimate_frame`."""
+        return self._estimator.estimate_frame(pixels, valid, p_star, recorded, q, q_star, n_held)
 
     def _update(self, context, discrete_state):
         q = q_star = None

@@ -10,6 +10,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from tbz_drake._checks import positive_scalar
 from tbz_drake.signals import is_yes
 from tbz_drake.vision.camera import check_intrinsics, project_directions
+from tbz_drake.vision.faults import check_fault_kind
 
 
 @dataclass(frozen=True)
@@ -66,8 +67,10 @@ class IdealPointCamera(LeafSystem):
     grid.
 
     ``faults`` are injected feature faults, ``(marker index from 0, start, end, kind)`` over
-    ``start <= t < end``: ``"hidden"`` reports the marker invalid (an occlusion, or the marker
-    leaving the view); ``"collinear"`` reports it at the midpoint of the next two markers.
+    ``start <= t < end``, ``kind`` one of :data:`~tbz_drake.vision.faults.FaultKind`:
+    :class:`~tbz_drake.vision.faults.Hidden` reports the marker invalid (an occlusion, or the
+    marker leaving the view); :class:`~tbz_drake.vision.faults.Collinear` reports it at the
+    midpoint of the next two markers.
 
     Once ``recorded`` (the desired-image recorder's, for a teacher's camera) is yes it stops
     and holds its last frame: after the teach step nothing reads it. Left unconnected, it
@@ -82,11 +85,8 @@ class IdealPointCamera(LeafSystem):
                  height=480, rate_hz=30.0, noise_px=0.0, quantize=False, seed=0,
                  rig_body=None, directions_B=None, faults=()):
         super().__init__()
-        self._faults = [(int(k), float(start), float(end), str(kind))
+        self._faults = [(int(k), float(start), float(end), check_fault_kind(kind, "fault kind"))
                         for k, start, end, kind in faults]
-        for k, _, _, kind in self._faults:
-            if kind not in ("hidden", "collinear"):
-                raise ValueError(f"fault kind must be 'hidden' or 'collinear', got {kind!r}")
         self._p_BM = np.asarray(p_BM, dtype=float)
         self._n = len(self._p_BM)
         self._marker_index = int(marker_body)
@@ -141,7 +141,7 @@ class IdealPointCamera(LeafSystem):
         m = p_CM / np.where(in_front, depth, 1.0)[:, None]
         pixels = (m @ A.T)[:, :2]
         if self._noise > 0.0:
-            frame = int(round(t / self._period))
+            frame = round(t / self._period)
             rng = np.random.default_rng([self._seed, frame])
             pixels = pixels + rng.normal(scale=self._noise, size=pixels.shape)
         if self._quantize:
@@ -151,11 +151,7 @@ class IdealPointCamera(LeafSystem):
         valid = (in_front & inside).astype(float)
         for k, start, end, kind in self._faults:
             if start <= t < end:
-                if kind == "hidden":
-                    valid[k] = 0.0
-                else:
-                    n = self._n
-                    pixels[k] = 0.5 * (pixels[(k + 1) % n] + pixels[(k + 2) % n])
+                kind.apply(pixels, valid, k)
         return pixels, valid, A
 
     def vanishing_points(self, body_poses, t):

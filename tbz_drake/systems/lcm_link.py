@@ -179,7 +179,7 @@ class IiwaCommandWriter(LeafSystem):
         return EventStatus.Succeeded()
 
     def _calc_link(self, context, output):
-        last, seen_at, held, _, count = context.get_discrete_state(self._link).get_value()
+        _last, seen_at, held, _, count = context.get_discrete_state(self._link).get_value()
         output.SetFromVector([held, context.get_time() - seen_at, count])
 
 

@@ -4,6 +4,7 @@ section 17)."""
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from tbz_drake._checks import positive_scalar
+from tbz_drake.control.estimator import check_directions
 from tbz_drake.control.fused import OUTPUTS, FusedTick
 from tbz_drake.signals import is_yes
 
@@ -54,6 +55,7 @@ class FusedTbzController(LeafSystem):
         super().__init__()
         rate = positive_scalar(rate_hz, "rate_hz")
         self.tick = FusedTick(rate_hz=rate, **fused_tick_kwargs)
+        check_directions(self.tick.estimator.rotation, num_directions)
         n = self.tick.num_markers
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
@@ -78,7 +80,7 @@ class FusedTbzController(LeafSystem):
         """The Demultiplexer's sizes for the ``tick`` port: :data:`OUTPUTS`, then the
         memory."""
         sizes = [size for _, size in OUTPUTS]
-        return sizes + [state_size - sum(sizes)]
+        return [*sizes, state_size - sum(sizes)]
 
     def _update(self, context, discrete_state):
         over_link = self._frame_time_in is not None

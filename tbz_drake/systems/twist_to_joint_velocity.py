@@ -1,6 +1,8 @@
 """End-effector twist to joint velocity: Jacobian, then damped least squares with limits, or one
 QP per tick on Drake's solvers."""
 
+import threading
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -25,8 +27,26 @@ from tbz_drake.control.joints import (
     stop_at_limits,
 )
 
-#: ``solver`` names of :class:`JointVelocityQp` -> Drake's solver classes.
-SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver}
+
+@dataclass
+class Clarabel:
+    """Drake's Clarabel (interior point; the default: it meets its bounds to about 1e-8)."""
+
+    def make(self):
+        """A new Drake solver."""
+        return ClarabelSolver()
+
+
+@dataclass
+class Osqp:
+    """Drake's OSQP (operator splitting)."""
+
+    def make(self):
+        return OsqpSolver()
+
+
+#: The QP's solver: ``!Clarabel {}`` or ``!Osqp {}``.
+Solver = Clarabel | Osqp
 
 
 class ImageBounds(NamedTuple):
@@ -56,7 +76,7 @@ class JointVelocityQp:
     answer, and no solver runs. With ``image`` (:class:`ImageBounds`) and the features' pixels,
     each visible feature's predicted pixel stays inside the image less the margin."""
 
-    def __init__(self, *, max_acceleration, control_period, solver="clarabel", image=None):
+    def __init__(self, *, max_acceleration, control_period, solver=None, image=None):
         self.max_acceleration = float(max_acceleration)
         self.dt = float(control_period)
         self.image = image
@@ -64,7 +84,10 @@ class JointVelocityQp:
             A_hat=image.A_hat, X_EC=image.X_EC_hat, layout=image.layout, Z1=image.Z1,
             width=image.width, height=image.height, margin=image.margin,
             horizon=max(image.horizon, self.dt))
-        self._solver = SOLVERS[solver]()
+        solver = Clarabel() if solver is None else solver
+        if not isinstance(solver, (Clarabel, Osqp)):
+            raise ValueError(f"solver: must be !Clarabel {{}} or !Osqp {{}}, got {solver!r}")
+        self._solver = solver.make()
         self._options = SolverOptions()
 
     def image_rows(self, J, pixels, valid):
@@ -115,6 +138,14 @@ class JointVelocityQp:
         return result.GetSolution(var) if result.is_success() else None
 
 
+class _PlantScratch:
+    """A plant context to compute kinematics in: one per system Context (a cache entry's value,
+    deep-copied with it), so that two simulations of one diagram never share it."""
+
+    def __init__(self, plant):
+        self.context = plant.CreateDefaultContext()
+
+
 class EndEffectorTwistToJointVelocity(LeafSystem):
     """Maps ``[w_E, v_E]`` (the twist of E in W, expressed in E) to joint velocities.
 
@@ -155,7 +186,7 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
                  margin=0.02, null_gain=0.2, qp=None):
         super().__init__()
         self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
+        self._outside = threading.local()  # a plant context per thread, for calls from outside
         self._E = frame_E
         self._nq = plant.num_positions()
         self._damping = float(damping)
@@ -176,20 +207,27 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
             self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
             self._valid_in = self.DeclareVectorInputPort("valid", n)
             inputs |= {self._pixels_in.ticket(), self._valid_in.ticket()}
+        # The plant context this system's calculations use, one per Context: allocated with
+        # it and never recomputed (it depends on nothing).
+        self._scratch = self.DeclareCacheEntry(
+            "plant scratch context",
+            ValueProducer(allocate=lambda: AbstractValue.Make(_PlantScratch(plant)),
+                          calc=lambda context, value: None),
+            {self.nothing_ticket()})
         self._solution = self.DeclareCacheEntry(
             "joint velocity and bound flags",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._solve),
             inputs)
         self.DeclareVectorOutputPort("qdot", self._nq, self._calc, {self._solution.ticket()})
-        self._pose_context = plant.CreateDefaultContext()
         self.DeclareVectorOutputPort("X_WE", 16, self._calc_pose,
                                      prerequisites_of_calc={self._state_in.ticket()})
         self.DeclareVectorOutputPort("bound", len(CONSTRAINTS), self._calc_bound,
                                      {self._solution.ticket()})
 
     def _calc_pose(self, context, output):
-        self._plant.SetPositions(self._pose_context, self._state_in.Eval(context)[: self._nq])
-        X_WE = self._plant.CalcRelativeTransform(self._pose_context, self._plant.world_frame(),
+        plant_context = self._scratch.Eval(context).context
+        self._plant.SetPositions(plant_context, self._state_in.Eval(context)[: self._nq])
+        X_WE = self._plant.CalcRelativeTransform(plant_context, self._plant.world_frame(),
                                                  self._E)
         output.SetFromVector(X_WE.GetAsMatrix4().ravel())
 
@@ -199,17 +237,23 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         the twist is not finite, so nothing NaN ever reaches the arm."""
         return self.solve(q, w_E, v_E, v)[0]
 
-    def solve(self, q, w_E, v_E, v=None, pixels=None, valid=None):
+    def solve(self, q, w_E, v_E, v=None, pixels=None, valid=None, plant_context=None):
         """``(qdot, bound flags)``; see :meth:`joint_velocity`; ``pixels`` (2N) and ``valid`` (N)
-        are the features now, for the QP's visibility rows."""
+        are the features now, for the QP's visibility rows. ``plant_context`` is the plant
+        context to compute the Jacobian in (the system's own, per Context, in a simulation; by
+        default one per calling thread)."""
+        if plant_context is None:
+            plant_context = getattr(self._outside, "context", None)
+            if plant_context is None:
+                plant_context = self._outside.context = self._plant.CreateDefaultContext()
         flags = np.zeros(len(CONSTRAINTS), dtype=bool)
         if not (np.all(np.isfinite(w_E)) and np.all(np.isfinite(v_E))):
             return np.zeros(self._nq), flags
         w_E, v_E = saturate_twist(w_E, v_E, self._max_w, self._max_v)
-        self._plant.SetPositions(self._plant_context, q)
+        self._plant.SetPositions(plant_context, q)
         world = self._plant.world_frame()
         J = self._plant.CalcJacobianSpatialVelocity(
-            self._plant_context, JacobianWrtVariable.kV, self._E, np.zeros(3), world, self._E)
+            plant_context, JacobianWrtVariable.kV, self._E, np.zeros(3), world, self._E)
         V = np.concatenate([w_E, v_E])
         JJt = J @ J.T
         x_null = null_space_motion(J, V, q, self._lower, self._upper, self._null_gain, JJt=JJt)
@@ -231,7 +275,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
             pixels = self._pixels_in.Eval(context)
             valid = self._valid_in.Eval(context) if self._valid_in.HasValue(context) else None
         value.set_value(self.solve(state[: self._nq], self._w_in.Eval(context),
-                                   self._v_in.Eval(context), state[self._nq:], pixels, valid))
+                                   self._v_in.Eval(context), state[self._nq:], pixels, valid,
+                                   plant_context=self._scratch.Eval(context).context))
 
     def _calc(self, context, output):
         output.SetFromVector(self._solution.Eval(context)[0])

@@ -111,7 +111,7 @@ class GridMarkerDetector:
         a = self.anchor_rows
         pixels[a], centres[a], valid[a] = anchors.pixels, anchors.ellipse_centres, anchors.valid
         area[a], residual[a], gap[a] = anchors.area, anchors.shape_residual, anchors.shape_gap
-        for k, r in zip(a, anchors.reason):
+        for k, r in zip(a, anchors.reason, strict=False):
             reason[k] = r
         H = self._predictor(anchors, memory)
         if H is not None and (H @ np.r_[self.layout.mean(axis=0), 1.0])[2] < 0.0:

@@ -162,7 +162,7 @@ def _homography(src, dst):
     hs = np.c_[src, np.ones(len(src))] @ Ts.T
     hd = np.c_[dst, np.ones(len(dst))] @ Td.T
     rows = []
-    for (x, y, w), (u, v, t) in zip(hs, hd):
+    for (x, y, w), (u, v, t) in zip(hs, hd, strict=False):
         rows.append([0, 0, 0, -t * x, -t * y, -t * w, v * x, v * y, v * w])
         rows.append([t * x, t * y, t * w, 0, 0, 0, -u * x, -u * y, -u * w])
     H = np.linalg.svd(np.asarray(rows))[2][-1].reshape(3, 3)

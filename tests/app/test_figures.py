@@ -9,7 +9,7 @@ from PIL import Image
 from tbz_drake.app.figures import fit_titles, write_figures
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 
 def _title_columns(path, rows):

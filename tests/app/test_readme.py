@@ -132,7 +132,7 @@ def test_what_the_pages_say_of_the_demo_is_what_the_demo_does(tmp_path, capsys):
     t = np.asarray(results["t"])
     level = _claim(r"level off by 3 s at (\S+) rad and (\d\.\de-\d)", *pages)
     end = _claim(r"`e_w` and `e_v` end at (\S+) rad and (\d\.\de-\d)", *pages)
-    for key, at_3, at_end in zip(("e_w", "e_v"), level, end):
+    for key, at_3, at_end in zip(("e_w", "e_v"), level, end, strict=False):
         norm = np.linalg.norm(np.asarray(results[key]), axis=1)
         assert f"{norm[-1]:.1e}" == f"{at_end:.1e}", key
         assert f"{norm[np.searchsorted(t, 3.0)]:.1e}" == f"{at_3:.1e}", key
@@ -146,7 +146,7 @@ def test_what_the_pages_say_of_the_demo_is_what_the_demo_does(tmp_path, capsys):
     assert np.allclose(starts, claimed, atol=0.05), (starts, claimed)
     w = np.linalg.norm(np.asarray(results["w_E"]), axis=1)
     for start, wiggle in zip(starts, _claim(r"wiggles of Fig\. 5 from (\S+) and (\S+) s",
-                                            *pages)):
+                                            *pages), strict=False):
         # within the probe (0.8 s), the first frame whose twist is ten times its first
         # frame's (the log samples each frame before its update: the probe's first twist is
         # the sample after its start)
@@ -159,7 +159,7 @@ def test_what_the_pages_say_of_the_demo_is_what_the_demo_does(tmp_path, capsys):
                  "--scenario_text", "{controller: !Tbz {refine: !NoRefine {}}}"]) == 0
     paper = json.loads((tmp_path / "paper" / "results.json").read_text())
     claimed = _claim(r"both keep falling, to (\S+) and (\S+) at 20 s", *pages)
-    for key, value in zip(("e_w", "e_v"), claimed):
+    for key, value in zip(("e_w", "e_v"), claimed, strict=False):
         norm = np.linalg.norm(np.asarray(paper[key]), axis=1)
         assert abs(np.log(norm[-1] / value)) < np.log(1.15), (key, norm[-1])
     norm, t = np.linalg.norm(np.asarray(paper["e_w"]), axis=1), np.asarray(paper["t"])

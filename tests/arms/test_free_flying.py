@@ -142,7 +142,7 @@ def test_the_papers_laws_agree_with_an_euler_integration_written_here():
         X_WE = X_WE @ _exp_twist(w_E, v_E, T)
     kinematics = s.arm.kinematics()
     gap = [pose_error(kinematics.camera_pose(q, X_EC), X)[0]
-           for q, X in zip(np.asarray(results["q"])[1:], poses[1:])]
+           for q, X in zip(np.asarray(results["q"])[1:], poses[1:], strict=False)]
     assert max(gap) < 1e-4, max(gap)
     assert pose_error(poses[0], poses[-1])[0] > 0.05  # it did move
 

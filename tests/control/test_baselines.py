@@ -15,7 +15,7 @@ from tbz_drake.control.baselines import (
     ibvs_twist,
     pbvs_twist,
 )
-from tbz_drake.control.interaction import point_interaction_matrix
+from tbz_drake.control.interaction import AtCurrent, AtDesired, AtMean, point_interaction_matrix
 
 
 def project(P_C):
@@ -35,7 +35,7 @@ def test_interaction_matrix_matches_finite_differences():
     np.testing.assert_allclose(L @ twist, numeric, rtol=1e-5, atol=1e-8)
 
 
-@pytest.mark.parametrize("interaction", ["current", "desired", "mean"])
+@pytest.mark.parametrize("interaction", [AtCurrent(), AtDesired(), AtMean()])
 def test_ibvs_twist_decreases_the_feature_error(interaction):
     rng = np.random.default_rng(1)
     P = np.c_[rng.uniform(-0.2, 0.2, (4, 2)), rng.uniform(0.6, 1.0, 4)]
@@ -45,7 +45,8 @@ def test_ibvs_twist_decreases_the_feature_error(interaction):
     rate = point_interaction_matrix(m, P[:, 2]) @ np.r_[v, w]
     e = (m - m_d).ravel()
     assert rate @ e < 0.0  # d|e|^2/dt < 0
-    with pytest.raises(ValueError, match="interaction must be one of"):
+    with pytest.raises(ValueError, match=r"interaction: must be !AtMean \{\}, !AtCurrent "
+                                         r"\{\} or !AtDesired \{\}, got 'median'"):
         ibvs_twist(m, m_d, P[:, 2], P_d[:, 2], 1.0, "median")
 
 
@@ -73,7 +74,7 @@ def test_baseline_laws_are_zero_at_the_goal_and_refuse_bad_arguments():
         collinear = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 5.0]])
         w_E, v_E, tick = ctrl.step(collinear, scene.p_D)
         assert tick.status == "degenerate" and not w_E.any() and not v_E.any()
-    with pytest.raises(ValueError, match="interaction must be one of"):
+    with pytest.raises(ValueError, match="interaction: must be !AtMean"):
         IbvsLaw(Z1_star_hat=1.0, interaction="median")
     with pytest.raises(ValueError, match="gain must be positive"):
         HbvsLaw(gain=0.0)

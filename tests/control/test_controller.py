@@ -3,7 +3,14 @@
 import numpy as np
 import pytest
 
-from tbz_drake.control import TbzController, predicted_rotation_rate
+from tbz_drake.control import (
+    FirstNormal,
+    PlanarRotation,
+    ReestimatedNormal,
+    TbzController,
+    VanishingPointRotation,
+    predicted_rotation_rate,
+)
 from tbz_drake.control.kinematic import simulate_kinematic
 from tbz_drake.geometry import inverse, look_at, pose, pose_error, rotation_from_vector
 from tbz_drake.vision.camera import intrinsic_matrix, project_directions, project_points
@@ -32,10 +39,13 @@ def teach_by_showing(ctrl, duration, **kwargs):
 @pytest.mark.parametrize("kwargs, match", [
     (dict(gains={"lambda": 1.0}), "unknown gain 'lambda'"),
     (dict(gains={"k_n0": -1.0}), r"gains\['k_n0'\] must be positive"),
-    (dict(mode="ibvs"), "mode must be one of"),
-    (dict(normal_policy="best"), "normal_policy must be one of"),
+    (dict(rotation="vanishing_points"), "rotation: must be a PlanarRotation or a "
+                                        "VanishingPointRotation, got 'vanishing_points'"),
+    (dict(rotation=PlanarRotation(normal="first")), r"rotation.normal: must be "
+                                                    r"!PriorNormal \{\}, !FirstNormal"),
     (dict(n_prior=(0.0, 0.0, 0.0)), "n_prior must be non-zero"),
-    (dict(reestimate_threshold=0.0), "reestimate_threshold must be positive"),
+    (dict(rotation=PlanarRotation(normal=ReestimatedNormal(threshold=0.0))),
+     "rotation.normal.threshold: must be a positive finite number, got 0.0"),
     (dict(A_hat=np.ones((3, 3))), "A_hat must be upper triangular"),
 ])
 def test_constructor_rejects_bad_arguments(kwargs, match):
@@ -62,7 +72,7 @@ def test_step_uses_point_1_and_the_laws():
     p_star, _ = project_points(P_WM, X_WD, A)
     p, _ = project_points(P_WM, X_WC0, A)
     ctrl = controller(gains={"lambda_w": 2.0})
-    w_E, v_E, diag = ctrl.step(p, p_star)
+    w_E, _v_E, diag = ctrl.step(p, p_star)
     np.testing.assert_allclose(w_E, 2.0 * R_EC_HAT @ diag.e_w)
     m1 = np.linalg.solve(A_HAT, [*p[0], 1.0])
     m1d = np.linalg.solve(A_HAT, [*p_star[0], 1.0])
@@ -77,8 +87,8 @@ def test_step_rejects_bad_pixels_and_flags_degenerate_ones():
         ctrl.step(good[:3], good)
     with pytest.raises(ValueError, match="p contains a non-finite value"):
         ctrl.step(np.full((4, 2), np.nan), good)
-    with pytest.raises(ValueError, match="vanishing_points mode needs q and q_star"):
-        controller(mode="vanishing_points").step(good, good)
+    with pytest.raises(ValueError, match="the vanishing-point rotation needs q and q_star"):
+        controller(rotation=VanishingPointRotation()).step(good, good)
     collinear = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 5.0]])
     w_E, v_E, diag = ctrl.step(collinear, good)
     assert diag.status == "degenerate" and "collinear" in diag.message
@@ -122,14 +132,14 @@ def test_rotation_error_does_not_chatter_near_convergence(tbs_run):
 
 def test_vanishing_point_mode_converges_in_teach_by_showing():
     q_star = project_directions(DIRECTIONS, X_WD, A)
-    run = teach_by_showing(controller(mode="vanishing_points"), duration=20.0,
+    run = teach_by_showing(controller(rotation=VanishingPointRotation()), duration=20.0,
                            directions_W=DIRECTIONS, q_star=q_star)
     distance, angle = pose_error(run.X_WC[-1], X_WD)
     assert distance < 1e-4 and np.degrees(angle) < 0.01
 
 
-@pytest.mark.parametrize("policy", ["first", "reestimate"])
+@pytest.mark.parametrize("policy", [FirstNormal(), ReestimatedNormal()])
 def test_other_normal_policies_converge(policy):
-    run = teach_by_showing(controller(normal_policy=policy), duration=20.0)
+    run = teach_by_showing(controller(rotation=PlanarRotation(normal=policy)), duration=20.0)
     distance, angle = pose_error(run.X_WC[-1], X_WD)
     assert distance < 1e-4 and np.degrees(angle) < 0.01

@@ -2,6 +2,8 @@
 law's sign, its projection and its Lyapunov function, on its own and along a kinematic run (the
 closed loop is tests/controllers/test_tbz_controller.py)."""
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -108,7 +110,7 @@ def test_along_a_kinematic_run_the_estimate_converges_and_V_falls(guess):
     est = initial_estimate(guess, PARAMS)
     V0 = depth_lyapunov(est, 1.0 / truth)
     values = [V0]
-    for (m0, a0, X0), (m1, a1, X1) in zip(frames, frames[1:]):
+    for (m0, a0, X0), (m1, a1, X1) in itertools.pairwise(frames):
         w_C, v_C = camera_twist_from_poses(X0, X1, X_EC, 1.0 / 30.0)
         e0 = np.array([m0[0], m0[1], -np.log(a0)])
         e1 = np.array([m1[0], m1[1], -np.log(a1)])
@@ -118,4 +120,4 @@ def test_along_a_kinematic_run_the_estimate_converges_and_V_falls(guess):
     assert est.z1_star_hat == pytest.approx(truth, rel=0.01)
     assert values[-1] < 1e-2 * V0
     # Along the way V may only rise by the discretisation error of one frame's measurement.
-    assert all(b <= a + 1e-3 * V0 for a, b in zip(values, values[1:]))
+    assert all(b <= a + 1e-3 * V0 for a, b in itertools.pairwise(values))

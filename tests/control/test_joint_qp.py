@@ -16,7 +16,7 @@ from tbz_drake.control.joints import (
     null_space_projector,
     redundant_joint_velocity,
 )
-from tbz_drake.systems.twist_to_joint_velocity import JointVelocityQp
+from tbz_drake.systems.twist_to_joint_velocity import Clarabel, JointVelocityQp, Osqp
 
 N = 7
 LOWER, UPPER = np.full(N, -2.9), np.full(N, 2.9)
@@ -24,7 +24,7 @@ V_MAX = np.full(N, 1.5)
 DAMPING, MARGIN, DT = 0.02, 0.02, 1.0 / 30.0
 
 
-def qp(max_acceleration=1e6, solver="clarabel"):
+def qp(max_acceleration=1e6, solver=None):
     """The QP with the mapper's damping and margin bound into its ``solve``."""
     solver = JointVelocityQp(max_acceleration=max_acceleration, control_period=DT,
                              solver=solver)
@@ -37,7 +37,7 @@ def problem(seed):
     return rng.normal(size=(6, N)), rng.uniform(-1.0, 1.0, N)
 
 
-@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+@pytest.mark.parametrize("solver", [Clarabel(), Osqp()])
 def test_where_nothing_binds_the_qp_gives_the_damped_least_squares_answer(solver):
     for seed in range(20):
         J, q = problem(seed)
@@ -91,7 +91,7 @@ def test_the_acceleration_limit_bounds_the_change_from_the_measured_velocity():
     x, flags = qp(max_acceleration=3.0).solve(J, V, q, v, LOWER, UPPER, V_MAX, np.zeros(N))
     assert np.all(np.abs(x - v) <= 3.0 * DT + 1e-7) and flags[CONSTRAINTS.index("acceleration")]
     # a joint too fast to stop before its limit: position comes first
-    lb, ub, _, ub_from = joint_bounds(np.r_[2.87, np.zeros(N - 1)], np.r_[1.4, np.zeros(N - 1)],
+    lb, ub, _, _ub_from = joint_bounds(np.r_[2.87, np.zeros(N - 1)], np.r_[1.4, np.zeros(N - 1)],
                                       LOWER, UPPER, V_MAX, 3.0, DT, MARGIN)
     assert lb[0] == ub[0] == pytest.approx(max((2.9 - MARGIN - 2.87) / DT, 0.0))
 
@@ -123,9 +123,13 @@ def test_a_bad_mapper_is_refused_with_its_field_named():
     from tbz_drake.scenario import load_scenario
 
     s = load_scenario(text="{arm: !Simulated {mapper: !Qp {}}}")
-    assert s.arm.mapper.solver == "clarabel"
+    assert s.arm.mapper.solver == Clarabel()
     for text, message in (("{arm: !Simulated {mapper: !Qp {solver: gurobi}}}",
-                           "arm.mapper.solver: must be one of clarabel, osqp"),
+                           r"arm.mapper.solver: must be !Clarabel \{\} or !Osqp \{\}, got "
+                           "'gurobi'"),
+                          ("{arm: !Simulated {mapper: !Qp {solver: osqp}}}",
+                           r"arm.mapper.solver: osqp: a string choice of an earlier form; write "
+                           r"arm: !Simulated \{mapper: !Qp \{solver: !Osqp \{\}\}\}"),
                           ("{arm: !Simulated {mapper: !Qp {max_acceleration: -1}}}",
                            "arm.mapper.max_acceleration: must be a positive"),
                           ("{arm: !Simulated {mapper: !Qp {image_margin: 120}}}",
@@ -176,8 +180,8 @@ def test_a_tilted_trial_held_at_a_limit_by_the_qp_hands_over_and_converges():
 
     path = Path(__file__).resolve().parents[2] / "diagrams" / "teach_by_zooming.yaml"
     s = merge_scenario(load_scenario(path), "{arm: !Simulated {mapper: !Qp {}}}")
-    task = [t for t in make_tasks(s, SweepConfig(runs=190, controllers=("tbz",), tilt=35.0))
-            if t["trial"] == 189][0]
+    task = next(t for t in make_tasks(s, SweepConfig(runs=190, controllers=("tbz",), tilt=35.0))
+            if t["trial"] == 189)
     results = simulate(scenario=trial_scenario(task))
     t, stage = np.asarray(results["t"]), np.asarray(results["stage"])
     first = t[np.argmax(stage == STAGES.index("image"))]
@@ -188,7 +192,7 @@ def test_a_tilted_trial_held_at_a_limit_by_the_qp_hands_over_and_converges():
     assert error.max() < 3.0, error
 
 
-@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+@pytest.mark.parametrize("solver", [Clarabel(), Osqp()])
 def test_a_feature_at_the_border_stays_inside_the_image_and_the_visibility_row_is_flagged(
         solver):
     """The visibility rows alone: one feature 2 px inside the margin, and a twist whose damped
@@ -232,7 +236,7 @@ def test_a_feature_at_the_border_stays_inside_the_image_and_the_visibility_row_i
     u_dls, u_qp = p[0, 0] + G[0] @ dls, p[0, 0] + G[0] @ qdot
     assert u_dls > edge + 5.0  # unconstrained, the feature would leave the margin
     assert u_qp <= edge + 1e-3 and u_qp >= edge - 0.5  # held at the margin, not short of it
-    assert list(flags) == [0.0, 0.0, 0.0, 1.0], dict(zip(CONSTRAINTS, flags))
+    assert list(flags) == [0.0, 0.0, 0.0, 1.0], dict(zip(CONSTRAINTS, flags, strict=False))
     # Without the pixels connected there are no rows: the step is damped least squares.
     bare = system.CreateDefaultContext()
     system.GetInputPort("state").FixValue(bare, np.r_[q, np.zeros(N)])
@@ -282,7 +286,7 @@ def test_the_visibility_rows_predict_the_pixel_motion_of_a_small_step():
     p, Z = pixels(q)
     assert np.all(Z > 0)
     x = np.random.default_rng(0).normal(size=N) * 0.3
-    G, h = visibility_rows(system_jacobian(plant, q), p, Z, A, X_EC, s.image_width,
+    G, _h = visibility_rows(system_jacobian(plant, q), p, Z, A, X_EC, s.image_width,
                            s.image_height, 0.0, DT)
     moved, _ = pixels(q + DT * x)
     predicted = p.ravel() + G[: 2 * len(p)] @ x
@@ -305,7 +309,7 @@ def test_the_mappers_visibility_rows_are_the_reference_functions(n):
     # The plate 0.7 m away, tilted, seen through the true intrinsics A_hat.
     c, s_ = np.cos(0.3), np.sin(0.3)
     R = np.array([[1.0, 0.0, 0.0], [0.0, c, -s_], [0.0, s_, c]])
-    P = (R @ np.c_[layout, np.zeros(n)].T).T + [0.01, 0.02, 0.7]
+    P = [*(R @ np.c_[layout, np.zeros(n)].T).T, 0.01, 0.02, 0.7]
     p = ((A_hat @ (P / P[:, 2:]).T).T)[:, :2]
     J = rng.normal(size=(6, N))
     rows = VisibilityRows(A_hat=A_hat, X_EC=X_EC, layout=layout, Z1=0.6, width=640,

@@ -101,7 +101,7 @@ def test_the_probe_measures_the_jacobian_and_returns_to_its_start():
 
 
 def test_each_probe_moves_the_image_by_probe_px_or_the_flange_by_its_bounds():
-    J, J_model = true_and_model()
+    _J, J_model = true_and_model()
     params = MeasuredJacobianParams()
     fit = JacobianFit(4, params)
     memory = fit.start_probe(fit.initial_memory(), J_model)
@@ -116,7 +116,7 @@ def test_each_probe_moves_the_image_by_probe_px_or_the_flange_by_its_bounds():
 
 
 def test_the_noise_estimate_reads_white_noise_and_not_smooth_motion():
-    J, J_model = true_and_model()
+    J, _J_model = true_and_model()
     fit = JacobianFit(4)
     for sigma, low, high in ((0.5, 0.4, 0.6), (0.0, 0.0, 1e-4)):
         camera = LinearCamera(J, seed=3, noise_px=sigma)
@@ -158,7 +158,7 @@ def test_under_noise_the_jacobian_is_the_model():
 
 
 def test_a_hidden_feature_drops_the_held_frame():
-    J, J_model, fit, camera = setup()
+    _J, _J_model, fit, camera = setup()
     memory = fit.update(fit.initial_memory(), camera.pixels(), camera.X.ravel())
     assert memory[0] == 1.0
     assert fit.update(memory, None, None)[0] == 0.0

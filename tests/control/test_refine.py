@@ -8,6 +8,13 @@ from hypothesis import strategies as st
 from synthetic import perturbed_intrinsics, random_intrinsics
 
 from tbz_drake.control import TbzController
+from tbz_drake.control.estimator import (
+    FirstNormal,
+    PlanarRotation,
+    PriorNormal,
+    ReestimatedNormal,
+)
+from tbz_drake.control.interaction import AtCurrent
 from tbz_drake.control.joints import (
     damped_least_squares,
     joint_centering_velocity,
@@ -15,15 +22,9 @@ from tbz_drake.control.joints import (
     redundant_joint_velocity,
 )
 from tbz_drake.control.kinematic import simulate_kinematic
+from tbz_drake.control.layout import layout_depths, pixel_interaction_matrix
 from tbz_drake.control.measured_jacobian import MeasuredJacobianParams, flange_to_camera
-from tbz_drake.control.refine import (
-    PrecisionStage,
-    RefinedTbzController,
-    RefineParams,
-    damped_step,
-    layout_depths,
-    pixel_interaction_matrix,
-)
+from tbz_drake.control.refine import NO_PROGRESS, PrecisionStage, RefineParams, damped_step
 from tbz_drake.geometry import inverse, look_at
 from tbz_drake.kinematics import iiwa_like
 from tbz_drake.scenario import Scenario
@@ -58,7 +59,7 @@ def test_layout_depths_are_the_true_depth_ratios_whatever_the_intrinsics():
 
 def test_layout_depths_refuse_a_degenerate_configuration():
     p = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])
-    with pytest.raises(ValueError, match="collinear|degenerate"):
+    with pytest.raises(ValueError, match=r"collinear|degenerate"):
         layout_depths(p, LAYOUT)
     with pytest.raises(ValueError, match="layout must have shape"):
         layout_depths(p, LAYOUT[:3])
@@ -142,9 +143,9 @@ def test_a_stalled_papers_stage_hands_over_to_the_image_law():
 def test_the_image_law_reduces_the_image_error_and_is_zero_at_the_goal():
     rng = np.random.default_rng(4)
     A = Scenario().A.matrix()
-    p, Z, X_WC, p_WM = plate_view(rng, A)
+    p, Z, _X_WC, _p_WM = plate_view(rng, A)
     dut = PrecisionStage(A_hat=A, R_EC_hat=np.eye(3), p_EC_hat=np.zeros(3), layout=LAYOUT,
-                         Z1_star_hat=Z[0], params=RefineParams(interaction="current"))
+                         Z1_star_hat=Z[0], params=RefineParams(interaction=AtCurrent()))
     w, v, tick = dut.step(p, p, np.zeros(3), np.zeros(3), 1.0, stage="image")
     assert tick.status == "ok" and np.allclose(w, 0.0) and np.allclose(v, 0.0)
     p_star = p + rng.normal(0.0, 2.0, p.shape)
@@ -174,7 +175,8 @@ def test_a_frame_the_image_law_cannot_use_gives_a_zero_twist_and_degenerate():
     ("release_px", 10.0, "release_px: must exceed switch_px"),
     ("gain_near", 5.0, "gain_near: must not exceed gain"),
     ("near_px", 0.0, "near_px: must be a positive finite number"),
-    ("interaction", "both", "interaction: must be one of current, desired, mean"),
+    ("interaction", "both", r"interaction: must be !AtMean \{\}, !AtCurrent \{\} or "
+                            r"!AtDesired \{\}, got 'both'"),
     ("stall_s", 0.0, "stall_s: must be a positive finite number"),
     ("stall_fraction", 1.0, "stall_fraction: must be in"),
 ])
@@ -232,6 +234,31 @@ def tilted_case(seed, tilt=30.0):
     return s, A_hat, R_EC_hat, p_WM, p_star, X_WC0 @ inverse(s.X_EC.matrix()), best
 
 
+class RefinedTbzController:
+    """The paper's controller followed by a precision stage, as one controller with the
+    ``step`` that :func:`~tbz_drake.control.kinematic.simulate_kinematic` calls; it holds the
+    stage and its stall detector between ticks (:attr:`stage`)."""
+
+    def __init__(self, *, A_hat, R_EC_hat, p_EC_hat, layout, Z1_star_hat, params=None,
+                 **tbz_kwargs):
+        self.tbz = TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=Z1_star_hat,
+                                 **tbz_kwargs)
+        self.precision = PrecisionStage(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=p_EC_hat,
+                                        layout=layout, Z1_star_hat=Z1_star_hat, params=params)
+        self.stage, self.progress = "tbz", NO_PROGRESS
+
+    def step(self, p, p_star, q=None, q_star=None, n_held=None):
+        w_tbz, v_tbz, diag = self.tbz.step(p, p_star, q, q_star, n_held=n_held)
+        if diag.status != "ok":
+            return w_tbz, v_tbz, diag
+        w_E, v_E, tick = self.precision.step(p, p_star, w_tbz, v_tbz, diag.alpha_1,
+                                             stage=self.stage, progress=self.progress)
+        self.stage, self.progress = tick.stage, tick.progress
+        if tick.status != "ok":
+            diag.status, diag.message = tick.status, tick.message
+        return w_E, v_E, diag
+
+
 def final_rms(s, run, p_WM, p_star):
     p = project_points(p_WM, run.X_WC[-1], s.A.matrix())[0]
     return float(np.sqrt(np.mean(np.sum((p - p_star) ** 2, axis=1))))
@@ -254,16 +281,17 @@ def test_on_tilted_targets_the_precision_stage_lands_near_the_best_pose(seed):
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), tilt=st.floats(0.0, 40.0),
-       policy=st.sampled_from(["prior", "first", "reestimate"]))
+       policy=st.sampled_from([PriorNormal(), FirstNormal(), ReestimatedNormal()]))
 def test_no_tick_raises_on_tilted_planes(seed, tilt, policy):
     s, A_hat, R_EC_hat, p_WM, p_star, X_WE0, _ = tilted_case(seed, tilt)
     args = dict(p_WM=p_WM, A=s.A.matrix(), X_EC=s.X_EC.matrix(), X_WE0=X_WE0, p_star=p_star,
                 duration=3.0, dt=0.1)
+    rotation = PlanarRotation(normal=policy)
     for controller in (TbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, Z1_star_hat=0.6,
-                                     normal_policy=policy),
+                                     rotation=rotation),
                        RefinedTbzController(A_hat=A_hat, R_EC_hat=R_EC_hat, p_EC_hat=[0, 0, 0],
                                             layout=LAYOUT, Z1_star_hat=0.6,
-                                            normal_policy=policy)):
+                                            rotation=rotation)):
         run = simulate_kinematic(controller, **args)
         assert set(run.status) <= {"ok", "degenerate"}
         assert np.all(np.isfinite(run.X_WC))

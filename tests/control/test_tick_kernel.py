@@ -4,7 +4,15 @@ import numpy as np
 import pytest
 from synthetic import perturbed_intrinsics, plane_scene, random_rotation
 
-from tbz_drake.control import TbzController, _tick, rotation_error
+from tbz_drake.control import (
+    FirstNormal,
+    PlanarRotation,
+    PriorNormal,
+    ReestimatedNormal,
+    TbzController,
+    _tick,
+    rotation_error,
+)
 from tbz_drake.vision.decomposition import (
     normal_constrained_rotation,
     normalize_homography,
@@ -60,15 +68,18 @@ def controllers(rng, A, **kwargs):
             for fast in (True, False)]
 
 
-@pytest.mark.parametrize("policy", ["prior", "first", "reestimate"])
+@pytest.mark.parametrize("policy", [PriorNormal(), FirstNormal(), ReestimatedNormal()])
 @pytest.mark.parametrize("seed", range(8))
 def test_controller_kernel_equals_numpy_path(seed, policy):
     rng = np.random.default_rng(seed)
     scene = plane_scene(rng)
-    fast, slow = controllers(rng, scene.A, normal_policy=policy)
+    fast, slow = controllers(rng, scene.A, rotation=PlanarRotation(normal=policy))
+    held_fast = held_slow = None
     for _ in range(3):  # several ticks, so held normals are exercised
-        out_fast, out_slow = fast.step(scene.p_C, scene.p_D), slow.step(scene.p_C, scene.p_D)
-        for a, b in zip(out_fast[:2], out_slow[:2]):
+        out_fast = fast.step(scene.p_C, scene.p_D, n_held=held_fast)
+        out_slow = slow.step(scene.p_C, scene.p_D, n_held=held_slow)
+        held_fast, held_slow = out_fast[2].n, out_slow[2].n
+        for a, b in zip(out_fast[:2], out_slow[:2], strict=False):
             np.testing.assert_allclose(a, b, atol=1e-9)
         d_fast, d_slow = out_fast[2], out_slow[2]
         for name in ("e_w", "e_v", "alpha_1", "R_hat_d", "n", "G"):
@@ -95,7 +106,7 @@ def test_estimate_is_the_estimation_half_of_step(seed):
     rng = np.random.default_rng(seed)
     scene = plane_scene(rng)
     for ctrl in controllers(rng, scene.A):
-        est = ctrl.estimate(scene.p_C, scene.p_D)
+        est = ctrl.estimator.estimate(scene.p_C, scene.p_D)
         _, _, diag = ctrl.step(scene.p_C, scene.p_D)
         assert est.status == diag.status == "ok"
         for name in ("R_hat_d", "alpha_1", "n", "G"):
@@ -103,5 +114,5 @@ def test_estimate_is_the_estimation_half_of_step(seed):
         np.testing.assert_allclose(est.m1, np.linalg.solve(ctrl.A_hat, [*scene.p_C[0], 1.0]))
         np.testing.assert_allclose(est.m1d, np.linalg.solve(ctrl.A_hat, [*scene.p_D[0], 1.0]))
     collinear = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 5.0]])
-    est = ctrl.estimate(collinear, scene.p_D)
+    est = ctrl.estimator.estimate(collinear, scene.p_D)
     assert est.status == "degenerate" and "collinear" in est.message

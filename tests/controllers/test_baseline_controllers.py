@@ -22,12 +22,20 @@ def test_the_scenario_refuses_unknown_controllers_and_bad_fields():
     with pytest.raises(ValueError, match=r"controller: unknown type !Lqr; choose from !Tbz, "
                                          r"!Ibvs, !Pbvs or !Hbvs"):
         scenario_of("{controller: !Lqr {}}")
-    with pytest.raises(ValueError, match="controller.interaction: must be 'current', 'desired' "
-                                         "or 'mean', got 'both'"):
+    with pytest.raises(ValueError, match=r"controller.interaction: must be !AtMean \{\}, "
+                                         r"!AtCurrent \{\} or !AtDesired \{\}, got 'both'"):
         scenario_of("{controller: !Ibvs {interaction: both}}")
-    with pytest.raises(ValueError, match="controller.depths: must be 'homography' or 'layout'"):
+    with pytest.raises(ValueError, match=r"controller.interaction: unknown type !Both; choose "
+                                         r"from !AtMean, !AtCurrent or !AtDesired"):
+        scenario_of("{controller: !Ibvs {interaction: !Both {}}}")
+    with pytest.raises(ValueError, match=r"controller.depths: must be !HomographyDepths \{\} or "
+                                         r"!LayoutDepths \{\}, got 'true_depths'"):
         scenario_of("{controller: !Ibvs {depths: true_depths}}")
-    with pytest.raises(ValueError, match="controller.gain: must be a positive finite number"):
+    with pytest.raises(ValueError, match=r"controller.depths: layout: a string choice of an "
+                                         r"earlier form; write controller: !Ibvs \{depths: "
+                                         r"!LayoutDepths \{\}\}"):
+        scenario_of("{controller: !Ibvs {depths: layout}}")
+    with pytest.raises(ValueError, match=r"controller\.gain: must be a positive finite number"):
         scenario_of("{controller: !Hbvs {gain: -1}}")
     with pytest.raises(ValueError, match=r"controller.refine: unknown field of !Pbvs"):
         scenario_of("{controller: !Pbvs {refine: !NoRefine {}}}")
@@ -44,9 +52,9 @@ def test_a_large_rotation_about_the_optical_axis_defeats_ibvs_but_not_tbz():
 
 def test_ibvs_with_the_layout_depths_lands_at_the_best_pose_on_a_tilted_target():
     """The precision stage's depths given to IBVS too: the same equilibrium, a fair peer."""
-    results = {depths: run_quietly(scenario_of(f"{{controller: !Ibvs {{depths: {depths}}}}}",
-                                               "tilted_target.yaml"))
-               for depths in ("homography", "layout")}
+    results = {depths: run_quietly(scenario_of(
+        f"{{controller: !Ibvs {{depths: !{depths.capitalize()}Depths {{}}}}}}",
+        "tilted_target.yaml")) for depths in ("homography", "layout")}
     best = results["layout"]["truth"]["realizability_residual_px"]
     rms = {k: float(np.sqrt(np.mean(np.square(r["final"]["pixel_error"]))))
            for k, r in results.items()}

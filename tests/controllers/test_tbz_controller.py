@@ -34,7 +34,10 @@ from tbz_drake.scenario import Scenario
     ("{controller: !Tbz {depth: !AdaptiveDepth {gain: 1}}}",
      r"controller\.depth\.gain: unknown field of !AdaptiveDepth"),
     ("{controller: !Tbz {rotation: !Planar {normal_policy: best}}}",
-     r"controller\.rotation\.normal_policy: must be one of prior, first, reestimate"),
+     r"controller\.rotation\.normal_policy: must be !PriorNormal \{\}, !FirstNormal \{\} or "
+     r"!ReestimatedNormal \{\}, got 'best'"),
+    ("{controller: !Tbz {rotation: !Planar {normal: !ReestimatedNormal {threshold: -1}}}}",
+     r"controller\.rotation\.normal\.threshold: must be a positive finite number, got -1"),
     ("{controller: !Tbz {rotation: !VanishingPoints {}}}",
      r"controller\.rotation: !VanishingPoints is invalid in teach by zooming"),
     ("{controller: {depth: adaptive}}",

@@ -88,8 +88,8 @@ def test_only_a_bus_that_stays_on_this_machine_is_accepted(url, ok):
     if ok:
         check_url(url, "arm.lcm_url")
     else:
-        with pytest.raises(ValueError, match="arm.lcm_url: must be memq://, or udpm:// to a "
-                                             "multicast address with \\?ttl=0"):
+        with pytest.raises(ValueError, match=r"arm\.lcm_url: must be memq://, or udpm:// to a "
+                                             r"multicast address with \?ttl=0"):
             check_url(url, "arm.lcm_url")
 
 
@@ -149,8 +149,8 @@ def test_a_command_never_moves_a_joint_faster_than_its_velocity_limit():
     lcm = DrakeLcm("memq://")
     target = Q0 + np.array([1.0, -1.0, 0.0, 0.002, 0.5, 0.0, -0.3])
     # One status at the start; the watchdog (5 s) does not trip within the second.
-    status_once = lambda b: b.AddSystem(ConstantVectorSource([0.0])).get_output_port()  # noqa: E731
-    builder, writer, commands = _writer(lcm, target, watchdog_s=5.0, status_utime=status_once)
+    status_once = lambda b: b.AddSystem(ConstantVectorSource([0.0])).get_output_port()  # noqa: E731 (a one-line reader, named)
+    builder, _, commands = _writer(lcm, target, watchdog_s=5.0, status_utime=status_once)
     _, _, status = _simulate(builder, 1.0)
     assert status.reason() != status.ReturnReason.kReachedTerminationCondition
     steps = np.abs(np.diff(np.array([Q0, *commands]), axis=0))
@@ -162,7 +162,7 @@ def test_a_command_never_moves_a_joint_faster_than_its_velocity_limit():
 def test_the_watchdog_holds_and_stops_with_one_line_naming_the_channel():
     lcm = DrakeLcm("memq://")
     builder, writer, commands = _writer(lcm, Q0 + 0.5, watchdog_s=0.2)
-    diagram, simulator, status = _simulate(builder, 5.0)
+    _diagram, simulator, status = _simulate(builder, 5.0)
     assert status.reason() == status.ReturnReason.kReachedTerminationCondition
     message = " ".join(status.message().split())
     assert "no STATUS for 0.2" in message and "holding the last measured joints" in message
@@ -184,9 +184,9 @@ def test_the_image_reader_counts_received_missed_and_bad_frames():
     simulator = Simulator(builder.Build())
     simulator.Initialize()
     rgba = np.full((6, 8, 4), 200, np.uint8)
-    frames = lambda: reader.GetOutputPort("frames").Eval(  # noqa: E731
+    frames = lambda: reader.GetOutputPort("frames").Eval(  # noqa: E731 (a one-line reader, named)
         reader.GetMyContextFromRoot(simulator.get_context()))
-    image = lambda: reader.GetOutputPort("color_image").Eval(  # noqa: E731
+    image = lambda: reader.GetOutputPort("color_image").Eval(  # noqa: E731 (a one-line reader, named)
         reader.GetMyContextFromRoot(simulator.get_context())).data
     assert image().max() == 0  # blank before the first
     for k in (0, 1, 2, 5, 6):  # frames 3 and 4 never come
@@ -250,7 +250,7 @@ def test_the_station_ignores_a_command_it_cannot_follow():
     builder.Connect(subscriber.get_output_port(), reader.get_input_port())
     simulator = Simulator(builder.Build())
     simulator.Initialize()
-    out = lambda name: reader.GetOutputPort(name).Eval(  # noqa: E731
+    out = lambda name: reader.GetOutputPort(name).Eval(  # noqa: E731 (a one-line reader, named)
         reader.GetMyContextFromRoot(simulator.get_context()))
     simulator.AdvanceTo(0.01)
     assert np.allclose(out("position"), Q0)  # no command yet: hold the start
@@ -263,12 +263,12 @@ def test_the_station_ignores_a_command_it_cannot_follow():
 
 def test_the_start_check_waits_for_a_status_and_refuses_an_arm_elsewhere():
     arm = LcmIiwa(lcm_url="memq://", start_timeout_s=0.2)
-    with pytest.raises(LinkError, match="arm: no IIWA_STATUS on memq:// within 0.2 s; start "
-                                        "the station"):
+    with pytest.raises(LinkError, match=r"arm: no IIWA_STATUS on memq:// within 0\.2 s; start "
+                                        r"the station"):
         wait_for_start(DrakeLcm("memq://"), arm)
     check_start(Q0 + 0.04, Q0, 0.05)
-    with pytest.raises(ValueError, match="arm: the measured joints are not where the scenario "
-                                         "starts: joint 3 is 0.300 rad from arm.q0"):
+    with pytest.raises(ValueError, match=r"arm: the measured joints are not where the scenario "
+                                         r"starts: joint 3 is 0\.300 rad from arm\.q0"):
         check_start(Q0 + np.array([0, 0, 0.3, 0, 0, 0, 0]), Q0, 0.05)
 
 

@@ -14,6 +14,7 @@ from tbz_drake.control.depth import (
     depth_update,
     initial_estimate,
 )
+from tbz_drake.control.estimator import FirstNormal, PlanarRotation
 from tbz_drake.control.refine import PrecisionStage, RefineParams
 from tbz_drake.geometry import pose, rotation_from_vector
 from tbz_drake.signals import NO, STATUS, YES
@@ -148,7 +149,8 @@ def test_the_depth_estimator_applies_one_update_per_pair_of_ok_frames():
 def test_the_estimators_held_normal_is_state_so_a_fresh_context_starts_again():
     rng = np.random.default_rng(5)
     scene = plane_scene(rng, A=random_intrinsics(rng), max_tilt=0.5)
-    dut = HomographyEstimator(num_markers=4, A_hat=scene.A, normal_policy="first")
+    dut = HomographyEstimator(num_markers=4, A_hat=scene.A,
+                              rotation=PlanarRotation(normal=FirstNormal()))
     context = dut.CreateDefaultContext()
     fix(dut, context, pixels=scene.p_C.ravel(), valid=np.full(4, YES),
         p_star=scene.p_D.ravel(), recorded=YES)

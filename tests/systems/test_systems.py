@@ -6,6 +6,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 
 from tbz_drake.control import TbzController, rotation_error, rotation_law, translation_law
+from tbz_drake.control.estimator import TbzEstimator, VanishingPointRotation
 from tbz_drake.control.joints import damped_least_squares
 from tbz_drake.geometry import look_at, pose, rotation_from_vector
 from tbz_drake.kinematics import IIWA_FLANGE, iiwa_like
@@ -44,7 +45,7 @@ def test_ideal_camera_projects_with_the_zoom_schedule():
     for t, A_t in ((0.0, A_F), (0.5, (A_F + A_STAR) / 2), (2.0, A_STAR)):
         context.SetTime(t)
         discrete_update(dut, context)
-        expected, _ = project_points(P_BM + [0.6, 0.0, 0.0], X_WC, A_t)
+        expected, _ = project_points([*P_BM, 0.6, 0.0, 0.0], X_WC, A_t)
         np.testing.assert_allclose(dut.GetOutputPort("pixels").Eval(context), expected.ravel(),
                                    atol=1e-9)
         np.testing.assert_allclose(dut.GetOutputPort("intrinsics").Eval(context), A_t.ravel())
@@ -291,7 +292,7 @@ def test_camera_recorder_and_estimator_carry_vanishing_points():
     cameras = [IdealPointCamera(marker_body=0, p_BM=P_BM, schedule=ZoomSchedule(A, A), X_PC=X,
                                 rig_body=1, directions_B=VP_DIRECTIONS) for X in (X_WC, X_WD)]
     q = []
-    for cam, X in zip(cameras, (X_WC, X_WD)):
+    for cam, X in zip(cameras, (X_WC, X_WD), strict=False):
         ctx = cam.CreateDefaultContext()
         cam.GetInputPort("body_poses").FixValue(ctx, AbstractValue.Make(poses))
         discrete_update(cam, ctx)
@@ -308,7 +309,8 @@ def test_camera_recorder_and_estimator_carry_vanishing_points():
     np.testing.assert_array_equal(recorder.GetOutputPort("q_star").Eval(ctx), q[1])
 
     A_hat = intrinsic_matrix(900.0, 850.0, 335.0, 255.0, 1.55)
-    dut = HomographyEstimator(num_markers=4, A_hat=A_hat, num_directions=4)
+    dut = HomographyEstimator(num_markers=4, A_hat=A_hat, num_directions=4,
+                              rotation=VanishingPointRotation())
     ctx = dut.CreateDefaultContext()
     p, p_star = scene_pixels()
     for name, value in (("pixels", p.ravel()), ("valid", np.ones(4)),
@@ -317,7 +319,6 @@ def test_camera_recorder_and_estimator_carry_vanishing_points():
         dut.GetInputPort(name).FixValue(ctx, value)
     discrete_update(dut, ctx)
     assert dut.GetOutputPort("status").Eval(ctx)[0] == STATUS["ok"]
-    est = TbzController(A_hat=A_hat, R_EC_hat=np.eye(3), Z1_star_hat=1.0,
-                        mode="vanishing_points").estimate(p, p_star, q[0].reshape(-1, 3),
-                                                          q[1].reshape(-1, 3))
+    est = TbzEstimator(A_hat=A_hat, rotation=VanishingPointRotation()).estimate(
+        p, p_star, q[0].reshape(-1, 3), q[1].reshape(-1, 3))
     np.testing.assert_allclose(dut.GetOutputPort("R_hat_d").Eval(ctx), est.R_hat_d.ravel())

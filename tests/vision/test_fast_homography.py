@@ -86,7 +86,7 @@ def test_degenerate_and_non_finite_input_is_left_to_the_general_path(compiled):
     bad = p_C.copy()
     bad[2, 1] = np.nan
     assert fast_homography(p_D, bad, compiled_kernel=compiled) is None
-    with pytest.raises(ValueError, match="rank deficient|collinear"):
+    with pytest.raises(ValueError, match=r"rank deficient|collinear"):
         estimate_homography(line, p_C)
     with pytest.raises(ValueError, match="singular"):
         estimate_homography(p_D, line)  # all onto a line: the DLT's solution is singular

@@ -16,7 +16,7 @@ from tbz_drake.vision.markers import (
 )
 
 A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
-MARKERS_W = np.asarray(DEFAULT_MARKERS_T) + [0.6, 0.0, 0.0]
+MARKERS_W = [*np.asarray(DEFAULT_MARKERS_T), 0.6, 0.0, 0.0]
 LAYOUT = plane_layout(DEFAULT_MARKERS_T)
 RADIUS = 0.012
 
@@ -83,7 +83,7 @@ def test_a_part_occluded_marker_is_not_an_ellipse(fraction):
     u, v = project_points(MARKERS_W, X_WC, A)[0][0]
     r_px = RADIUS * 868.0 / 0.5
     # A grey occluder covering the given fraction of the disc's width, from its left side.
-    cut = int(round(u - r_px + 2 * r_px * fraction))
+    cut = round(u - r_px + 2 * r_px * fraction)
     image[int(v - 40):int(v + 40), int(u - 40):cut, :3] = 128
     det = extract_markers(image, layout=LAYOUT)
     assert det.reason[0] == "not_an_ellipse" and not det.valid[0]
@@ -138,5 +138,5 @@ def test_bad_arguments_get_one_line_errors(call, match):
 def test_plane_layout_keeps_the_distances_between_markers():
     tilted = np.asarray(DEFAULT_MARKERS_T) @ look_at([0, 0, 0], [1, 2, 3])[:3, :3].T
     layout = plane_layout(tilted)
-    d = lambda p: np.linalg.norm(p[:, None] - p[None], axis=-1)  # noqa: E731
+    d = lambda p: np.linalg.norm(p[:, None] - p[None], axis=-1)  # noqa: E731 (a one-line reader, named)
     np.testing.assert_allclose(d(layout), d(np.asarray(DEFAULT_MARKERS_T)), atol=1e-12)

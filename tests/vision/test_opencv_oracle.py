@@ -34,7 +34,7 @@ def test_solution_sets_agree_with_decompose_homography_mat(seed):
     count, rotations, translations, normals = cv2.decomposeHomographyMat(G, scene.A)
     ours = decompose_homography(np.linalg.solve(scene.A, G @ scene.A))
     theirs = [(np.asarray(R), np.asarray(t).ravel(), np.asarray(n).ravel())
-              for R, t, n in zip(rotations, translations, normals)]
+              for R, t, n in zip(rotations, translations, normals, strict=False)]
     assert count == len(ours) == 4
 
     def match(a, b):

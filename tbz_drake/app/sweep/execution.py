@@ -74,7 +74,7 @@ def run_trial(task):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             results = simulate(scenario, monitor=monitor)
-    except Exception as error:  # noqa: BLE001 - a sweep records any failure and goes on
+    except Exception as error:
         row.update(outcome="failed", reason=f"{type(error).__name__}: "
                                             f"{' '.join(str(error).split())[:200]}",
                    wall_s=time.perf_counter() - start)
@@ -235,7 +235,7 @@ def _gather_dask(client, pool, tasks, keys, land):
             last = time.perf_counter()
             try:
                 land(k, future.result())
-            except Exception as error:  # noqa: BLE001 - a lost worker: the caller retries
+            except Exception as error:
                 lost[k] = type(error).__name__
         if futures and time.perf_counter() - last > limit:
             workers = client.scheduler_info().get("workers", {})

@@ -197,4 +197,4 @@ def write_outputs(rows, summary, out, teacher=None):
     fig.tight_layout()
     save_figure(fig, out / "beta0_vs_success.png")
     plt.close(fig)
-    return paths + [out / "image_error.png", out / "beta0_vs_success.png"]
+    return [*paths, out / "image_error.png", out / "beta0_vs_success.png"]
