@@ -155,7 +155,7 @@ def _grid():
     colors = [GRID_FILL_COLOR] * 16
     for row, color in GRID_ANCHORS:
         colors[row] = color
-    return [*np.asarray(GRID_MARKERS_T), 0.6, 0.0, 0.0], colors
+    return np.asarray(GRID_MARKERS_T) + np.array([0.6, 0.0, 0.0]), colors
 
 
 GRID_MARKERS_W, GRID_COLORS = _grid()

@@ -1,7 +1,7 @@
-"""docs/extending.md holds: each walkthrough's three new files (a controller, an arm), written
-into a temporary copy of the project, are found by the package there, and their test passes in
-a fresh interpreter, with the scenario, builder and layer tests beside them: no other file
-needed an edit. The checkout itself is never written."""
+"""docs/extending.md holds: each walkthrough's three new files (a controller, a camera, an arm),
+written into a temporary copy of the project, are found by the package there, and their test
+passes in a fresh interpreter, with the scenario, builder and layer tests beside them: no other
+file needed an edit. The checkout itself is never written."""
 
 import os
 import re
@@ -33,9 +33,10 @@ def walkthroughs():
     return out
 
 
-def test_the_page_has_a_controller_and_an_arm_walkthrough():
+def test_the_page_has_a_controller_a_camera_and_an_arm_walkthrough():
     found = walkthroughs()
-    assert set(found) == {"A controller in three files", "An arm in three files"}
+    assert set(found) == {"A controller in three files", "A camera model in three files",
+                          "An arm in three files"}
     for files in found.values():
         assert [Path(p).parts[0] for p in files] == ["tbz_drake", "tbz_drake", "tests"]
         assert not any((ROOT / p).exists() for p in files)

@@ -497,7 +497,8 @@ def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_
     assert not verdict(s, t, moving, truths, limits)[0]  # far from its image: still moving
     drifting = dict(series, w_E=series["w_E"] + 0.2)
     assert not verdict(s, t, drifting, truths, limits)[0]
-    at_limit = dict(series, state=np.hstack([[*q, 0, 0, 0, 0, 0, 0.19, 0], np.zeros_like(q)]))
+    at_limit = dict(series, state=np.hstack([q + np.array([0, 0, 0, 0, 0, 0.19, 0]),
+                                             np.zeros_like(q)]))
     converged, detail = verdict(s, t, at_limit, truths, limits)
     assert not converged and detail == "joint 6 at its limit"
 

@@ -69,5 +69,5 @@ def test_grid_target_markers_match_the_model():
         if visual.get("name", "").startswith("marker"):
             xyz = np.array(visual.find("pose").text.split(), dtype=float)[:3]
             thickness = float(visual.find(".//length").text)
-            centres.append([*xyz, 0.0, 0.0, thickness / 2])
+            centres.append(xyz + np.array([0.0, 0.0, thickness / 2]))
     np.testing.assert_allclose(np.array(centres), np.array(GRID_MARKERS_T), atol=1e-9)

@@ -318,10 +318,10 @@ def test_run_and_sweep_resolve_the_same_scenario_from_a_file_and_an_override(tmp
     # The CLI's sweep gets the same: its tasks carry the same resolved scenario.
     import argparse
 
-    from tbz_drake.app.cli import _load
+    from tbz_drake.app.commands import load_args
 
     args = argparse.Namespace(scenario=str(path), scenario_text=text, camera=None)
-    assert _load(args) == resolved
+    assert load_args(args) == resolved
     assert load_scenario(text=tasks[0]["scenario_yaml"]) == resolved
 
 

@@ -309,7 +309,7 @@ def test_the_mappers_visibility_rows_are_the_reference_functions(n):
     # The plate 0.7 m away, tilted, seen through the true intrinsics A_hat.
     c, s_ = np.cos(0.3), np.sin(0.3)
     R = np.array([[1.0, 0.0, 0.0], [0.0, c, -s_], [0.0, s_, c]])
-    P = [*(R @ np.c_[layout, np.zeros(n)].T).T, 0.01, 0.02, 0.7]
+    P = (R @ np.c_[layout, np.zeros(n)].T).T + np.array([0.01, 0.02, 0.7])
     p = ((A_hat @ (P / P[:, 2:]).T).T)[:, :2]
     J = rng.normal(size=(6, N))
     rows = VisibilityRows(A_hat=A_hat, X_EC=X_EC, layout=layout, Z1=0.6, width=640,

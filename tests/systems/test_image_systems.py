@@ -28,7 +28,7 @@ from tbz_drake.vision.camera import intrinsic_matrix, project_points
 from tbz_drake.vision.markers import TARGET_COLORS, extract_markers, plane_layout
 
 A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
-MARKERS_W = [*np.asarray(DISC_MARKERS_T), 0.6, 0.0, 0.0]
+MARKERS_W = np.asarray(DISC_MARKERS_T) + np.array([0.6, 0.0, 0.0])
 LAYOUT = plane_layout(DISC_MARKERS_T)
 
 

@@ -45,7 +45,7 @@ def test_ideal_camera_projects_with_the_zoom_schedule():
     for t, A_t in ((0.0, A_F), (0.5, (A_F + A_STAR) / 2), (2.0, A_STAR)):
         context.SetTime(t)
         discrete_update(dut, context)
-        expected, _ = project_points([*P_BM, 0.6, 0.0, 0.0], X_WC, A_t)
+        expected, _ = project_points(P_BM + np.array([0.6, 0.0, 0.0]), X_WC, A_t)
         np.testing.assert_allclose(dut.GetOutputPort("pixels").Eval(context), expected.ravel(),
                                    atol=1e-9)
         np.testing.assert_allclose(dut.GetOutputPort("intrinsics").Eval(context), A_t.ravel())

@@ -16,7 +16,7 @@ from tbz_drake.vision.markers import (
 )
 
 A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
-MARKERS_W = [*np.asarray(DEFAULT_MARKERS_T), 0.6, 0.0, 0.0]
+MARKERS_W = np.asarray(DEFAULT_MARKERS_T) + np.array([0.6, 0.0, 0.0])
 LAYOUT = plane_layout(DEFAULT_MARKERS_T)
 RADIUS = 0.012
 
