@@ -35,6 +35,7 @@ def site(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow  # the site's build, about a minute, and a browser per page
 def test_the_site_builds_with_no_warnings(site):
     for page in ("index", "getting-started", "scenarios", "cli", "cameras", "controllers",
                  "sweeps", "reliability", "benchmarks", "reproduction", "design", "project",
@@ -42,6 +43,7 @@ def test_the_site_builds_with_no_warnings(site):
         assert (site / f"{page}.html").stat().st_size > 1000, page
 
 
+@pytest.mark.slow  # the site's build, about a minute, and a browser per page
 def test_every_scenario_field_has_a_docstring_and_a_row(site):
     text = (site / "scenarios.html").read_text()
     classes = dataclass_tree(Scenario)
@@ -64,6 +66,7 @@ def leaf_systems():
             if issubclass(obj, LeafSystem) and obj.__module__.startswith("tbz_drake.systems")]
 
 
+@pytest.mark.slow  # the site's build, about a minute, and a browser per page
 def test_every_leaf_system_has_its_port_diagram_on_the_site(site):
     text = (site / "api" / "systems.html").read_text()
     systems = leaf_systems()
@@ -112,6 +115,7 @@ def _parse(path):
     return parser
 
 
+@pytest.mark.slow  # the site's build, about a minute, and a browser per page
 def test_every_link_inside_the_site_resolves(site):
     pages = {p: _parse(p) for p in site.rglob("*.html")}
     checked = 0
@@ -160,6 +164,7 @@ def test_every_link_from_the_readme_and_the_pages_resolves():
     assert checked > 20
 
 
+@pytest.mark.slow  # the site's build, about a minute, and a browser per page
 def test_the_tutorial_notebook_ran_on_the_site_and_its_text_holds(site):
     """The site build executes docs/tutorials/first_hour.ipynb (myst-nb, through nbclient); its
     page has every output, no error, and the comparison its text describes."""
@@ -262,6 +267,7 @@ def overflowing(site, pages, selector, width=1280):
     return found
 
 
+@pytest.mark.slow  # the site's build, about a minute, and a browser per page
 def test_the_scenario_reference_and_every_block_fit_a_1280_px_window(site):
     """Nothing on the site scrolls sideways at 1280 px: the scenario reference's tables, and
     every table and code or result block of every page."""

@@ -13,8 +13,10 @@ FAULTS = ("camera: !Ideal {faults: [{marker: 1, start: 1.5, end: 3.0}, "
           "{marker: 4, start: 2.0, end: 2.6}]}")
 
 
-@pytest.mark.parametrize("teacher, controller", [("Zooming", "Tbz"), ("Zooming", "Ibvs"),
-                                                 ("Showing", "Tbz")])
+@pytest.mark.parametrize("teacher, controller", [
+    ("Zooming", "Tbz"),
+    pytest.param("Zooming", "Ibvs", marks=pytest.mark.slow),  # about a minute: 16 features
+    ("Showing", "Tbz")])
 def test_the_loop_goes_on_through_an_occlusion_and_converges(teacher, controller):
     s = scenario_of(f"teacher: !{teacher} {{}}\nduration: 15.0\ncontroller: !{controller} {{}}\n"
                     f"{FAULTS}", "many_features.yaml")

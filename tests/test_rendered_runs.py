@@ -91,6 +91,7 @@ def test_the_fixed_camera_zooms_and_stops_rendering_once_the_image_is_recorded()
     np.testing.assert_allclose(p_star, ideal, atol=0.25)
 
 
+@pytest.mark.slow  # rendered closed loops, 15-30 s
 def test_teach_by_showing_with_rendered_cameras_reaches_the_teach_pose():
     s = load_scenario(text="{teacher: !Showing {}, camera: !Rendered {supersample: 2}, "
                            "duration: 6}")
@@ -101,6 +102,7 @@ def test_teach_by_showing_with_rendered_cameras_reaches_the_teach_pose():
     assert distance < 2e-3 and np.degrees(angle) < 0.2, (distance, np.degrees(angle))
 
 
+@pytest.mark.slow  # rendered closed loops, 15-30 s
 def test_teach_by_zooming_with_rendered_cameras_reaches_the_ideal_runs_equilibrium():
     text = "{duration: 8, camera: %s, controller: !Tbz {refine: !NoRefine {}}}"  # the paper's
     ideal = run(load_scenario(text=text % "!Ideal {}"))

@@ -120,6 +120,7 @@ def test_diagram_without_a_file_draws_the_default_scenario_and_version_is_printe
         f"tbz-drake {tbz_drake.__version__} (drake {importlib.metadata.version('drake')})")
 
 
+@pytest.mark.slow  # every diagram built and drawn twice, about 20 s
 def test_the_committed_diagram_pictures_are_current_and_drawn_the_same_every_time(tmp_path):
     """``tbz-drake diagram`` on a shipped scenario writes the committed SVG byte for byte, in
     fresh processes with different hash seeds (so running it leaves git status clean)."""

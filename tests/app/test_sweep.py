@@ -38,6 +38,7 @@ def test_trials_are_seeded_and_stay_inside_their_bounds():
     assert sample_trial(s, config, 0) != sample_trial(s, config, 1)
 
 
+@pytest.mark.slow  # 20-45 s: worker processes and their timeouts
 def test_failed_crashed_and_hung_runs_are_recorded_and_the_rest_go_on():
     config = SweepConfig(runs=2, controllers=("tbz", "ibvs"), timeout_s=5.0)
     faults = {("tbz", 0): "crash", ("ibvs", 0): "hang", ("tbz", 1): "raise"}
@@ -76,6 +77,7 @@ def test_a_worker_killed_mid_trial_on_the_local_pool_is_retried_once():
     assert rows[2]["outcome"] == "ok"  # in flight beside a killed one, it still ran
 
 
+@pytest.mark.slow  # 20-45 s: worker processes and their timeouts
 def test_a_small_sweep_on_a_dask_local_cluster_survives_a_killed_worker(tmp_path):
     """The worker's nanny starts it again after each kill, as a ``dask worker`` process does.
     A LocalCluster also drops a nanny whose worker is still gone after its
@@ -96,6 +98,7 @@ def test_a_small_sweep_on_a_dask_local_cluster_survives_a_killed_worker(tmp_path
     assert all(r["image_error_px"] < 50.0 for r in rows if r["outcome"] == "ok")
 
 
+@pytest.mark.slow  # 20-45 s: worker processes and their timeouts
 def test_a_dask_cluster_that_returns_nothing_fails_the_rows_in_bounded_time():
     """A scheduler with no workers never runs a task; each row is recorded as hung after its
     time limit (here 2 s of trial plus the margin), first with the others, then alone."""
@@ -115,6 +118,7 @@ def test_a_dask_cluster_that_returns_nothing_fails_the_rows_in_bounded_time():
     assert elapsed < 3 * (7.2 + 1.0) + 20.0  # once together, once each alone; not 300 s
 
 
+@pytest.mark.slow  # 20-45 s: worker processes and their timeouts
 def test_an_interrupted_sweep_keeps_every_finished_row_and_resume_completes_it(tmp_path):
     import signal as signals
     import subprocess

@@ -35,6 +35,7 @@ def test_the_default_renders_in_a_process_one_frame_behind():
     assert isinstance(s.camera.render, RenderProcess) and s.camera.latency_frames == 1
 
 
+@pytest.mark.slow  # a render process and two rendered runs, about 15 s
 def test_the_process_gives_the_in_loop_cameras_images_with_one_frame_of_latency():
     built_or_skip(SHORT_TBS % "")  # skips where the renderer cannot start
     process = run_quietly(scenario_of(SHORT_TBS % ""))
