@@ -193,7 +193,9 @@ def rendered_steady(text):
 @pytest.mark.slow
 @pytest.mark.parametrize("extractor", ["Detection", "Klt"])
 def test_the_rendered_default_converges_and_settles_no_worse_than_rendered_ibvs(extractor):
-    text = f"{{camera: !Rendered {{extractor: !{extractor} {{}}}}, controller: %s}}"
+    # 14 s: the default converges by about 4 s; the last 5 s are the steady error
+    text = (f"{{camera: !Rendered {{extractor: !{extractor} {{}}}}, duration: 14, "
+            "controller: %s}")
     default, default_steady = rendered_steady(text % "!Tbz {}")
     _, ibvs_steady = rendered_steady(text % "!Ibvs {}")
     assert default["final"]["converged"], default["final"]["verdict"]  # tbz-drake: exit 0
@@ -216,7 +218,7 @@ def test_the_16_disc_target_is_extracted_to_a_tenth_of_a_pixel():
 
 @pytest.mark.slow
 def test_the_16_disc_target_converges_rendered_in_teach_by_zooming():
-    r = run(scenario_of(path=GRID))
+    r = run(scenario_of("duration: 12", GRID))
     assert r["final"]["converged"], r["final"]["verdict"]
     assert set(np.asarray(r["features_in_use"])[-30:]) == {16}
     assert r["final"]["pixel_error"].__len__() == 16
@@ -226,7 +228,7 @@ def test_the_16_disc_target_converges_rendered_in_teach_by_zooming():
 def test_rendered_a_ball_passing_in_front_of_the_plate_is_survived():
     # Teach by showing: at the start the ball hides some discs; as the camera moves it leaves
     # the view, and later it clips the red anchor (point 1) for a while.
-    r = run(scenario_of(f"teacher: !Showing {{}}\n{OCCLUDER}", GRID))
+    r = run(scenario_of(f"teacher: !Showing {{}}\nduration: 14\n{OCCLUDER}", GRID))
     t, in_use = np.asarray(r["t"]), np.asarray(r["features_in_use"])
     assert list(r["intervals"]) == ["waiting_for_desired_image"]  # never lost
     assert in_use[(t > 0.02) & (t < 0.1)].max() < 16  # some hidden at the start

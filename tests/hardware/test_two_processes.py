@@ -10,6 +10,7 @@ and the runs must converge all the same."""
 
 import json
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -33,7 +34,6 @@ def _can_unshare():
 
 pytestmark = [
     pytest.mark.slow,
-    pytest.mark.alone,  # real time, with its own busy loops: nothing else beside it
     pytest.mark.skipif(not _can_unshare(), reason="needs unshare --net (root) and ip, to keep "
                                                   "the LCM traffic inside its own namespace"),
 ]
@@ -63,8 +63,8 @@ def station_realtime_factor(report):
 
 def link_run(scenario, out, *options):
     """:mod:`link_run` in a network namespace of its own; its report."""
-    command = " ".join([sys.executable, str(HERE / "link_run.py"), str(scenario), str(out),
-                        *options])
+    command = shlex.join([sys.executable, str(HERE / "link_run.py"), str(scenario), str(out),
+                          *options])
     done = subprocess.run(["unshare", "--net", "bash", "-c", f"{OWN_NETWORK} && {command}"],
                           capture_output=True, text=True, timeout=900, check=False)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -86,8 +86,12 @@ def test_teach_by_showing_reaches_the_teach_pose_over_lcm(tmp_path):
     assert station_realtime_factor(report) >= 0.95, report["station"]
 
 
+#: Teach by zooming over the link converges in 4-6 s on the busy machine: 12 s of it is enough.
+TBZ_12_S = ("--scenario_text", "{duration: 12.0}")
+
+
 def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
-    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path)
+    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, *TBZ_12_S)
     assert report["run_rc"] == 0, report
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["final"]["converged"] and results["final"]["status"] == "ok"
@@ -96,7 +100,8 @@ def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
 
 
 def test_a_run_converges_with_a_fifth_of_the_images_lost_and_counts_them(tmp_path):
-    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--drop", "0.2")
+    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--drop", "0.2",
+                      *TBZ_12_S)
     assert report["run_rc"] == 0, report
     results = json.loads((tmp_path / "results.json").read_text())
     frames = results["link"]["onboard_camera"]
