@@ -3,6 +3,7 @@ it draws every LeafSystem's port diagram, and every link in it (and from the REA
 
 import dataclasses
 import html.parser
+import http.server
 import inspect
 import re
 import subprocess
@@ -213,11 +214,15 @@ def test_the_tutorials_controller_cell_says_what_its_picture_shows():
     assert any("record=True" in t for t in texts)  # the Meshcat run can be replayed
 
 
-WIDTH_PROBE = """<script>
-window.addEventListener('load', function () { setTimeout(function () {
-  var article = document.querySelector('article').getBoundingClientRect();
-  var out = {viewport: document.documentElement.clientWidth, article: article.right, wide: []};
-  document.querySelectorAll(SELECTOR).forEach(function (el) {
+WIDTH_PROBE = """<!DOCTYPE html>
+<html><body style="margin: 0">
+<pre id="tbz-width-probe"></pre>
+<script>
+var pages = PAGES, selector = SELECTOR, found = {}, left = pages.length;
+function measure(doc) {
+  var article = doc.querySelector('article').getBoundingClientRect();
+  var out = {viewport: doc.documentElement.clientWidth, article: article.right, wide: []};
+  doc.querySelectorAll(selector).forEach(function (el) {
     var box = el.getBoundingClientRect(), wrapper = el.parentElement;
     // wider than the text column, past the window's edge, or scrolling sideways (itself or
     // in its wrapper, which is where a clipped table's columns go)
@@ -227,47 +232,67 @@ window.addEventListener('load', function () { setTimeout(function () {
                      client: el.clientWidth, text: el.textContent.trim().slice(0, 60)});
     }
   });
-  var pre = document.createElement('pre');
-  pre.id = 'tbz-width-probe';
-  pre.textContent = JSON.stringify(out);
-  document.body.appendChild(pre);
-}, 300); });
-</script>"""
+  return out;
+}
+pages.forEach(function (page) {
+  var frame = document.createElement('iframe');
+  frame.style.cssText = 'display: block; border: 0; width: WIDTHpx; height: 900px';
+  frame.onload = function () { setTimeout(function () {
+    found[page] = measure(frame.contentDocument);
+    if (--left === 0) {
+      document.getElementById('tbz-width-probe').textContent = JSON.stringify(found);
+    }
+  }, 300); };
+  frame.src = page;
+  document.body.appendChild(frame);
+});
+</script>
+</body></html>
+"""
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
 
 
 def overflowing(site, pages, selector, width=1280):
     """``{page: [element, ...]}``: what of each page (elements matching ``selector``) is wider
-    than the text column, or scrolls sideways, in headless Chromium with a ``width`` px window
-    (one browser per page, all at once)."""
+    than the text column, or scrolls sideways, in a ``width`` px window: every page in an
+    iframe that wide, in one headless Chromium, the site served on loopback so that the probe
+    page can read each frame."""
+    import functools
     import json
     import shutil
+    import threading
 
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     assert browser, "chromium not found: apt-get install chromium (.ci/run installs it)"
-    jobs = {}
-    for page in pages:
-        source = site / page
-        probe = source.with_name(f"_width_probe_{source.name}")
-        text = source.read_text()
-        head = text.index("<head>") + len("<head>")
-        probe.write_text(text[:head] + WIDTH_PROBE.replace("SELECTOR", repr(selector))
-                         + text[head:])
-        jobs[page] = (probe, subprocess.Popen(
+    server = http.server.ThreadingHTTPServer(
+        ("127.0.0.1", 0), functools.partial(_QuietHandler, directory=str(site)))
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    probe = site / "_width_probe.html"
+    probe.write_text(WIDTH_PROBE.replace("PAGES", json.dumps(pages))
+                     .replace("SELECTOR", json.dumps(selector)).replace("WIDTH", str(width)))
+    try:
+        done = subprocess.run(
             [browser, "--headless=new", "--no-sandbox", "--disable-gpu",
-             f"--window-size={width},900", "--virtual-time-budget=3000", "--dump-dom",
-             probe.as_uri()], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True))
-    found = {}
-    for page, (probe, job) in jobs.items():
-        dom, _ = job.communicate(timeout=180)
+             f"--window-size={width + 40},900", "--virtual-time-budget=30000", "--dump-dom",
+             f"http://127.0.0.1:{server.server_address[1]}/{probe.name}"],
+            capture_output=True, text=True, timeout=300, check=False)
+    finally:
+        server.shutdown()
         probe.unlink()
-        start = dom.index('<pre id="tbz-width-probe">') + len('<pre id="tbz-width-probe">')
-        out = json.loads(html.unescape(dom[start:dom.index("</pre>", start)]))
+    dom = done.stdout
+    start = dom.index('<pre id="tbz-width-probe">') + len('<pre id="tbz-width-probe">')
+    results = json.loads(html.unescape(dom[start:dom.index("</pre>", start)]))
+    assert set(results) == set(pages), set(pages) - set(results)
+    for page, out in results.items():
         assert out["viewport"] >= width - 20 and out["article"] > 0.5 * width, (page, out)
-        found[page] = out["wide"]
-    return found
+    return {page: out["wide"] for page, out in results.items()}
 
 
-@pytest.mark.slow  # the site's build, about a minute, and a browser per page
+@pytest.mark.slow  # the site's build, about a minute, and a browser
 def test_the_scenario_reference_and_every_block_fit_a_1280_px_window(site):
     """Nothing on the site scrolls sideways at 1280 px: the scenario reference's tables, and
     every table and code or result block of every page."""

@@ -1,7 +1,7 @@
 """The station and the controller as two processes, over UDP multicast on loopback inside a
 network namespace of their own (``unshare --net``, lo up with multicast, ``224.0.0.0/4``
 routed to lo), so that no packet can leave it. Rendered images, real time: each test takes
-its scenario's duration and a few seconds (about 105 s together on 2 cores).
+its scenario's duration and a few seconds (about 85 s together on 2 cores).
 
 Every test runs with both cores kept busy by two other processes it starts (plain busy loops,
 bounded in time), as on a loaded machine: the station's arm must keep real time (it renders its
