@@ -1,7 +1,7 @@
 """The station and the controller as two processes, over UDP multicast on loopback inside a
 network namespace of their own (``unshare --net``, lo up with multicast, ``224.0.0.0/4``
 routed to lo), so that no packet can leave it. Rendered images, real time: each test takes
-its scenario's duration and a few seconds (about 85 s together on 2 cores).
+its scenario's duration and a few seconds (about 95 s together on 2 cores).
 
 Every test runs with both cores kept busy by two other processes it starts (plain busy loops,
 bounded in time), as on a loaded machine: the station's arm must keep real time (it renders its
@@ -86,7 +86,9 @@ def test_teach_by_showing_reaches_the_teach_pose_over_lcm(tmp_path):
     assert station_realtime_factor(report) >= 0.95, report["station"]
 
 
-#: Teach by zooming over the link converges in 4-6 s on the busy machine: 12 s of it is enough.
+#: Teach by zooming over the link converges in 4-6 s on the busy machine: 12 s of it is enough
+#: (with a fifth of the images dropped as well it is not, beside the suite's other worker: that
+#: run keeps the scenario's 20 s).
 TBZ_12_S = ("--scenario_text", "{duration: 12.0}")
 
 
@@ -100,8 +102,7 @@ def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
 
 
 def test_a_run_converges_with_a_fifth_of_the_images_lost_and_counts_them(tmp_path):
-    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--drop", "0.2",
-                      *TBZ_12_S)
+    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--drop", "0.2")
     assert report["run_rc"] == 0, report
     results = json.loads((tmp_path / "results.json").read_text())
     frames = results["link"]["onboard_camera"]
