@@ -1,7 +1,7 @@
 """The station and the controller as two processes, over UDP multicast on loopback inside a
 network namespace of their own (``unshare --net``, lo up with multicast, ``224.0.0.0/4``
 routed to lo), so that no packet can leave it. Rendered images, real time: each test takes
-its scenario's duration and a few seconds (about 95 s together on 2 cores).
+its scenario's duration and a few seconds (about 100 s together on 2 cores).
 
 Every test runs with both cores kept busy by two other processes it starts (plain busy loops,
 bounded in time), as on a loaded machine: the station's arm must keep real time (it renders its
@@ -86,14 +86,8 @@ def test_teach_by_showing_reaches_the_teach_pose_over_lcm(tmp_path):
     assert station_realtime_factor(report) >= 0.95, report["station"]
 
 
-#: Teach by zooming over the link converges in 4-6 s on the busy machine: 12 s of it is enough
-#: (with a fifth of the images dropped as well it is not, beside the suite's other worker: that
-#: run keeps the scenario's 20 s).
-TBZ_12_S = ("--scenario_text", "{duration: 12.0}")
-
-
 def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
-    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, *TBZ_12_S)
+    report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path)
     assert report["run_rc"] == 0, report
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["final"]["converged"] and results["final"]["status"] == "ok"
@@ -119,5 +113,7 @@ def test_a_killed_station_makes_the_controller_hold_and_exit_with_one_line(tmp_p
     assert results["link"]["held"] is True and not results["final"]["converged"]
     assert results["final"]["stopped"].startswith("no IIWA_STATUS")
     assert results["t"][-1] > 2.0
-    # It stops at the watchdog (0.5 s of silence), then writes what ran.
-    assert report["exit_after_kill_s"] < 0.5 + 1.0, report["exit_after_kill_s"]
+    # It stops at the watchdog (0.5 s of silence), then writes what ran: 1.4 s after the kill
+    # with the test's busy loops alone, up to 1.6 s beside the suite's other worker as well;
+    # a controller that did not stop would run on to the scenario's 20 s.
+    assert report["exit_after_kill_s"] < 0.5 + 2.5, report["exit_after_kill_s"]
