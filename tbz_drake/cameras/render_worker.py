@@ -121,15 +121,7 @@ class RenderWorker:
     def _start(self):
         memory = shared_memory.SharedMemory(create=True, size=int(np.prod(self._shape)))
         self.image = np.ndarray(self._shape, dtype=np.uint8, buffer=memory.buf)
-        # A plain subprocess, not multiprocessing's spawn: that would run the user's main
-        # script again in the child when it has no __main__ guard.
-        ours, theirs = socket.socketpair()
-        process = subprocess.Popen(
-            [sys.executable, "-m", "tbz_drake.cameras.render_worker", str(theirs.fileno())],
-            pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL)
-        theirs.close()
-        self._conn = Connection(ours.detach())
+        process, self._conn = spawn("tbz_drake.cameras.render_worker")
         self._conn.send((*self._args, memory.name, self._shape))
         self._process = process
         self._ready = False
@@ -207,7 +199,22 @@ class RenderWorker:
             self._finalizer()
 
 
-def _shut(conn, process, memory):
+def spawn(module, env=None):
+    """``(process, connection)``: ``python -m module FD`` started with one end of a socket pair
+    (its file descriptor FD), and the other end here. A plain subprocess, not multiprocessing's
+    spawn: that would run the user's main script again in the child when it has no __main__
+    guard."""
+    ours, theirs = socket.socketpair()
+    process = subprocess.Popen(
+        [sys.executable, "-m", module, str(theirs.fileno())], pass_fds=(theirs.fileno(),),
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    theirs.close()
+    return process, Connection(ours.detach())
+
+
+def shut(conn, process):
+    """Ask a :func:`spawn`-ed process to stop (``None``), kill it if it has not within 5 s, and
+    close the connection."""
     with contextlib.suppress(OSError, ValueError):  # the worker is gone already
         conn.send(None)
     try:
@@ -216,6 +223,10 @@ def _shut(conn, process, memory):
         process.kill()
         process.wait()
     conn.close()
+
+
+def _shut(conn, process, memory):
+    shut(conn, process)
     with contextlib.suppress(BufferError):  # a view of it is still alive; it goes with that
         memory.close()
     memory.unlink()

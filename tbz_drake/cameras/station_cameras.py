@@ -13,10 +13,7 @@ dropped and counted as late. ``drop_fraction`` drops a further share of the fram
 (:func:`~tbz_drake.messages.dropped`: the same frames in every run).
 """
 
-import contextlib
 import os
-import socket
-import subprocess
 import sys
 import weakref
 from multiprocessing.connection import Connection
@@ -24,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from tbz_drake.cameras.render_worker import shut, spawn
 from tbz_drake.messages import compress_image, dropped, image_message
 from tbz_drake.systems.rendered_camera import RendererUnavailable
 
@@ -129,15 +127,10 @@ class StationCameras:
         self._late = 0
         self._busy = False
         self._ready = False
-        ours, theirs = socket.socketpair()
-        self._process = subprocess.Popen(
-            [sys.executable, "-m", "tbz_drake.cameras.station_cameras", str(theirs.fileno())],
-            pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL, env={**os.environ, **RENDER_THREADS})
-        theirs.close()
-        self._conn = Connection(ours.detach())
+        self._process, self._conn = spawn("tbz_drake.cameras.station_cameras",
+                                          env={**os.environ, **RENDER_THREADS})
         self._conn.send((scenario, self._names, self._drop, self._seed))
-        self._finalizer = weakref.finalize(self, _shut, self._conn, self._process)
+        self._finalizer = weakref.finalize(self, shut, self._conn, self._process)
 
     def _reply(self, timeout):
         if not self._conn.poll(timeout):
@@ -206,17 +199,6 @@ class StationCameras:
     def close(self):
         """Stop the process."""
         self._finalizer()
-
-
-def _shut(conn, process):
-    with contextlib.suppress(OSError, ValueError):  # the worker is gone already
-        conn.send(None)
-    try:
-        process.wait(timeout=5.0)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
-    conn.close()
 
 
 def main(argv=None):
