@@ -74,6 +74,27 @@ def link_run(scenario, out, *options):
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def image_error_over(results, scenario, seconds):
+    """The exact image error [px RMS over the markers] against the recorded desired image at
+    each logged pose of the last ``seconds`` of a run."""
+    t, q = np.array(results["t"]), np.array(results["q"])
+    p_star = np.array(results["desired_pixels"]).reshape(-1, 2)
+    p_WM, A = marker_positions(scenario), scenario.A.matrix()
+    errors = []
+    for q_k in q[t >= t[-1] - seconds]:
+        p = project_points(p_WM, onboard_camera_pose(scenario, q_k), A)[0]
+        errors.append(np.sqrt(np.mean(np.sum((p - p_star) ** 2, axis=1))))
+    return np.array(errors)
+
+
+def assert_goal_image(results, out):
+    """The run in ``out`` at its goal image: over its last 2 s the exact image error under
+    1.6x the best any pose can do (the realizability residual)."""
+    errors = image_error_over(results, load_scenario(path=out / "scenario.yaml"), 2.0)
+    floor = results["truth"]["realizability_residual_px"]
+    assert errors.mean() < 1.6 * floor, (errors.mean(), floor)
+
+
 def test_teach_by_showing_reaches_the_teach_pose_over_lcm(tmp_path):
     report = link_run(DIAGRAMS / "teach_by_showing_lcm.yaml", tmp_path)
     assert report["run_rc"] == 0, report
@@ -89,26 +110,16 @@ def test_teach_by_showing_reaches_the_teach_pose_over_lcm(tmp_path):
     assert station_realtime_factor(report) >= 0.95, report["station"]
 
 
-def test_the_default_teach_by_zooming_run_converges_over_lcm(tmp_path):
+def test_the_default_teach_by_zooming_run_reaches_the_goal_image_over_lcm(tmp_path):
+    """As with images dropped (below), the image over the last 2 s is judged: with 7 or so
+    frames a second the twist verdict held in each of 6 runs, but one came within 2x of its
+    bound (docs/hardware.md)."""
     report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path)
-    assert report["run_rc"] == 0, report
+    assert report["run_rc"] in (0, 1), report  # 1: not settled by the twist verdict
     results = json.loads((tmp_path / "results.json").read_text())
-    assert results["final"]["converged"] and results["final"]["status"] == "ok"
-    assert results["link"]["held"] is False
+    assert results["final"]["status"] == "ok" and results["link"]["held"] is False, report
+    assert_goal_image(results, tmp_path)
     assert station_realtime_factor(report) >= 0.95, report["station"]
-
-
-def image_error_over(results, scenario, seconds):
-    """The exact image error [px RMS over the markers] against the recorded desired image at
-    each logged pose of the last ``seconds`` of a run."""
-    t, q = np.array(results["t"]), np.array(results["q"])
-    p_star = np.array(results["desired_pixels"]).reshape(-1, 2)
-    p_WM, A = marker_positions(scenario), scenario.A.matrix()
-    errors = []
-    for q_k in q[t >= t[-1] - seconds]:
-        p = project_points(p_WM, onboard_camera_pose(scenario, q_k), A)[0]
-        errors.append(np.sqrt(np.mean(np.sum((p - p_star) ** 2, axis=1))))
-    return np.array(errors)
 
 
 def test_a_run_reaches_the_goal_image_with_a_fifth_of_the_images_lost_and_counts_them(tmp_path):
@@ -122,10 +133,7 @@ def test_a_run_reaches_the_goal_image_with_a_fifth_of_the_images_lost_and_counts
     assert report["run_rc"] in (0, 1), report  # 1: not settled by the twist verdict
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["final"]["status"] == "ok" and results["link"]["held"] is False, report
-    scenario = load_scenario(path=tmp_path / "scenario.yaml")
-    errors = image_error_over(results, scenario, 2.0)
-    floor = results["truth"]["realizability_residual_px"]
-    assert errors.mean() < 1.6 * floor, (errors.mean(), floor)
+    assert_goal_image(results, tmp_path)
     frames = results["link"]["onboard_camera"]
     assert frames["missed"] >= 0.15 * (frames["received"] + frames["missed"]), frames
     assert "dropped" in report["station"] and "dropping 20% of the images" in report["station"]
