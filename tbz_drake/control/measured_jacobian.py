@@ -93,13 +93,25 @@ def flange_displacement(X_0, X_1):
     """The flange's small displacement ``[w; v]`` (6,) from pose ``X_0`` to ``X_1`` (4, 4),
     expressed in the frame of ``X_0``: ``v = R_0^T (p_1 - p_0)`` and ``w`` the axis-angle of
     ``R_0^T R_1`` (to first order, the twist of E integrated over the frame)."""
-    R_0, R_1 = X_0[:3, :3], X_1[:3, :3]
+    return _displacement(X_0[:3, :3], X_0[:3, 3], X_1[:3, :3], X_1[:3, 3])
+
+
+def _displacement(R_0, p_0, R_1, p_1):
+    """:func:`flange_displacement` of the poses ``(R_0, p_0)`` and ``(R_1, p_1)``."""
     R_d = R_0.T @ R_1
     w = 0.5 * np.array([R_d[2, 1] - R_d[1, 2], R_d[0, 2] - R_d[2, 0], R_d[1, 0] - R_d[0, 1]])
-    s = float(np.linalg.norm(w))
+    s = math.sqrt(float(w @ w))
     if s > 1e-12:
         w *= math.asin(min(1.0, s)) / s
-    return np.concatenate([w, R_0.T @ (X_1[:3, 3] - X_0[:3, 3])])
+    out = np.empty(6)
+    out[:3], out[3:] = w, R_0.T @ (p_1 - p_0)
+    return out
+
+
+def _stored_displacement(x_0, x_1):
+    """:func:`flange_displacement` of two poses stored as 12 values each (the rotation
+    row-major, then the position)."""
+    return _displacement(x_0[:9].reshape(3, 3), x_0[9:12], x_1[:9].reshape(3, 3), x_1[9:12])
 
 
 def flange_to_camera(R_EC, p_EC):
@@ -114,14 +126,6 @@ def flange_to_camera(R_EC, p_EC):
     M[:3, 3:] = R_CE
     M[3:, :3] = R_CE
     return M
-
-
-def _pose(values):
-    """``X`` (4, 4) from 12 values: the rotation row-major, then the position."""
-    X = np.eye(4)
-    X[:3, :3] = values[:9].reshape(3, 3)
-    X[:3, 3] = values[9:12]
-    return X
 
 
 class JacobianFit:
@@ -221,8 +225,7 @@ class JacobianFit:
             return True
         if frame <= self.probe_length + 30 or memory[self._at["probes"]][0] >= self.params.probes:
             return False
-        delta = flange_displacement(_pose(memory[self._at["X_probe"]]),
-                                    _pose(memory[self._at["X"]]))
+        delta = _stored_displacement(memory[self._at["X_probe"]], memory[self._at["X"]])
         return (np.linalg.norm(delta[:3]) > 10.0 * self.params.probe_rad
                 or np.linalg.norm(delta[3:]) > 10.0 * self.params.probe_m)
 
@@ -318,12 +321,14 @@ class JacobianFit:
                 out[self._has_d2] = 0.0
             out[at["dp"]], out[self._moved] = dp, 1.0
             if probing and counts:
-                delta = flange_displacement(_pose(memory[at["X"]]), X)
+                x_0 = memory[at["X"]]
+                delta = _displacement(x_0[:9].reshape(3, 3), x_0[9:12], X[:3, :3], X[:3, 3])
                 out[at["S_dd"]] += np.outer(delta, delta).ravel()
                 out[at["S_pd"]] += np.outer(dp, delta).ravel()
                 out[at["S_pp"]] += float(dp @ dp)
         out[0] = 1.0
-        out[at["X"]] = np.r_[X[:3, :3].ravel(), X[:3, 3]]
+        x = at["X"].start
+        out[x:x + 9], out[x + 9:x + 12] = X[:3, :3].ravel(), X[:3, 3]
         out[at["p"]] = p
         return out
 

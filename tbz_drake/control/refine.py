@@ -120,11 +120,13 @@ class PrecisionStage:
     def _desired_image(self, p_star, Z1_star, layout_h):
         """``(Z*_i / Z*_1, J_hat at the desired image)`` for the features in use."""
         key = p_star.tobytes() + np.float64(Z1_star).tobytes() + layout_h.tobytes()
-        if self._desired[0] != key:
+        memo = self._desired  # read once: another thread may replace it
+        if memo[0] != key:
             ratios = layout_depths_h(p_star, layout_h)
-            self._desired = (key, ratios, pixel_jacobian(p_star, Z1_star * ratios, self.A_hat,
-                                                          self._A_hat_inv))
-        return self._desired[1], self._desired[2]
+            memo = (key, ratios, pixel_jacobian(p_star, Z1_star * ratios, self.A_hat,
+                                                self._A_hat_inv))
+            self._desired = memo
+        return memo[1], memo[2]
 
     def gain(self, image_error_px):
         """The image law's ``lambda`` [1/s] at an RMS image error [px]."""
