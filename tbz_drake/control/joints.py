@@ -4,7 +4,9 @@ import numpy as np
 
 
 def saturate_twist(w, v, max_angular, max_linear):
-    """Scale ``w`` [rad/s] and ``v`` [m/s] down (each keeping its direction) to the limits."""
+    """Scale ``w`` [rad/s] and ``v`` [m/s] down (each keeping its direction) to the limits.
+    Within its limit each comes back as ``np.asarray(., float)`` of it (the very array, for a
+    float array), so ``is`` tells whether it was scaled."""
     w = np.asarray(w, dtype=float)
     v = np.asarray(v, dtype=float)
     nw, nv = np.linalg.norm(w), np.linalg.norm(v)

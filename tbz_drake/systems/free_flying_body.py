@@ -20,6 +20,7 @@ _W, _V, _T_NEXT, _LIMITED = slice(24, 27), slice(27, 30), 30, 31
 _SIZE = 32
 #: [s] how early a time counts as the next frame's (events fall a rounding error apart).
 _EARLY = 1e-9
+_LAST_ROW = (0.0, 0.0, 0.0, 1.0)
 
 
 class FreeFlyingBody(LeafSystem):
@@ -99,23 +100,26 @@ class FreeFlyingBody(LeafSystem):
         value[_T_NEXT] = context.get_time()
         context.get_mutable_discrete_state(self._state).SetFromVector(value)
 
-    def _now(self, context):
-        """The pose now: the last frame's."""
-        x = context.get_discrete_state(self._state).get_value()
-        R, p = (_R_NEXT, _P_NEXT) if context.get_time() >= x[_T_NEXT] - _EARLY else (_R, _P)
-        X = np.eye(4)
-        X[:3, :3], X[:3, 3] = x[R].reshape(3, 3), x[p]
+    def _now(self, context, x=None):
+        """The pose now: the last frame's (``x``: the state, when the caller has it)."""
+        if x is None:
+            x = context.get_discrete_state(self._state).get_value()
+        # [R (9), p (3)] of the next frame once it has come, else of the last
+        start = _R_NEXT.start if context.get_time() >= x[_T_NEXT] - _EARLY else _R.start
+        X = np.empty((4, 4))
+        X[:3, :3], X[:3, 3] = x[start:start + 9].reshape(3, 3), x[start + 9:start + 12]
+        X[3] = _LAST_ROW
         return X
 
     def _update(self, context, discrete_state):
-        t_k = np.round((context.get_time() - self._offset) / self._period) * self._period
+        t_k = round((context.get_time() - self._offset) / self._period) * self._period
         X = self._now(context)  # the pose at this frame, t_k
         w = self._w.Eval(context) if self._w.HasValue(context) else np.zeros(3)
         v = self._v.Eval(context) if self._v.HasValue(context) else np.zeros(3)
-        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(v))):
+        if not (np.isfinite(w).all() and np.isfinite(v).all()):
             w, v = np.zeros(3), np.zeros(3)
         w_held, v_held = saturate_twist(w, v, self._max_w, self._max_v)
-        limited = not (np.array_equal(w_held, w) and np.array_equal(v_held, v))
+        limited = w_held is not w or v_held is not v  # saturate_twist scales a new array
         X_next = X @ screw_motion(w_held, v_held, self._period)
         new = np.empty(_SIZE)
         new[_R], new[_P] = X[:3, :3].ravel(), X[:3, 3]
@@ -129,7 +133,7 @@ class FreeFlyingBody(LeafSystem):
 
     def _calc_state(self, context, output):
         x = context.get_discrete_state(self._state).get_value()
-        X = self._now(context)
+        X = self._now(context, x)
         R = X[:3, :3]
         output.SetFromVector(np.concatenate([_positions(X), R @ x[_W], R @ x[_V]]))
 
@@ -144,12 +148,12 @@ class FreeFlyingBody(LeafSystem):
 
     def _calc_body_poses(self, context, output):
         poses = list(self._welded)
-        poses[self._body] = RigidTransform(self._now(context))
+        poses[self._body] = RigidTransform.MakeUnchecked(self._now(context)[:3])  # a rotation
         output.set_value(poses)
 
 
 def _positions(X):
     """A free body's positions in a plant: its quaternion ``w, x, y, z``, then ``p``."""
-    q = RotationMatrix(X[:3, :3]).ToQuaternion()
+    q = RotationMatrix.MakeUnchecked(X[:3, :3]).ToQuaternion()  # a rotation, by construction
     return np.concatenate([q.wxyz(), X[:3, 3]])
 

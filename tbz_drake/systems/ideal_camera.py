@@ -33,6 +33,8 @@ class ZoomSchedule:
 
     def __call__(self, t):
         """The intrinsic matrix at time ``t`` [s]."""
+        if t >= self.t_end:
+            return np.array(self.A_star, dtype=float)  # (1 - 1) A_f + 1 A_star, exactly
         if self.t_end == self.t_start:
             s = 1.0 if t >= self.t_start else 0.0
         else:
@@ -127,8 +129,9 @@ class IdealPointCamera(LeafSystem):
         return self._directions is not None
 
     def _X_WC(self, body_poses):
-        X_WP = RigidTransform() if self._parent_index is None else body_poses[self._parent_index]
-        return X_WP @ self._X_PC
+        if self._parent_index is None:
+            return self._X_PC  # the world's identity pose times X_PC
+        return body_poses[self._parent_index] @ self._X_PC
 
     def project(self, body_poses, t):
         """``(pixels (N, 2), valid (N,), A)`` for the given body poses at time ``t``."""
