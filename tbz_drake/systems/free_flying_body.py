@@ -11,16 +11,16 @@ from tbz_drake.control.joint_qp import CONSTRAINTS
 from tbz_drake.control.joints import saturate_twist
 from tbz_drake.geometry import screw_motion
 
-# The state: the pose at the last frame [R_WE (9, row-major), p_WE (3)], the pose at the next
-# frame [R (9), p (3)], the held twist [w_E (3), v_E (3)], the next frame's time, and whether the
-# speed limits scaled the twist.
-_R, _P = slice(0, 9), slice(9, 12)
-_R_NEXT, _P_NEXT = slice(12, 21), slice(21, 24)
+# The state: the pose at the last frame (the top 3 rows of X_WE, [R_WE | p_WE], row-major), the
+# pose at the next frame (the same), the held twist [w_E (3), v_E (3)], the next frame's time,
+# and whether the speed limits scaled the twist.
+_X, _X_NEXT = slice(0, 12), slice(12, 24)
 _W, _V, _T_NEXT, _LIMITED = slice(24, 27), slice(27, 30), 30, 31
 _SIZE = 32
 #: [s] how early a time counts as the next frame's (events fall a rounding error apart).
 _EARLY = 1e-9
 _LAST_ROW = (0.0, 0.0, 0.0, 1.0)
+_VELOCITY = CONSTRAINTS.index("velocity")
 
 
 class FreeFlyingBody(LeafSystem):
@@ -70,8 +70,7 @@ class FreeFlyingBody(LeafSystem):
         if not (self._max_w > 0 and self._max_v > 0):
             raise ValueError("max_angular and max_linear: must be positive (inf for no limit)")
         initial = np.zeros(_SIZE)
-        initial[_R] = initial[_R_NEXT] = X[:3, :3].ravel()
-        initial[_P] = initial[_P_NEXT] = X[:3, 3]
+        initial[_X] = initial[_X_NEXT] = X[:3].ravel()
         self._w = self.DeclareVectorInputPort("w_E", 3)
         self._v = self.DeclareVectorInputPort("v_E", 3)
         self._state = self.DeclareDiscreteState(initial)
@@ -95,20 +94,22 @@ class FreeFlyingBody(LeafSystem):
         """Put the body at ``X_WE`` (4x4), at rest, in this system's ``context``."""
         X = np.asarray(X_WE, dtype=float)
         value = np.zeros(_SIZE)
-        value[_R] = value[_R_NEXT] = X[:3, :3].ravel()
-        value[_P] = value[_P_NEXT] = X[:3, 3]
+        value[_X] = value[_X_NEXT] = X[:3].ravel()
         value[_T_NEXT] = context.get_time()
         context.get_mutable_discrete_state(self._state).SetFromVector(value)
 
-    def _now(self, context, x=None):
-        """The pose now: the last frame's (``x``: the state, when the caller has it)."""
+    def _top(self, context, x=None):
+        """The top 3 rows of the pose now (3, 4): the next frame's once it has come, else the
+        last one's (``x``: the state, when the caller has it)."""
         if x is None:
             x = context.get_discrete_state(self._state).get_value()
-        # [R (9), p (3)] of the next frame once it has come, else of the last
-        start = _R_NEXT.start if context.get_time() >= x[_T_NEXT] - _EARLY else _R.start
+        rows = _X_NEXT if context.get_time() >= x[_T_NEXT] - _EARLY else _X
+        return x[rows].reshape(3, 4)
+
+    def _now(self, context, x=None):
+        """The pose now (4, 4): :meth:`_top` with ``[0, 0, 0, 1]`` below."""
         X = np.empty((4, 4))
-        X[:3, :3], X[:3, 3] = x[start:start + 9].reshape(3, 3), x[start + 9:start + 12]
-        X[3] = _LAST_ROW
+        X[:3], X[3] = self._top(context, x), _LAST_ROW
         return X
 
     def _update(self, context, discrete_state):
@@ -122,38 +123,37 @@ class FreeFlyingBody(LeafSystem):
         limited = w_held is not w or v_held is not v  # saturate_twist scales a new array
         X_next = X @ screw_motion(w_held, v_held, self._period)
         new = np.empty(_SIZE)
-        new[_R], new[_P] = X[:3, :3].ravel(), X[:3, 3]
-        new[_R_NEXT], new[_P_NEXT] = X_next[:3, :3].ravel(), X_next[:3, 3]
+        new[_X], new[_X_NEXT] = X[:3].ravel(), X_next[:3].ravel()
         new[_W], new[_V] = w_held, v_held
         new[_T_NEXT], new[_LIMITED] = t_k + self._period, float(limited)
         discrete_state.get_mutable_vector(self._state).SetFromVector(new)
 
     def _calc_positions(self, context, output):
-        output.SetFromVector(_positions(self._now(context)))
+        output.SetFromVector(_positions(self._top(context)))
 
     def _calc_state(self, context, output):
         x = context.get_discrete_state(self._state).get_value()
-        X = self._now(context, x)
-        R = X[:3, :3]
-        output.SetFromVector(np.concatenate([_positions(X), R @ x[_W], R @ x[_V]]))
+        top = self._top(context, x)
+        R = top[:, :3]
+        output.SetFromVector(np.concatenate([_positions(top), R @ x[_W], R @ x[_V]]))
 
     def _calc_pose(self, context, output):
         output.SetFromVector(self._now(context).ravel())
 
     def _calc_bound(self, context, output):
         flags = np.zeros(len(CONSTRAINTS))
-        flags[CONSTRAINTS.index("velocity")] = context.get_discrete_state(
-            self._state).get_value()[_LIMITED]
+        flags[_VELOCITY] = context.get_discrete_state(self._state).get_value()[_LIMITED]
         output.SetFromVector(flags)
 
     def _calc_body_poses(self, context, output):
         poses = list(self._welded)
-        poses[self._body] = RigidTransform.MakeUnchecked(self._now(context)[:3])  # a rotation
+        poses[self._body] = RigidTransform.MakeUnchecked(self._top(context))  # a rotation
         output.set_value(poses)
 
 
-def _positions(X):
-    """A free body's positions in a plant: its quaternion ``w, x, y, z``, then ``p``."""
-    q = RotationMatrix.MakeUnchecked(X[:3, :3]).ToQuaternion()  # a rotation, by construction
-    return np.concatenate([q.wxyz(), X[:3, 3]])
+def _positions(top):
+    """A free body's positions in a plant, from the top 3 rows of its pose: its quaternion
+    ``w, x, y, z``, then ``p``."""
+    q = RotationMatrix.MakeUnchecked(top[:, :3]).ToQuaternion()  # a rotation, by construction
+    return np.concatenate([q.wxyz(), top[:, 3]])
 

@@ -96,6 +96,7 @@ class IdealPointCamera(LeafSystem):
         self._X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
         self._schedule = schedule
         self._width, self._height = int(width), int(height)
+        self._size = np.array([self._width, self._height], dtype=float)
         self._period = 1.0 / positive_scalar(rate_hz, "rate_hz")
         self._noise = float(noise_px)
         self._quantize = bool(quantize)
@@ -149,8 +150,7 @@ class IdealPointCamera(LeafSystem):
             pixels = pixels + rng.normal(scale=self._noise, size=pixels.shape)
         if self._quantize:
             pixels = np.round(pixels)
-        inside = ((pixels[:, 0] >= 0) & (pixels[:, 0] <= self._width)
-                  & (pixels[:, 1] >= 0) & (pixels[:, 1] <= self._height))
+        inside = ((pixels >= 0.0) & (pixels <= self._size)).all(axis=1)
         valid = (in_front & inside).astype(float)
         for k, start, end, kind in self._faults:
             if start <= t < end:
