@@ -258,12 +258,18 @@ def frame_costs(scenario, frames=60):
 
 def recorded_calls(scenario, cls, method):
     """The arguments of every call of ``cls.method`` while ``scenario`` simulates, as
-    ``[(instance, args)]`` (copies: the state a call is given is the Context's)."""
+    ``[(instance, args, kwargs)]`` (copies: the state a call is given is the Context's). A
+    ``plant_context`` (the mapper's scratch in the run's Context, gone with the run) is not
+    kept: a replay computes in the caller's own."""
     calls, original = [], getattr(cls, method)
 
-    def recording(self, *args):
-        calls.append((self, [None if a is None else np.array(a) for a in args]))
-        return original(self, *args)
+    def copy(value):  # arrays copied; None, numbers and flags as they are
+        return np.array(value) if isinstance(value, (np.ndarray, list, tuple)) else value
+
+    def recording(self, *args, **kwargs):
+        kept = {key: copy(value) for key, value in kwargs.items() if key != "plant_context"}
+        calls.append((self, [copy(a) for a in args], kept))
+        return original(self, *args, **kwargs)
 
     setattr(cls, method, recording)
     try:
@@ -274,7 +280,7 @@ def recorded_calls(scenario, cls, method):
 
 
 def mapper_ticks(scenario):
-    """``[(mapper, inputs)]``: the arguments of every call of the run's mapper's ``solve``."""
+    """``[(mapper, args, kwargs)]``: every call of the run's mapper's ``solve``."""
     from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
 
     return recorded_calls(scenario, EndEffectorTwistToJointVelocity, "solve")
@@ -283,8 +289,8 @@ def mapper_ticks(scenario):
 def replay_us(calls, method="solve"):
     """Mean wall time [us] of one call of ``method`` over the recorded ``calls``."""
     start = time.perf_counter()
-    for instance, args in calls:
-        getattr(instance, method)(*args)
+    for instance, args, kwargs in calls:
+        getattr(instance, method)(*args, **kwargs)
     return (time.perf_counter() - start) / len(calls) * 1e6
 
 
