@@ -1,0 +1,59 @@
+"""The benchmarks' own machinery, on runs of a second: a benchmark that cannot run measures
+nothing. ``bench_sim.py`` records every call of a system's method during a run and replays the
+calls alone; the replay must give what the run computed."""
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+
+from tbz_drake.control.fused import FusedTick
+from tbz_drake.scenario import load_scenario
+from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def bench_sim():
+    spec = importlib.util.spec_from_file_location("bench_sim", BENCHMARKS / "bench_sim.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def recorded_with_results(bench, scenario, cls, method):
+    """``bench.recorded_calls`` and, beside it, what each call returned in the run."""
+    results, original = [], getattr(cls, method)
+
+    def keep(self, *args, **kwargs):
+        result = original(self, *args, **kwargs)
+        results.append(np.array(result[0] if isinstance(result, tuple) else result))
+        return result
+
+    setattr(cls, method, keep)
+    try:
+        calls = bench.recorded_calls(scenario, cls, method)
+    finally:
+        setattr(cls, method, original)
+    return calls, results
+
+
+def test_the_mapper_and_the_controller_replay_as_they_ran():
+    bench = bench_sim()
+    for mapper in ("!Dls {}", "!Qp {}"):
+        scenario = load_scenario(text=f"{{duration: 1.0, arm: !Simulated {{mapper: {mapper}}}}}")
+        calls, results = recorded_with_results(bench, scenario,
+                                               EndEffectorTwistToJointVelocity, "solve")
+        assert len(calls) == len(results) >= 30
+        for (mapper_system, args, kwargs), result in zip(calls, results, strict=True):
+            np.testing.assert_allclose(mapper_system.solve(*args, **kwargs)[0], result,
+                                       atol=1e-12)
+        assert math.isfinite(bench.replay_us(calls)) and bench.replay_us(calls) > 0
+    scenario = load_scenario(text="{duration: 1.0}")
+    calls, results = recorded_with_results(bench, scenario, FusedTick, "step")
+    assert len(calls) >= 30
+    for (tick, args, kwargs), result in zip(calls, results, strict=True):
+        np.testing.assert_array_equal(tick.step(*args, **kwargs), result)
+    default_us, idle_us, ticks = bench.controller_cost(scenario, scenario, 1)
+    assert ticks == len(calls) and default_us > 0 and idle_us > 0
