@@ -8,7 +8,9 @@ and prints one row: the steady image error of each seed (the noise-free image er
 the last 5 s, against the exact desired image), how many converged (the run's own verdict), how
 many ended with a joint at its limit, the median and the mean steady error, the mean teach floor
 (the noise-free error of the pose that best fits each run's recorded desired image, what a
-perfect controller would reach) and the ratio of the two means.
+perfect controller would reach) and the ratio of the two means. Under a row whose runs lost a
+feature at some time (``features_lost`` for a while, whether or not the run recovered), a line
+names their seeds.
 
     python benchmarks/noise_seeds.py [--sigma 1 2] [--seeds 0-7] [--teach-frames 1]
                                      [--controllers default,ibvs] [--duration 25]
@@ -40,7 +42,8 @@ def seeds_of(text):
 
 
 def one_run(mode, sigma, seed, frames, duration, controller):
-    """``(steady px, floor px, converged, at a limit)`` of one run."""
+    """``(steady px, floor px, converged, at a limit, a feature lost at some time)`` of one
+    run."""
     data = {"teacher": Tagged(TEACHERS[mode], {"teach_frames": frames}),
             "camera": Tagged("Ideal", {"noise_px": float(sigma), "seed": seed}),
             "duration": float(duration)}
@@ -53,7 +56,8 @@ def one_run(mode, sigma, seed, frames, duration, controller):
     kinematics = s.arm.kinematics()
     lower, upper = kinematics.lower, kinematics.upper
     at_limit = bool(np.any((q[-1] <= lower + AT_LIMIT) | (q[-1] >= upper - AT_LIMIT)))
-    return steady, r["truth"]["teach_floor_px"], bool(r["final"]["converged"]), at_limit
+    lost = "features_lost" in r["intervals"]
+    return steady, r["truth"]["teach_floor_px"], bool(r["final"]["converged"]), at_limit, lost
 
 
 def main():
@@ -75,12 +79,17 @@ def main():
             for controller in args.controllers.split(","):
                 rows = [one_run(mode, sigma, seed, args.teach_frames, args.duration, controller)
                         for seed in seeds]
-                steady, floor, converged, limit = (np.array(c) for c in zip(*rows, strict=False))
+                steady, floor, converged, limit, lost = (np.array(c)
+                                                         for c in zip(*rows, strict=True))
                 per_seed = " / ".join(f"{x:.2f}" for x in steady)
                 print(f"{sigma:5.2f} {mode:4s} {controller:10s} {per_seed:48s} "
                       f"{converged.sum():>2d}/{len(seeds):<2d} {limit.sum():>5d} "
                       f"{np.median(steady):7.3f} {steady.mean():7.3f} {floor.mean():7.3f} "
                       f"{steady.mean() / floor.mean():7.3f}", flush=True)
+                if lost.any():
+                    print(f"{'':21s} a feature lost at some time: seed(s) "
+                          f"{', '.join(str(seeds[k]) for k in np.flatnonzero(lost))}",
+                          flush=True)
 
 
 if __name__ == "__main__":

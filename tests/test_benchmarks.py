@@ -57,3 +57,19 @@ def test_the_mapper_and_the_controller_replay_as_they_ran():
         np.testing.assert_array_equal(tick.step(*args, **kwargs), result)
     default_us, idle_us, ticks = bench.controller_cost(scenario, scenario, 1)
     assert ticks == len(calls) and default_us > 0 and idle_us > 0
+
+
+def noise_seeds():
+    spec = importlib.util.spec_from_file_location("noise_seeds", BENCHMARKS / "noise_seeds.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_noise_table_names_a_run_that_lost_a_feature():
+    """Teach by showing at 2 px, seed 36 (a seed no table uses): the default loses a feature
+    and does not get it back (issue 37's case), IBVS keeps them all."""
+    bench = noise_seeds()
+    steady, _, converged, _, lost = bench.one_run("tbs", 2.0, 36, 1, 3.0, "default")
+    assert lost and not converged and steady > 50.0
+    assert not bench.one_run("tbs", 2.0, 36, 1, 3.0, "ibvs")[4]
