@@ -123,12 +123,12 @@ def test_the_default_teach_by_zooming_run_reaches_the_goal_image_over_lcm(tmp_pa
 
 
 def test_a_run_reaches_the_goal_image_with_a_fifth_of_the_images_lost_and_counts_them(tmp_path):
-    """About 6 on-board frames a second reach the controller here, each a render's time late.
+    """6-9 on-board frames a second reach the controller here, each a render's time late.
     The run reaches the goal image, but its twist does not always die out: the loop can keep
-    swinging slowly about the goal (a few tenths of a pixel, up to 1e-2 rad/s), and then the
-    twist verdict reads not converged (exit 1; 3 of 12 runs on a loaded machine,
-    docs/hardware.md). So the test judges the image over the last 2 s, against the best any
-    pose can do: 1.04-1.38x in those 12 runs."""
+    swinging slowly about the goal, and then the twist verdict reads not converged (exit 1:
+    one CI run; docs/hardware.md). So the test judges the image over the last 2 s, against the
+    best any pose can do: 1.04-1.17x in 9 runs beside four busy loops, 1.10-1.38x in the
+    swinging runs of the variants tried."""
     report = link_run(DIAGRAMS / "teach_by_zooming_lcm.yaml", tmp_path, "--drop", "0.2")
     assert report["run_rc"] in (0, 1), report  # 1: not settled by the twist verdict
     results = json.loads((tmp_path / "results.json").read_text())
