@@ -15,8 +15,9 @@ from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVel
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
-def bench_sim():
-    spec = importlib.util.spec_from_file_location("bench_sim", BENCHMARKS / "bench_sim.py")
+def benchmark(name):
+    """The module ``benchmarks/<name>.py`` (a script folder, not a package)."""
+    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -40,7 +41,7 @@ def recorded_with_results(bench, scenario, cls, method):
 
 
 def test_the_mapper_and_the_controller_replay_as_they_ran():
-    bench = bench_sim()
+    bench = benchmark("bench_sim")
     for mapper in ("!Dls {}", "!Qp {}"):
         scenario = load_scenario(text=f"{{duration: 1.0, arm: !Simulated {{mapper: {mapper}}}}}")
         calls, results = recorded_with_results(bench, scenario,
@@ -59,17 +60,10 @@ def test_the_mapper_and_the_controller_replay_as_they_ran():
     assert ticks == len(calls) and default_us > 0 and idle_us > 0
 
 
-def noise_seeds():
-    spec = importlib.util.spec_from_file_location("noise_seeds", BENCHMARKS / "noise_seeds.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_the_noise_table_names_a_run_that_lost_a_feature():
     """Teach by showing at 2 px, seed 36 (a seed no table uses): the default loses a feature
     and does not get it back (issue 37's case), IBVS keeps them all."""
-    bench = noise_seeds()
+    bench = benchmark("noise_seeds")
     steady, _, converged, _, lost = bench.one_run("tbs", 2.0, 36, 1, 3.0, "default")
     assert lost and not converged and steady > 50.0
     assert not bench.one_run("tbs", 2.0, 36, 1, 3.0, "ibvs")[4]

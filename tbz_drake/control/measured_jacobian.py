@@ -302,6 +302,8 @@ class JacobianFit:
             out[0] = out[self._moved] = out[self._has_d2] = 0.0
             return out
         out[self._moved] = 0.0
+        x = at["X"].start  # this frame's pose, stored as the next frame's "last" one
+        out[x:x + 9], out[x + 9:x + 12] = X[:3, :3].ravel(), X[:3, 3]
         probing = memory[self._probe] >= 1.0
         if probing:
             out[self._probe] = memory[self._probe] + 1.0
@@ -321,14 +323,11 @@ class JacobianFit:
                 out[self._has_d2] = 0.0
             out[at["dp"]], out[self._moved] = dp, 1.0
             if probing and counts:
-                x_0 = memory[at["X"]]
-                delta = _displacement(x_0[:9].reshape(3, 3), x_0[9:12], X[:3, :3], X[:3, 3])
+                delta = _stored_displacement(memory[at["X"]], out[at["X"]])
                 out[at["S_dd"]] += np.outer(delta, delta).ravel()
                 out[at["S_pd"]] += np.outer(dp, delta).ravel()
                 out[at["S_pp"]] += float(dp @ dp)
         out[0] = 1.0
-        x = at["X"].start
-        out[x:x + 9], out[x + 9:x + 12] = X[:3, :3].ravel(), X[:3, 3]
         out[at["p"]] = p
         return out
 
