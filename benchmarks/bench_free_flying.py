@@ -10,9 +10,10 @@ over ``--repeats`` rounds, interleaved, best and median of each:
   Jacobian included), the body system and the logger;
 * **numpy**: the same controller's math, the very ``FusedTick`` object the diagram's controller
   system calls, looped over the same frames in plain Python: the camera projects the markers
-  (``tbz_drake.vision.camera.project_points``), the desired image is held from the zoomed fixed
-  camera's frame at the same time, and the flange moves along the held twist for a frame
-  (``tbz_drake.geometry.screw_motion``); no Drake at all;
+  as the ideal camera does (``tbz_drake.vision.camera.pinhole_rows``), the desired image is
+  held from the zoomed fixed camera's frame at the same time, and the flange moves along the
+  held twist for a frame (``tbz_drake.geometry.screw_step``, as the body system does); no
+  Drake at all;
 * **mvtb** (when ``machinevision-toolbox-python`` is installed, ``pip install
   machinevision-toolbox-python``): its ``IBVS`` class, 4 points, 600 steps, the peer a user
   would pick for a study of the law alone; and beside it **drake_ibvs**, the free-flying run
@@ -35,11 +36,11 @@ from pydrake.systems.analysis import Simulator
 
 from tbz_drake.builder import build_diagram
 from tbz_drake.control.fused import output_slices
-from tbz_drake.geometry import screw_motion
+from tbz_drake.geometry import screw_step
 from tbz_drake.scenario import load_scenario
 from tbz_drake.scene import marker_positions
 from tbz_drake.signals import NO, YES
-from tbz_drake.vision.camera import project_points
+from tbz_drake.vision.camera import pinhole_rows, project_points
 
 SCENARIO = "{{arm: !FreeFlying {{}}, duration: {duration}}}"
 #: The same run with the project's IBVS, the law the toolbox's peer runs.
@@ -67,21 +68,28 @@ def numpy_loop(scenario):
     p_WM, A, X_EC = marker_positions(s), s.A.matrix(), s.X_EC.matrix()
     teacher = s.teacher
     p_star_view = project_points(p_WM, teacher.X_WF.matrix(), teacher.A_star.matrix())[0]
-    X_WE = s.arm.kinematics().flange_pose(s.arm.start_positions())
+    X_WE = s.arm.kinematics().flange_pose(s.arm.start_positions()).ravel().tolist()
     period = 1.0 / s.camera_rate_hz
     steps = round(s.duration * s.camera_rate_hz)
     valid = np.ones(len(p_WM))
+    points = p_WM.tolist()
+
+    def pixels_at(X_WE):
+        X_WC = np.reshape(X_WE, (4, 4)) @ X_EC
+        X_CW = np.c_[X_WC[:3, :3].T, -X_WC[:3, 3] @ X_WC[:3, :3]]  # [R_WC^T | -R_WC^T p_WC]
+        return np.array(pinhole_rows((A @ X_CW).tolist(), points)[0])
+
     start = time.perf_counter()
     state = tick.initial_state()
     p_star, recorded = np.zeros(2 * len(p_WM)), NO
     for k in range(steps):
-        pixels = project_points(p_WM, X_WE @ X_EC, A)[0].ravel()
+        pixels = pixels_at(X_WE)
         if recorded == NO and k * period >= teacher.zoom_end - 1e-9:
             p_star, recorded = p_star_view.ravel(), YES
-        state = tick.step(state, pixels, valid, p_star, recorded, X_WE=X_WE.ravel())
-        X_WE = X_WE @ screw_motion(state[out["w_E"]], state[out["v_E"]], period)
+        state = tick.step(state, pixels, valid, p_star, recorded, X_WE=np.array(X_WE))
+        X_WE = screw_step(X_WE, state[out["w_E"]], state[out["v_E"]], period)
     wall = time.perf_counter() - start
-    return wall, project_points(p_WM, X_WE @ X_EC, A)[0].ravel()
+    return wall, pixels_at(X_WE)
 
 
 def mvtb_loop(steps):

@@ -6,7 +6,8 @@ named fraction of the frame after the one it reads: the camera takes the frame, 
 tracker reads the image, the recorder may hold the frame as the desired image, the estimator
 reads both, the adaptive depth reads the estimate, the laws read both, and the precision stage
 reads the laws' twist. The arm then holds that twist until the next frame (a kinematic arm,
-such as the free-flying camera, takes it at once).
+such as the free-flying camera, moves by it at the end of the frame, just before the next
+frame's camera, which sees it where the frame's twist took it).
 """
 
 from enum import Enum
@@ -32,8 +33,9 @@ class Phase(Enum):
     """The rotation and translation laws (eqs. 42, 60) read the estimate."""
     REFINE = 4.0
     """The precision stage reads the laws' twist."""
-    ARM = 5.0
-    """A kinematic arm (``arm: !FreeFlying``) takes the controller's twist of this frame."""
+    ARM = 999.0
+    """A kinematic arm (``arm: !FreeFlying``) moves by the controller's twist of this frame, at
+    the frame's end: one step before the next frame's camera."""
 
 
 def phase_offset(phase, rate_hz):

@@ -115,8 +115,9 @@ class FreeFlying(ArmConfig):
             max_linear=inf if self.max_linear_speed is None else self.max_linear_speed,
             plant=plant, body_index=flange))
         to_pose = builder.AddNamedSystem("body_to_geometry",
-                                         MultibodyPositionToGeometryPose(plant))
-        builder.Connect(body.GetOutputPort("positions"), to_pose.get_input_port())
+                                         MultibodyPositionToGeometryPose(
+                                             plant, input_multibody_state=True))
+        builder.Connect(body.GetOutputPort("state"), to_pose.get_input_port())
         builder.Connect(to_pose.get_output_port(),
                         scene_graph.get_source_pose_port(plant.get_source_id()))
 

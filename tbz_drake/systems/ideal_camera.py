@@ -9,8 +9,10 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.signals import is_yes
-from tbz_drake.vision.camera import check_intrinsics, project_directions
+from tbz_drake.vision.camera import check_intrinsics, pinhole_rows, project_directions
 from tbz_drake.vision.faults import check_fault_kind
+
+_LAST_ROW = (0.0, 0.0, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -91,9 +93,11 @@ class IdealPointCamera(LeafSystem):
                         for k, start, end, kind in faults]
         self._p_BM = np.asarray(p_BM, dtype=float)
         self._n = len(self._p_BM)
+        self._p_BM_rows = self._p_BM.tolist()
         self._marker_index = int(marker_body)
         self._parent_index = None if parent_body is None else int(parent_body)
-        self._X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+        X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+        self._X_PC = X_PC.GetAsMatrix34()  # (3, 4): [R_PC | p_PC]
         self._schedule = schedule
         self._width, self._height = int(width), int(height)
         self._size = np.array([self._width, self._height], dtype=float)
@@ -130,28 +134,39 @@ class IdealPointCamera(LeafSystem):
         return self._directions is not None
 
     def _X_WC(self, body_poses):
+        """``[R_WC | p_WC]`` (3, 4) for the given body poses."""
         if self._parent_index is None:
             return self._X_PC  # the world's identity pose times X_PC
-        return body_poses[self._parent_index] @ self._X_PC
+        X_WP = body_poses[self._parent_index].GetAsMatrix34()
+        X_WC = X_WP[:, :3] @ self._X_PC
+        X_WC[:, 3] += X_WP[:, 3]
+        return X_WC
 
     def project(self, body_poses, t):
         """``(pixels (N, 2), valid (N,), A)`` for the given body poses at time ``t``."""
-        X_WB = body_poses[self._marker_index]
-        X_CW = self._X_WC(body_poses).inverse()
-        p_CM = (X_CW @ X_WB).multiply(self._p_BM.T).T
+        X_WB = body_poses[self._marker_index].GetAsMatrix34()
+        X_WC = self._X_WC(body_poses)
         A = np.asarray(self._schedule(t))
-        depth = p_CM[:, 2]
-        in_front = depth > 1e-9
-        m = p_CM / np.where(in_front, depth, 1.0)[:, None]
-        pixels = (m @ A.T)[:, :2]
-        if self._noise > 0.0:
-            frame = round(t / self._period)
-            rng = np.random.default_rng([self._seed, frame])
-            pixels = pixels + rng.normal(scale=self._noise, size=pixels.shape)
-        if self._quantize:
-            pixels = np.round(pixels)
-        inside = ((pixels >= 0.0) & (pixels <= self._size)).all(axis=1)
-        valid = (in_front & inside).astype(float)
+        # A [R_CB | p_CB], with R_CB = R_WC^T R_WB and p_CB = R_WC^T (p_WB - p_WC).
+        X_CB = X_WC[:, :3].T @ X_WB
+        X_CB[:, 3] -= X_WC[:, 3] @ X_WC[:, :3]
+        flat, depths = pinhole_rows((A @ X_CB).tolist(), self._p_BM_rows)
+        if self._noise > 0.0 or self._quantize:
+            pixels = np.array(flat).reshape(-1, 2)
+            if self._noise > 0.0:
+                frame = round(t / self._period)
+                rng = np.random.default_rng([self._seed, frame])
+                pixels = pixels + rng.normal(scale=self._noise, size=pixels.shape)
+            if self._quantize:
+                pixels = np.round(pixels)
+            inside = ((pixels >= 0.0) & (pixels <= self._size)).all(axis=1)
+            valid = (np.array(depths) > 1e-9) & inside
+        else:  # the same test on the few pixels, in scalar arithmetic
+            w, h = self._width, self._height
+            valid = [depth > 1e-9 and 0.0 <= u <= w and 0.0 <= v <= h
+                     for depth, u, v in zip(depths, flat[0::2], flat[1::2], strict=True)]
+            pixels = np.array(flat).reshape(-1, 2)
+        valid = np.array(valid, dtype=float)
         for k, start, end, kind in self._faults:
             if start <= t < end:
                 kind.apply(pixels, valid, k)
@@ -160,7 +175,8 @@ class IdealPointCamera(LeafSystem):
     def vanishing_points(self, body_poses, t):
         """``(M, 3)`` vanishing points of the rig's directions for the given body poses."""
         d_W = self._directions @ body_poses[self._rig_index].rotation().matrix().T
-        return project_directions(d_W, self._X_WC(body_poses).GetAsMatrix4(), self._schedule(t))
+        return project_directions(d_W, np.vstack([self._X_WC(body_poses), _LAST_ROW]),
+                                  self._schedule(t))
 
     def _update(self, context, discrete_state):
         if self._recorded.HasValue(context) and is_yes(self._recorded.Eval(context)[0]):
@@ -169,8 +185,9 @@ class IdealPointCamera(LeafSystem):
         if self._directions is not None:
             q = self.vanishing_points(poses, context.get_time())
             discrete_state.get_mutable_vector(self._q).SetFromVector(q.ravel())
-        pixels, valid, A = self.project(poses, context.get_time())
-        discrete_state.get_mutable_vector(self._pixels).SetFromVector(pixels.ravel())
-        discrete_state.get_mutable_vector(self._valid).SetFromVector(valid)
-        discrete_state.get_mutable_vector(self._A).SetFromVector(A.ravel())
+        t = context.get_time()
+        pixels, valid, A = self.project(poses, t)
+        discrete_state.get_mutable_value(self._pixels)[:] = pixels.ravel()
+        discrete_state.get_mutable_value(self._valid)[:] = valid
+        discrete_state.get_mutable_value(self._A)[:] = A.ravel()
         return EventStatus.Succeeded()

@@ -101,6 +101,24 @@ def project_points(p_WP, X_WC, A):
     return pixels[:, :2], depths
 
 
+def pinhole_rows(P, points_B):
+    """Eqs. (2) and (5) for a few points, in scalar arithmetic: ``(pixels, depths)``, the
+    ``2N`` pixel coordinates ``u, v`` and the ``N`` depths ``Z`` [m] of the points ``points_B``
+    (rows ``x, y, z`` in a frame B) through the projection ``P = A [R_CB | p_CB]`` (3 rows of 4,
+    nested sequences). A point at or behind the camera (``Z <= 1e-9``) keeps its numerators,
+    unscaled. A frame's few markers cost less this way than through numpy's calls."""
+    (a, b, c, d), (e, f, g, h), (i, j, k, l) = P
+    pixels, depths = [], []
+    for x, y, z in points_B:
+        depth = i * x + j * y + k * z + l
+        u, v = a * x + b * y + c * z + d, e * x + f * y + g * z + h
+        if depth > 1e-9:
+            u, v = u / depth, v / depth
+        pixels += (u, v)
+        depths.append(depth)
+    return pixels, depths
+
+
 def pixels_to_normalized(pixels, A):
     """Normalised coordinates ``m = A^-1 p`` of eqs. (11) and (13), as an ``(N, 3)`` array.
 

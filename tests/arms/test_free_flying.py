@@ -41,21 +41,19 @@ def _body(**kwargs):
     return dut, X_WE0.GetAsMatrix4()
 
 
-def test_at_each_frame_the_body_is_where_the_held_twist_takes_it():
+def test_each_update_moves_the_body_to_where_the_held_twist_takes_it_over_a_frame():
     dut, X0 = _body()
     context = dut.CreateDefaultContext()
     w, v = np.array([0.2, -0.1, 0.4]), np.array([0.05, 0.02, -0.03])
     dut.GetInputPort("w_E").FixValue(context, w)
     dut.GetInputPort("v_E").FixValue(context, v)
-    np.testing.assert_allclose(dut.GetOutputPort("X_WE").Eval(context).reshape(4, 4), X0)
     X = X0
-    for k in range(3):  # the sample of frame k, then the frame after it
+    for k in range(3):  # frame k: where the last update left it, then the update of frame k
         context.SetTime(k * T)
+        np.testing.assert_allclose(dut.GetOutputPort("X_WE").Eval(context).reshape(4, 4), X,
+                                   atol=1e-14)
         context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
-        held = dut.GetOutputPort("X_WE").Eval(context).reshape(4, 4)
-        np.testing.assert_allclose(held, X, atol=1e-14)  # until the next frame: where it is
         X = X @ _exp_twist(w, v, T)
-        context.SetTime((k + 1) * T)
         np.testing.assert_allclose(dut.GetOutputPort("X_WE").Eval(context).reshape(4, 4), X,
                                    atol=1e-14)
     state = dut.GetOutputPort("state").Eval(context)

@@ -8,6 +8,7 @@ from tbz_drake.vision.camera import (
     intrinsic_matrix,
     intrinsic_parameters,
     normalized_to_pixels,
+    pinhole_rows,
     pixels_to_normalized,
     project_directions,
     project_points,
@@ -98,3 +99,20 @@ def test_project_directions_gives_unit_vanishing_points():
     np.testing.assert_allclose(q[1], [1.0, 0.0, 0.0])  # parallel to the image: at infinity
     with pytest.raises(ValueError, match="d_W has a zero direction"):
         project_directions([[0.0, 0.0, 0.0]], pose(), A)
+
+
+def test_pinhole_rows_is_project_points_in_scalar_arithmetic():
+    rng = np.random.default_rng(4)
+    A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
+    X_WC = look_at([0.6, 0.1, 1.2], [0.6, 0.0, 0.0], up_W=(0.0, 1.0, 0.0))
+    p_W = rng.uniform([0.4, -0.2, -0.1], [0.8, 0.2, 0.1], size=(6, 3))
+    X_CW = np.linalg.inv(X_WC)
+    pixels, depths = pinhole_rows((A @ X_CW[:3]).tolist(), p_W.tolist())
+    expected, expected_depths = project_points(p_W, X_WC, A)
+    np.testing.assert_allclose(np.reshape(pixels, (-1, 2)), expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(depths, expected_depths, rtol=0, atol=1e-12)
+    behind = [[0.6, 0.1, 1.5]]  # above the camera, which looks down: its numerators, unscaled
+    pixels, depths = pinhole_rows((A @ X_CW[:3]).tolist(), behind)
+    numerators = A @ (X_CW[:3, :3] @ behind[0] + X_CW[:3, 3])
+    assert depths[0] < 0.0
+    np.testing.assert_allclose(pixels, numerators[:2], rtol=1e-12)
