@@ -15,7 +15,6 @@ import numpy as np
 
 from tbz_drake._checks import finite_array
 from tbz_drake.control import _tick
-from tbz_drake.control.interaction import interaction_blocks
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.homography import estimate_homography
 
@@ -67,14 +66,15 @@ def ratios_from_homography(ratios_star, p_star, g_row):
     ``Z_i / Z*_i`` up to one scale, whatever the intrinsics (the third rows of ``A`` and ``A*``
     are ``[0, 0, 1]``), so ``Z_i / Z_1 = (Z*_i / Z*_1) (G[2] . p*_i) / (G[2] . p*_1)``.
     Raises ``ValueError`` for a feature behind the camera."""
-    g = np.asarray(g_row, dtype=float)
-    d = p_star @ g[:2] + g[2]
+    g0, g1, g2 = (float(x) for x in g_row)
+    d = [s * g0 + t * g1 + g2 for s, t in np.asarray(p_star, dtype=float).tolist()]
     if not (d[0] > 0.0 or d[0] < 0.0):
         raise ValueError("layout_depths: the features do not lie in front of the camera")
-    d = d / d[0]
-    if not (d.min() > 0.0 and math.isfinite(d.sum())):
+    d0 = d[0]
+    d = [x / d0 for x in d]
+    if not (min(d) > 0.0 and math.isfinite(sum(d))):
         raise ValueError("layout_depths: the features do not lie in front of the camera")
-    return ratios_star * d
+    return ratios_star * np.array(d)
 
 
 def pixel_interaction_matrix(p, Z, A_hat):
@@ -88,6 +88,20 @@ def pixel_interaction_matrix(p, Z, A_hat):
 
 def pixel_jacobian(p, Z, A_hat, A_hat_inv):
     """:func:`pixel_interaction_matrix` for checked input (unchecked), with ``A_hat_inv`` the
-    inverse of ``A_hat``."""
-    m = p @ A_hat_inv[:2, :2].T + A_hat_inv[:2, 2]
-    return (A_hat[:2, :2] @ interaction_blocks(m[:, 0], m[:, 1], 1.0 / Z)).reshape(-1, 6)
+    inverse of ``A_hat``: ``m = A_hat^-1 p``, and each point's two rows of
+    :func:`~tbz_drake.control.interaction.interaction_blocks` times ``A_hat``'s upper 2x2
+    block, in scalar arithmetic (a few points a frame: numpy's calls on arrays of four cost
+    more than the arithmetic; the result is the array form's, bit for bit)."""
+    (a, b, c), (d, e, f) = A_hat_inv[:2].tolist()
+    (g, h), (k, m) = A_hat[:2, :2].tolist()
+    out = []
+    for (u, v), z in zip(p.tolist(), np.asarray(Z, dtype=float).tolist(), strict=True):
+        x, y, rho = u * a + v * b + c, u * d + v * e + f, 1.0 / z
+        # The point's rows [-rho, 0, x rho, x y, -(1 + x^2), y] and [0, -rho, y rho, 1 + y^2,
+        # -x y, -x], mixed by the 2x2 block [[g, h], [k, m]].
+        xr, yr, xy, xx, yy = x * rho, y * rho, x * y, -(1.0 + x * x), 1.0 + y * y
+        out += (-rho * g, -rho * h, g * xr + h * yr, g * xy + h * yy, g * xx - h * xy,
+                g * y - h * x,
+                -rho * k, -rho * m, k * xr + m * yr, k * xy + m * yy, k * xx - m * xy,
+                k * y - m * x)
+    return np.array(out).reshape(-1, 6)

@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tbz_drake.control import _linalg
+
 
 @dataclass
 class MeasuredJacobianParams:
@@ -93,25 +95,33 @@ def flange_displacement(X_0, X_1):
     """The flange's small displacement ``[w; v]`` (6,) from pose ``X_0`` to ``X_1`` (4, 4),
     expressed in the frame of ``X_0``: ``v = R_0^T (p_1 - p_0)`` and ``w`` the axis-angle of
     ``R_0^T R_1`` (to first order, the twist of E integrated over the frame)."""
-    return _displacement(X_0[:3, :3], X_0[:3, 3], X_1[:3, :3], X_1[:3, 3])
+    X_0, X_1 = np.asarray(X_0, dtype=float), np.asarray(X_1, dtype=float)
+    return np.array(_displacement([*X_0[:3, :3].ravel(), *X_0[:3, 3]],
+                                  [*X_1[:3, :3].ravel(), *X_1[:3, 3]]))
 
 
-def _displacement(R_0, p_0, R_1, p_1):
-    """:func:`flange_displacement` of the poses ``(R_0, p_0)`` and ``(R_1, p_1)``."""
-    R_d = R_0.T @ R_1
-    w = 0.5 * np.array([R_d[2, 1] - R_d[1, 2], R_d[0, 2] - R_d[2, 0], R_d[1, 0] - R_d[0, 1]])
-    s = math.sqrt(float(w @ w))
+def _displacement(x_0, x_1):
+    """:func:`flange_displacement` of two poses stored as 12 values each (the rotation
+    row-major, then the position), as a list, in scalar arithmetic (it runs once or twice a
+    frame, on 3-vectors)."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8, p0, p1, p2 = x_0
+    b0, b1, b2, b3, b4, b5, b6, b7, b8, q0, q1, q2 = x_1
+    # The skew part of R_d = R_0^T R_1: R_d[i][j] is column i of R_0 dotted with column j of R_1.
+    wx = 0.5 * ((a2 * b1 + a5 * b4 + a8 * b7) - (a1 * b2 + a4 * b5 + a7 * b8))
+    wy = 0.5 * ((a0 * b2 + a3 * b5 + a6 * b8) - (a2 * b0 + a5 * b3 + a8 * b6))
+    wz = 0.5 * ((a1 * b0 + a4 * b3 + a7 * b6) - (a0 * b1 + a3 * b4 + a6 * b7))
+    s = math.sqrt(wx * wx + wy * wy + wz * wz)
     if s > 1e-12:
-        w *= math.asin(min(1.0, s)) / s
-    out = np.empty(6)
-    out[:3], out[3:] = w, R_0.T @ (p_1 - p_0)
-    return out
+        k = math.asin(min(1.0, s)) / s
+        wx, wy, wz = wx * k, wy * k, wz * k
+    dx, dy, dz = q0 - p0, q1 - p1, q2 - p2
+    return [wx, wy, wz, a0 * dx + a3 * dy + a6 * dz, a1 * dx + a4 * dy + a7 * dz,
+            a2 * dx + a5 * dy + a8 * dz]
 
 
 def _stored_displacement(x_0, x_1):
-    """:func:`flange_displacement` of two poses stored as 12 values each (the rotation
-    row-major, then the position)."""
-    return _displacement(x_0[:9].reshape(3, 3), x_0[9:12], x_1[:9].reshape(3, 3), x_1[9:12])
+    """:func:`_displacement` of two stored poses (numpy arrays of 12), as a list."""
+    return _displacement(x_0.tolist(), x_1.tolist())
 
 
 def flange_to_camera(R_EC, p_EC):
@@ -225,9 +235,10 @@ class JacobianFit:
             return True
         if frame <= self.probe_length + 30 or memory[self._at["probes"]][0] >= self.params.probes:
             return False
-        delta = _stored_displacement(memory[self._at["X_probe"]], memory[self._at["X"]])
-        return (np.linalg.norm(delta[:3]) > 10.0 * self.params.probe_rad
-                or np.linalg.norm(delta[3:]) > 10.0 * self.params.probe_m)
+        wx, wy, wz, vx, vy, vz = _stored_displacement(memory[self._at["X_probe"]],
+                                                      memory[self._at["X"]])
+        return (math.sqrt(wx * wx + wy * wy + wz * wz) > 10.0 * self.params.probe_rad
+                or math.sqrt(vx * vx + vy * vy + vz * vz) > 10.0 * self.params.probe_m)
 
     def fit_residual(self, memory):
         """The fit's misses over the image motion since the probe's start (RMS over RMS; 1
@@ -239,7 +250,7 @@ class JacobianFit:
             return 1.0
         try:
             # trace(S_pd S_dd^-1 S_pd^T), without the 2N x 2N product
-            explained = float(np.sum(S_pd.T * np.linalg.solve(S_dd, S_pd.T)))
+            explained = float((S_pd.T * _linalg.solve(S_dd, S_pd.T)).sum())
         except np.linalg.LinAlgError:
             return 1.0
         return math.sqrt(min(1.0, max(0.0, 1.0 - explained / S_pp)))
@@ -295,15 +306,16 @@ class JacobianFit:
         out = np.array(memory, dtype=float)
         if pixels is not None and X_WE is not None:
             p = np.asarray(pixels, dtype=float)
-            X = np.asarray(X_WE, dtype=float).reshape(4, 4)
-            if not (np.isfinite(p).all() and np.isfinite(X).all()):
+            X = np.asarray(X_WE, dtype=float).ravel().tolist()
+            if not all(map(math.isfinite, [*p.tolist(), *X])):
                 pixels = None
         if pixels is None or X_WE is None:
             out[0] = out[self._moved] = out[self._has_d2] = 0.0
             return out
         out[self._moved] = 0.0
-        x = at["X"].start  # this frame's pose, stored as the next frame's "last" one
-        out[x:x + 9], out[x + 9:x + 12] = X[:3, :3].ravel(), X[:3, 3]
+        # This frame's pose, stored as the next frame's "last" one: R row-major, then p.
+        pose = [*X[0:3], *X[4:7], *X[8:11], X[3], X[7], X[11]]
+        out[at["X"]] = pose
         probing = memory[self._probe] >= 1.0
         if probing:
             out[self._probe] = memory[self._probe] + 1.0
@@ -323,9 +335,9 @@ class JacobianFit:
                 out[self._has_d2] = 0.0
             out[at["dp"]], out[self._moved] = dp, 1.0
             if probing and counts:
-                delta = _stored_displacement(memory[at["X"]], out[at["X"]])
-                out[at["S_dd"]] += np.outer(delta, delta).ravel()
-                out[at["S_pd"]] += np.outer(dp, delta).ravel()
+                delta = np.array(_displacement(memory[at["X"]].tolist(), pose))
+                out[at["S_dd"]] += (delta[:, None] * delta).ravel()
+                out[at["S_pd"]] += (dp[:, None] * delta).ravel()
                 out[at["S_pp"]] += float(dp @ dp)
         out[0] = 1.0
         out[at["p"]] = p
@@ -345,5 +357,5 @@ class JacobianFit:
         if rows is not None:
             S_pd = S_pd.reshape(self.n, 2, 6)[rows].reshape(-1, 6)
         d2 = self.params.prior_px ** 2 * J_model.shape[0]
-        P = d2 * np.linalg.inv(J_model.T @ J_model)
-        return np.linalg.solve(S_dd + P, (S_pd + J_model @ P).T).T
+        P = d2 * _linalg.inv(J_model.T @ J_model)
+        return _linalg.solve(S_dd + P, (S_pd + J_model @ P).T).T

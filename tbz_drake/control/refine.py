@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from tbz_drake._checks import finite_array, positive_scalar, rotation_matrix
+from tbz_drake.control import _linalg
 from tbz_drake.control.layout import layout_depths_h, pixel_jacobian, ratios_from_homography
 from tbz_drake.control.measured_jacobian import JacobianFit, flange_to_camera
 from tbz_drake.control.refine_params import RefineParams
@@ -41,7 +42,7 @@ def damped_step(J, e, mu2, band):
     if band <= 0.0:
         N = J.T @ J
         N[np.diag_indices_from(N)] += mu2
-        return np.linalg.solve(N, J.T @ e)
+        return _linalg.solve(N, J.T @ e)
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
     e_k = U.T @ e
     fade = np.maximum(0.0, 1.0 - 16.0 * s * s / mu2)
@@ -259,7 +260,7 @@ class PrecisionStage:
                 twist = -gain * damped_step(J, flat, q.noise_damping ** 2 * excess,
                                             q.noise_deadband * math.sqrt(excess))
             else:
-                twist = -gain * np.linalg.solve(J.T @ J, J.T @ flat)
+                twist = -gain * _linalg.solve(J.T @ J, J.T @ flat)
         except (ValueError, np.linalg.LinAlgError) as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_),
                                           progress=progress)

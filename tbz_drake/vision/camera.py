@@ -107,10 +107,10 @@ def pinhole_rows(P, points_B):
     (rows ``x, y, z`` in a frame B) through the projection ``P = A [R_CB | p_CB]`` (3 rows of 4,
     nested sequences). A point at or behind the camera (``Z <= 1e-9``) keeps its numerators,
     unscaled. A frame's few markers cost less this way than through numpy's calls."""
-    (a, b, c, d), (e, f, g, h), (i, j, k, l) = P
+    (a, b, c, d), (e, f, g, h), (i, j, k, t) = P
     pixels, depths = [], []
     for x, y, z in points_B:
-        depth = i * x + j * y + k * z + l
+        depth = i * x + j * y + k * z + t
         u, v = a * x + b * y + c * z + d, e * x + f * y + g * z + h
         if depth > 1e-9:
             u, v = u / depth, v / depth
