@@ -130,6 +130,9 @@ class Estimate:
     m1d: np.ndarray
     """``A_hat^-1 p*_1`` (eq. 13)."""
     A_hat: np.ndarray = None
+    lists: tuple = None
+    """``(R_hat_d, H_n, n, m1, m1d)`` as the nested lists the fast path computed them in (None
+    from the numpy path): the fused tick reads these, not the arrays."""
 
     @property
     def G(self):
@@ -216,7 +219,8 @@ class TbzEstimator:
             if raw is not None:
                 R, H_n, n, alpha_1, m1, m1d = raw
                 return Estimate(np.array(R), alpha_1, np.array(n), np.array(H_n), STATUS_OK, "",
-                                np.array(m1), np.array(m1d), self.A_hat)
+                                np.array(m1), np.array(m1d), self.A_hat,
+                                (R, H_n, n, m1, m1d))
         return self._estimate_numpy(p, p_star, q, q_star, n_held)
 
     def estimate_kernel(self, p, p_star, n_held=None):

@@ -150,9 +150,13 @@ class FusedTick:
         status, est, in_use, use = self.estimator.estimate_frame_and_features(
             pixels, valid, p_star, recorded, q, q_star, n_held)
         ok = status == STATUS["ok"]
-        if ok and math.isfinite(float(est.n.sum())):
+        if ok:
+            R, H_n, n, m1, m1d = (est.lists if est.lists is not None else
+                                  (est.R_hat_d.tolist(), est.H_n.tolist(), est.n.tolist(),
+                                   est.m1.tolist(), est.m1d.tolist()))
+        if ok and math.isfinite(n[0] + n[1] + n[2]):
             start = self._normal.start
-            new[start:start + 3], new[start + 3] = est.n, YES
+            new[start:start + 3], new[start + 3] = n, YES
         Z1_star, caution = self._Z1_star_hat, 1.0
         if self.depth is not None:
             memory = self.depth.frame(state[self._depth_memory], ok,
@@ -164,8 +168,7 @@ class FusedTick:
         zero = [0.0, 0.0, 0.0]
         e_w = w_E = e_v = v_E = zero
         if ok:
-            e_w, w_E, e_v, v_E = tick_laws(est.R_hat_d.tolist(), est.m1.tolist(),
-                                           est.m1d.tolist(), est.alpha_1, Z1_star,
+            e_w, w_E, e_v, v_E = tick_laws(R, m1, m1d, est.alpha_1, Z1_star,
                                            self._R_rows, self.gains, caution)
         new[out["e_w"]], new[out["e_v"]] = e_w, e_v
         new[out["features_in_use"]] = in_use if ok else 0.0
@@ -173,7 +176,7 @@ class FusedTick:
             g_row = None
             if ok:
                 # G = A_hat H_n A_hat^-1 (eq. 23), whose third row is H_n's times A_hat^-1.
-                h0, h1, h2 = est.H_n[2]
+                h0, h1, h2 = H_n[2]
                 (a, b, c), (_, d, e) = self._A_inv[:2]
                 g_row = (h0 * a, h0 * b + h1 * d, h0 * c + h1 * e + h2)
             w_E, v_E, status, memory = self.stage.frame(

@@ -50,7 +50,7 @@ def features_for_tick(p, p_star, valid):
     With exactly 4 features there is nothing to drop: a hidden one stops the tick. With more,
     the visible ones are used (:func:`select_visible`)."""
     if len(p) <= MIN_VISIBLE:
-        if np.all(yes_flags(valid)):
+        if yes_flags(valid).all():
             return np.arange(len(p)), p, p_star
         return "features_lost"
     try:

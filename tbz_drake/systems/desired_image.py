@@ -2,7 +2,7 @@
 image."""
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.signals import YES, is_yes, yes_flags
@@ -72,13 +72,13 @@ class DesiredImageRecorder(LeafSystem):
 
     def _update(self, context, discrete_state):
         if is_yes(context.get_discrete_state(self._recorded).get_value()[0]):
-            return
+            return EventStatus.DidNothing()  # the image is held: its state stays as it is
         taken = (context.get_time() if self._frame_time is None
                  else self._frame_time.Eval(context)[0])
         if taken + 1e-9 < self._record_time:
-            return
+            return EventStatus.DidNothing()
         if not np.all(yes_flags(self._valid_in.Eval(context))):
-            return
+            return EventStatus.DidNothing()
         pixels = self._pixels_in.Eval(context)
         q = self._q_in.Eval(context) if self._q_in is not None else np.zeros(0)
         n2 = 2 * self._n
@@ -90,7 +90,7 @@ class DesiredImageRecorder(LeafSystem):
         discrete_state.get_mutable_vector(self._sums).SetFromVector(sums)
         count = int(sums[0])
         if count < self._frames:
-            return
+            return EventStatus.Succeeded()
         mean = sums[1:1 + n2] / count
         spread = np.sqrt(np.maximum(sums[1 + n2:1 + 2 * n2] / count - mean * mean, 0.0))
         discrete_state.get_mutable_vector(self._p_star).SetFromVector(mean)
@@ -100,3 +100,4 @@ class DesiredImageRecorder(LeafSystem):
         if self._q_in is not None:
             discrete_state.get_mutable_vector(self._q_star).SetFromVector(
                 sums[1 + 2 * n2:] / count)
+        return EventStatus.Succeeded()
