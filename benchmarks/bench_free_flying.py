@@ -22,7 +22,10 @@ over ``--repeats`` rounds, interleaved, best and median of each:
 Targets (issue "any arm behind one seam"): drake at most 2x numpy; drake no slower per control
 step than mvtb. Both loops' final image errors are printed too: they do the same work.
 
-    python benchmarks/bench_free_flying.py [--duration 20] [--repeats 5]
+    python benchmarks/bench_free_flying.py [--duration 20] [--repeats 5] [--only LOOP]
+
+``--only drake|numpy|mvtb`` runs one loop once, for an instruction count that a busy machine
+does not move (docs/benchmarks.md gives the commands).
 """
 
 import argparse
@@ -60,7 +63,7 @@ def time_drake(scenario):
 
 
 def numpy_loop(scenario):
-    """The loop in plain numpy; returns ``(seconds, final pixels)``."""
+    """The loop in plain numpy; returns ``(seconds, the last frame's pixels)``."""
     s = scenario
     built = build_diagram(s)  # only to take its controller's math object, not to simulate
     tick = built.controller.diagram.GetSubsystemByName("tbz_controller").tick
@@ -89,7 +92,7 @@ def numpy_loop(scenario):
         state = tick.step(state, pixels, valid, p_star, recorded, X_WE=np.array(X_WE))
         X_WE = screw_step(X_WE, state[out["w_E"]], state[out["v_E"]], period)
     wall = time.perf_counter() - start
-    return wall, pixels_at(X_WE)
+    return wall, pixels  # the last frame the controller saw, as the run logs it at its end
 
 
 def mvtb_loop(steps):
@@ -114,9 +117,20 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--only", choices=("drake", "numpy", "mvtb"),
+                        help="run that loop once and print its time, for an instruction "
+                             "count (docs/benchmarks.md)")
     args = parser.parse_args()
     scenario = load_scenario(text=SCENARIO.format(duration=args.duration))
     steps = round(args.duration * scenario.camera_rate_hz)
+    if args.only:
+        run = {"drake": lambda: time_drake(scenario), "numpy": lambda: numpy_loop(scenario),
+               "mvtb": lambda: mvtb_loop(steps)}[args.only]
+        measured = run()
+        if measured is None:
+            raise SystemExit("mvtb: not installed (pip install machinevision-toolbox-python)")
+        print(f"{args.only}: {measured[0]:.3f} s for {steps} control steps")
+        return
     ibvs = load_scenario(text=SCENARIO_IBVS.format(duration=args.duration))
     times = {"drake": [], "numpy": [], "drake_ibvs": [], "mvtb": []}
     final, mvtb_steps = {}, steps

@@ -4,6 +4,7 @@ calls alone; the replay must give what the run computed."""
 
 import importlib.util
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -67,3 +68,22 @@ def test_the_noise_table_names_a_run_that_lost_a_feature():
     steady, _, converged, _, lost = bench.one_run("tbs", 2.0, 36, 1, 3.0, "default")
     assert lost and not converged and steady > 50.0
     assert not bench.one_run("tbs", 2.0, 36, 1, 3.0, "ibvs")[4]
+
+
+def test_the_free_flying_loops_do_the_same_work(capsys):
+    """``bench_free_flying.py``: the plain loop (the controller's own tick, the camera's and
+    the body's arithmetic, no Drake) sees the last frame the diagram's run logs, to 1e-9 px
+    over 3 s (the zoom, the hand-over and the precision stage), and ``--only`` runs one loop
+    once."""
+    bench = benchmark("bench_free_flying")
+    scenario = load_scenario(text=bench.SCENARIO.format(duration=3.0))
+    _, drake_pixels = bench.time_drake(scenario)
+    _, numpy_pixels = bench.numpy_loop(scenario)
+    np.testing.assert_allclose(numpy_pixels, drake_pixels, rtol=0, atol=1e-9)
+    argv = sys.argv
+    sys.argv = ["bench_free_flying.py", "--only", "numpy", "--duration", "1"]
+    try:
+        bench.main()
+    finally:
+        sys.argv = argv
+    assert capsys.readouterr().out.startswith("numpy: ")
