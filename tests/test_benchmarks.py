@@ -87,3 +87,32 @@ def test_the_free_flying_loops_do_the_same_work(capsys):
     finally:
         sys.argv = argv
     assert capsys.readouterr().out.startswith("numpy: ")
+
+
+def test_a_long_hold_reads_its_windows_from_the_run(monkeypatch):
+    """``long_holds.py`` on a 30 s run: its late windows start where the early one ends (25 s),
+    the joints' room and the noise-free image errors are the run's own, computed here again
+    from the run's positions."""
+    from tbz_drake.scene import true_image_errors
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # it imports noise_seeds.py beside it
+    bench = benchmark("long_holds")
+    seen = {}
+
+    def keep(scenario):
+        seen["scenario"], seen["results"] = scenario, bench_simulate(scenario=scenario)
+        return seen["results"]
+
+    bench_simulate = bench.simulate
+    monkeypatch.setattr(bench, "simulate", keep)
+    r = bench.hold_run("tbs", 1.0, 3, 30.0)
+    s, results = seen["scenario"], seen["results"]
+    t, q = np.asarray(results["t"]), np.asarray(results["q"])
+    k = s.arm.kinematics()
+    late = q[t >= 25.0]
+    room = np.minimum(late - k.lower, k.upper - late).min(axis=0)
+    assert r["limit"] == room.min() and r["joint"] == room.argmin() + 1
+    for window, value in (((t >= 20.0) & (t <= 25.0), r["early"]), (t >= 25.0, r["late"])):
+        e = true_image_errors(s, q[window])
+        assert value == math.sqrt((e ** 2).mean())
+    assert s.camera.noise_px == 1.0 and r["converged"] == results["final"]["converged"]
