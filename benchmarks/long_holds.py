@@ -21,15 +21,11 @@ is the best the project has". Runs go to ``--jobs`` worker processes.
 
 import argparse
 import concurrent.futures
-import warnings
 
 import numpy as np
-from noise_seeds import CONTROLLERS, TEACHERS, seeds_of
+from noise_seeds import CONTROLLERS, noisy_run, seeds_of
 
-from tbz_drake.scenario import load_scenario, merge_scenario
 from tbz_drake.scene import true_image_errors
-from tbz_drake.schema import Tagged
-from tbz_drake.simulation import simulate
 
 #: [s] the windows: the image error early (20-25 s) and late (the last 60 s); the joints over
 #: the last 200 s (neither of the last two starting before the early one ends).
@@ -38,13 +34,7 @@ EARLY, LATE, JOINTS = (20.0, 25.0), 60.0, 200.0
 
 def hold_run(mode, sigma, seed, duration, controller="default"):
     """One long run: ``{limit, joint, early, late, converged}`` (see the module)."""
-    data = {"teacher": Tagged(TEACHERS[mode], {"teach_frames": 1}),
-            "camera": Tagged("Ideal", {"noise_px": float(sigma), "seed": int(seed)}),
-            "duration": float(duration)}
-    s = merge_scenario(load_scenario(text=CONTROLLERS[controller]), data, "long_holds.py")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        r = simulate(scenario=s)
+    s, r = noisy_run(mode, sigma, seed, 1, duration, controller)
     t, q = np.asarray(r["t"]), np.asarray(r["q"])
     kinematics = s.arm.kinematics()
     after = max(EARLY[1], t[-1] - JOINTS)  # the joints' window, after the early one

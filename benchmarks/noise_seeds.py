@@ -41,16 +41,23 @@ def seeds_of(text):
     return [int(s) for s in text.split(",")]
 
 
-def one_run(mode, sigma, seed, frames, duration, controller):
-    """``(steady px, floor px, converged, at a limit, a feature lost at some time)`` of one
-    run."""
-    data = {"teacher": Tagged(TEACHERS[mode], {"teach_frames": frames}),
-            "camera": Tagged("Ideal", {"noise_px": float(sigma), "seed": seed}),
+def noisy_run(mode, sigma, seed, frames, duration, controller):
+    """``(scenario, results)`` of one run: ``mode`` (a key of :data:`TEACHERS`) with ``frames``
+    teach frames, ideal cameras with ``sigma`` px of noise from ``seed``, ``controller`` (a key
+    of :data:`CONTROLLERS`), ``duration`` s."""
+    data = {"teacher": Tagged(TEACHERS[mode], {"teach_frames": int(frames)}),
+            "camera": Tagged("Ideal", {"noise_px": float(sigma), "seed": int(seed)}),
             "duration": float(duration)}
     s = merge_scenario(load_scenario(text=CONTROLLERS[controller]), data, "noise_seeds.py")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        r = simulate(scenario=s)
+        return s, simulate(scenario=s)
+
+
+def one_run(mode, sigma, seed, frames, duration, controller):
+    """``(steady px, floor px, converged, at a limit, a feature lost at some time)`` of one
+    run."""
+    s, r = noisy_run(mode, sigma, seed, frames, duration, controller)
     t, q = np.asarray(r["t"]), np.asarray(r["q"])
     steady = float(np.sqrt((true_image_errors(s, q[t >= t[-1] - 5.0]) ** 2).mean()))
     kinematics = s.arm.kinematics()

@@ -99,12 +99,12 @@ def test_a_long_hold_reads_its_windows_from_the_run(monkeypatch):
     bench = benchmark("long_holds")
     seen = {}
 
-    def keep(scenario):
-        seen["scenario"], seen["results"] = scenario, bench_simulate(scenario=scenario)
-        return seen["results"]
+    def keep(*args):
+        seen["scenario"], seen["results"] = run(*args)
+        return seen["scenario"], seen["results"]
 
-    bench_simulate = bench.simulate
-    monkeypatch.setattr(bench, "simulate", keep)
+    run = bench.noisy_run
+    monkeypatch.setattr(bench, "noisy_run", keep)
     r = bench.hold_run("tbs", 1.0, 3, 30.0)
     s, results = seen["scenario"], seen["results"]
     t, q = np.asarray(results["t"]), np.asarray(results["q"])
