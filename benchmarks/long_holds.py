@@ -72,9 +72,10 @@ def main():
                                                strict=True)))
     joints = max(EARLY[1], args.duration - JOINTS)
     late = max(EARLY[1], args.duration - LATE)
-    print(f"{args.controller}, {args.sigma:g} px, {args.duration:g} s runs; limit = closest "
-          f"approach to a joint limit over {joints:g}-{args.duration:g} s [rad]; early / late = "
-          f"noise-free image error RMS over {EARLY[0]:g}-{EARLY[1]:g} s / "
+    print(f"{args.controller}, {args.sigma:g} px, {args.duration:g} s runs")
+    print(f"limit: the closest any joint comes to a limit over {joints:g}-{args.duration:g} s "
+          "[rad]")
+    print(f"early / late: the noise-free image error, RMS over {EARLY[0]:g}-{EARLY[1]:g} s / "
           f"{late:g}-{args.duration:g} s [px]")
     print(f"{'mode':4s} {'seed':>4s} {'limit':>7s} {'joint':>5s} {'early':>7s} {'late':>7s} "
           f"{'late/early':>10s} {'verdict':>13s}")
