@@ -10,10 +10,10 @@ over ``--repeats`` rounds, interleaved, best and median of each:
   Jacobian included), the body system and the logger;
 * **numpy**: the same controller's math, the very ``FusedTick`` object the diagram's controller
   system calls, looped over the same frames in plain Python: the camera projects the markers
-  as the ideal camera does (``tbz_drake.vision.camera.pinhole_rows``), the desired image is
-  held from the zoomed fixed camera's frame at the same time, and the flange moves along the
-  held twist for a frame (``tbz_drake.geometry.screw_step``, as the body system does); no
-  Drake at all;
+  as the ideal camera does (``tbz_drake.vision.camera.projection_rows`` and
+  ``pinhole_rows``), the desired image is held from the zoomed fixed camera's frame at the same
+  time, and the flange moves along the held twist for a frame
+  (``tbz_drake.geometry.screw_step``, as the body system does); no Drake at all;
 * **mvtb** (when ``machinevision-toolbox-python`` is installed, ``pip install
   machinevision-toolbox-python``): its ``IBVS`` class, 4 points, 600 steps, the peer a user
   would pick for a study of the law alone; and beside it **drake_ibvs**, the free-flying run
@@ -43,7 +43,7 @@ from tbz_drake.geometry import screw_step
 from tbz_drake.scenario import load_scenario
 from tbz_drake.scene import marker_positions
 from tbz_drake.signals import NO, YES
-from tbz_drake.vision.camera import pinhole_rows, project_points
+from tbz_drake.vision.camera import pinhole_rows, project_points, projection_rows
 
 SCENARIO = "{{arm: !FreeFlying {{}}, duration: {duration}}}"
 #: The same run with the project's IBVS, the law the toolbox's peer runs.
@@ -78,9 +78,8 @@ def numpy_loop(scenario):
     points = p_WM.tolist()
 
     def pixels_at(X_WE):
-        X_WC = np.reshape(X_WE, (4, 4)) @ X_EC
-        X_CW = np.c_[X_WC[:3, :3].T, -X_WC[:3, 3] @ X_WC[:3, :3]]  # [R_WC^T | -R_WC^T p_WC]
-        return np.array(pinhole_rows((A @ X_CW).tolist(), points)[0])
+        P = projection_rows(A, np.reshape(X_WE, (4, 4)) @ X_EC, np.eye(4))  # world points
+        return np.array(pinhole_rows(P, points)[0])
 
     start = time.perf_counter()
     state = tick.initial_state()

@@ -9,7 +9,12 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.signals import is_yes
-from tbz_drake.vision.camera import check_intrinsics, pinhole_rows, project_directions
+from tbz_drake.vision.camera import (
+    check_intrinsics,
+    pinhole_rows,
+    project_directions,
+    projection_rows,
+)
 from tbz_drake.vision.faults import check_fault_kind
 
 _LAST_ROW = (0.0, 0.0, 0.0, 1.0)
@@ -99,6 +104,9 @@ class IdealPointCamera(LeafSystem):
         X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
         self._X_PC = X_PC.GetAsMatrix34()  # (3, 4): [R_PC | p_PC]
         self._schedule = schedule
+        # A zoom that does not zoom keeps the intrinsics its state starts with: never rewritten.
+        self._fixed_A = (isinstance(schedule, ZoomSchedule)
+                         and np.array_equal(schedule.A_f, schedule.A_star))
         self._width, self._height = int(width), int(height)
         self._size = np.array([self._width, self._height], dtype=float)
         self._period = 1.0 / positive_scalar(rate_hz, "rate_hz")
@@ -147,12 +155,9 @@ class IdealPointCamera(LeafSystem):
         X_WB = body_poses[self._marker_index].GetAsMatrix34()
         X_WC = self._X_WC(body_poses)
         A = np.asarray(self._schedule(t))
-        # A [R_CB | p_CB], with R_CB = R_WC^T R_WB and p_CB = R_WC^T (p_WB - p_WC).
-        X_CB = X_WC[:, :3].T @ X_WB
-        X_CB[:, 3] -= X_WC[:, 3] @ X_WC[:, :3]
-        flat, depths = pinhole_rows((A @ X_CB).tolist(), self._p_BM_rows)
+        flat, depths = pinhole_rows(projection_rows(A, X_WC, X_WB), self._p_BM_rows)
+        pixels = np.array(flat).reshape(-1, 2)
         if self._noise > 0.0 or self._quantize:
-            pixels = np.array(flat).reshape(-1, 2)
             if self._noise > 0.0:
                 frame = round(t / self._period)
                 rng = np.random.default_rng([self._seed, frame])
@@ -165,7 +170,6 @@ class IdealPointCamera(LeafSystem):
             w, h = self._width, self._height
             valid = [depth > 1e-9 and 0.0 <= u <= w and 0.0 <= v <= h
                      for depth, u, v in zip(depths, flat[0::2], flat[1::2], strict=True)]
-            pixels = np.array(flat).reshape(-1, 2)
         valid = np.array(valid, dtype=float)
         for k, start, end, kind in self._faults:
             if start <= t < end:
@@ -189,5 +193,6 @@ class IdealPointCamera(LeafSystem):
         pixels, valid, A = self.project(poses, t)
         discrete_state.get_mutable_value(self._pixels)[:] = pixels.ravel()
         discrete_state.get_mutable_value(self._valid)[:] = valid
-        discrete_state.get_mutable_value(self._A)[:] = A.ravel()
+        if not self._fixed_A:
+            discrete_state.get_mutable_value(self._A)[:] = A.ravel()
         return EventStatus.Succeeded()

@@ -101,12 +101,24 @@ def project_points(p_WP, X_WC, A):
     return pixels[:, :2], depths
 
 
+def projection_rows(A, X_WC, X_WB):
+    """``P = A [R_CB | p_CB]`` (3 nested lists of 4), the projection :func:`pinhole_rows`
+    takes, of points on a body B at ``X_WB`` into a camera C at ``X_WC`` with intrinsics
+    ``A``: ``R_CB = R_WC^T R_WB``, ``p_CB = R_WC^T (p_WB - p_WC)``. The poses are ``[R | p]``
+    arrays (3, 4) or homogeneous (4, 4); for world points ``X_WB`` is the identity."""
+    X_WC = np.asarray(X_WC, dtype=float)[:3]
+    X_CB = X_WC[:, :3].T @ np.asarray(X_WB, dtype=float)[:3]
+    X_CB[:, 3] -= X_WC[:, 3] @ X_WC[:, :3]
+    return (np.asarray(A, dtype=float) @ X_CB).tolist()
+
+
 def pinhole_rows(P, points_B):
     """Eqs. (2) and (5) for a few points, in scalar arithmetic: ``(pixels, depths)``, the
     ``2N`` pixel coordinates ``u, v`` and the ``N`` depths ``Z`` [m] of the points ``points_B``
     (rows ``x, y, z`` in a frame B) through the projection ``P = A [R_CB | p_CB]`` (3 rows of 4,
-    nested sequences). A point at or behind the camera (``Z <= 1e-9``) keeps its numerators,
-    unscaled. A frame's few markers cost less this way than through numpy's calls."""
+    nested sequences, :func:`projection_rows`). A point at or behind the camera
+    (``Z <= 1e-9``) keeps its numerators, unscaled. A frame's few markers cost less this way
+    than through numpy's calls."""
     (a, b, c, d), (e, f, g, h), (i, j, k, t) = P
     pixels, depths = [], []
     for x, y, z in points_B:

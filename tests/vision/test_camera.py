@@ -9,6 +9,7 @@ from tbz_drake.vision.camera import (
     intrinsic_parameters,
     normalized_to_pixels,
     pinhole_rows,
+    projection_rows,
     pixels_to_normalized,
     project_directions,
     project_points,
@@ -101,13 +102,20 @@ def test_project_directions_gives_unit_vanishing_points():
         project_directions([[0.0, 0.0, 0.0]], pose(), A)
 
 
-def test_pinhole_rows_is_project_points_in_scalar_arithmetic():
+def test_projection_and_pinhole_rows_are_project_points_in_scalar_arithmetic():
     rng = np.random.default_rng(4)
     A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
     X_WC = look_at([0.6, 0.1, 1.2], [0.6, 0.0, 0.0], up_W=(0.0, 1.0, 0.0))
     p_W = rng.uniform([0.4, -0.2, -0.1], [0.8, 0.2, 0.1], size=(6, 3))
     X_CW = np.linalg.inv(X_WC)
-    pixels, depths = pinhole_rows((A @ X_CW[:3]).tolist(), p_W.tolist())
+    P = projection_rows(A, X_WC, np.eye(4))  # world points: B = W
+    np.testing.assert_allclose(P, A @ X_CW[:3], rtol=0, atol=1e-9)
+    X_WB = pose(X_WC[:3, :3] @ X_WC[:3, :3], [0.1, -0.2, 0.3])  # a body with a pose of its own
+    p_B = p_W @ X_WB[:3, :3] - X_WB[:3, 3] @ X_WB[:3, :3]  # the same points in B
+    np.testing.assert_allclose(
+        pinhole_rows(projection_rows(A, X_WC[:3], X_WB[:3]), p_B.tolist())[0],
+        pinhole_rows(P, p_W.tolist())[0], rtol=0, atol=1e-9)
+    pixels, depths = pinhole_rows(P, p_W.tolist())
     expected, expected_depths = project_points(p_W, X_WC, A)
     np.testing.assert_allclose(np.reshape(pixels, (-1, 2)), expected, rtol=0, atol=1e-9)
     np.testing.assert_allclose(depths, expected_depths, rtol=0, atol=1e-12)
