@@ -9,10 +9,10 @@ from tbz_drake.vision.camera import (
     intrinsic_parameters,
     normalized_to_pixels,
     pinhole_rows,
-    projection_rows,
     pixels_to_normalized,
     project_directions,
     project_points,
+    projection_rows,
 )
 
 
