@@ -28,6 +28,23 @@ def yes_flags(values):
     return np.asarray(values) > 0.5 * (YES + NO)
 
 
+def all_yes(values):
+    """Whether every one of the yes/no signal values (a 1-D array or a sequence) is
+    :data:`YES`: ``yes_flags(values).all()``, in plain Python for the loop's few flags a frame
+    (numpy's compare and reduce cost more than the test)."""
+    mid = 0.5 * (YES + NO)
+    return all(value > mid for value in (values.tolist() if hasattr(values, "tolist")
+                                          else values))
+
+
+def count_yes(values):
+    """How many of the yes/no signal values are :data:`YES`: ``yes_flags(values).sum()``, in
+    plain Python as :func:`all_yes`."""
+    mid = 0.5 * (YES + NO)
+    return sum(value > mid for value in (values.tolist() if hasattr(values, "tolist")
+                                          else values))
+
+
 def status_name(code):
     """The :data:`STATUS` name of a code."""
     for name, value in STATUS.items():

@@ -23,7 +23,7 @@ from tbz_drake.control.normals import (
     ReestimatedNormal,
 )
 from tbz_drake.control.visibility import features_for_tick
-from tbz_drake.signals import STATUS, is_yes, yes_flags
+from tbz_drake.signals import STATUS, count_yes, is_yes
 from tbz_drake.vision.camera import check_intrinsics
 from tbz_drake.vision.decomposition import (
     depth_ratios,
@@ -309,7 +309,7 @@ class TbzEstimator:
         est = self.estimate(use[1], use[2], q, q_star, n_held=n_held)
         if est.status != STATUS_OK:
             return STATUS["degenerate"], est, 0, None
-        return STATUS["ok"], est, int(yes_flags(valid).sum()), use
+        return STATUS["ok"], est, count_yes(valid), use
 
     def _estimate_numpy(self, p, p_star, q, q_star, n_held=None):
         """The general estimate: any N >= 4, either rotation, exact error messages."""

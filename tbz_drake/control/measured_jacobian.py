@@ -326,9 +326,9 @@ class JacobianFit:
                 d2 = dp - memory[at["dp"]]
                 a = self.noise_weight
                 out[self._noise] = ((1.0 - a) * memory[self._noise]
-                                    + a * float(d2 @ d2) / (6.0 * len(d2)))
+                                    + a * float(d2.dot(d2)) / (6.0 * len(d2)))
                 if memory[self._has_d2] > 0.5:
-                    cov = -float(d2 @ memory[at["d2"]]) / (4.0 * len(d2))
+                    cov = -float(d2.dot(memory[at["d2"]])) / (4.0 * len(d2))
                     out[self._white] = max(0.0, (1.0 - a) * memory[self._white] + a * cov)
                 out[at["d2"]], out[self._has_d2] = d2, 1.0
             else:
@@ -338,7 +338,7 @@ class JacobianFit:
                 delta = np.array(_displacement(memory[at["X"]].tolist(), pose))
                 out[at["S_dd"]] += (delta[:, None] * delta).ravel()
                 out[at["S_pd"]] += (dp[:, None] * delta).ravel()
-                out[at["S_pp"]] += float(dp @ dp)
+                out[at["S_pp"]] += float(dp.dot(dp))
         out[0] = 1.0
         out[at["p"]] = p
         return out
@@ -357,5 +357,5 @@ class JacobianFit:
         if rows is not None:
             S_pd = S_pd.reshape(self.n, 2, 6)[rows].reshape(-1, 6)
         d2 = self.params.prior_px ** 2 * J_model.shape[0]
-        P = d2 * _linalg.inv(J_model.T @ J_model)
-        return _linalg.solve(S_dd + P, (S_pd + J_model @ P).T).T
+        P = d2 * _linalg.inv(J_model.T.dot(J_model))
+        return _linalg.solve(S_dd + P, (S_pd + J_model.dot(P)).T).T

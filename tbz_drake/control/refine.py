@@ -21,7 +21,7 @@ from tbz_drake.control.layout import layout_depths_h, pixel_jacobian, ratios_fro
 from tbz_drake.control.measured_jacobian import JacobianFit, flange_to_camera
 from tbz_drake.control.refine_params import RefineParams
 from tbz_drake.control.visibility import select_visible
-from tbz_drake.signals import STATUS, YES, is_yes, yes_flags
+from tbz_drake.signals import STATUS, YES, all_yes, is_yes
 from tbz_drake.vision.camera import check_intrinsics
 
 #: The precision stage's stages: the paper's twist passed through, or the image law.
@@ -40,14 +40,14 @@ def damped_step(J, e, mu2, band):
     (``s_k >= mu / 4``) nothing changes. ``band = 0`` is Levenberg-Marquardt, solved through
     the normal equations (no SVD: the default, once a noisy frame)."""
     if band <= 0.0:
-        N = J.T @ J
+        N = J.T.dot(J)
         N[np.diag_indices_from(N)] += mu2
-        return _linalg.solve(N, J.T @ e)
+        return _linalg.solve(N, J.T.dot(e))
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    e_k = U.T @ e
+    e_k = U.T.dot(e)
     fade = np.maximum(0.0, 1.0 - 16.0 * s * s / mu2)
     e_k = np.sign(e_k) * np.maximum(0.0, np.abs(e_k) - band * fade)
-    return Vt.T @ (s / (s * s + mu2) * e_k)
+    return Vt.T.dot(s / (s * s + mu2) * e_k)
 
 
 class RefineTick(NamedTuple):
@@ -193,7 +193,7 @@ class PrecisionStage:
         p_star = np.asarray(p_star, dtype=float)
         e = p - p_star
         flat = e.ravel()
-        error = math.sqrt(float(flat @ flat) / len(e))
+        error = math.sqrt(float(flat.dot(flat)) / len(e))
         q = self.params
         stage, progress = self.next_stage(stage, error, progress)
         if stage == "tbz":
@@ -213,13 +213,13 @@ class PrecisionStage:
             miss = e - prediction
             a = min(1.0, self.period / q.noise_window_s)
             flat = miss.ravel()
-            unexplained = float(flat @ flat) / flat.size - q.model_miss ** 2 * step_ms
+            unexplained = float(flat.dot(flat)) / flat.size - q.model_miss ** 2 * step_ms
             noise_var = (1.0 - a) * noise_var + a * max(0.0, unexplained)
             k = self.filter_gain(noise_var)
             if k < 1.0:
                 e_f = prediction + k * miss
         flat = e_f.ravel()
-        filtered = math.sqrt(float(flat @ flat) / len(e_f))
+        filtered = math.sqrt(float(flat.dot(flat)) / len(e_f))
         try:
             layout_h = self._layout_h if rows is None else self._layout_h[rows]
             if len(p) != len(layout_h):
@@ -237,7 +237,7 @@ class PrecisionStage:
             if fit_memory is not None:
                 # The measured Jacobian, in the flange's coordinates [w_E; v_E], and the probe
                 # that measures it (docs/design.md section 18).
-                J_m = J @ self._M
+                J_m = J.dot(self._M)
                 fit = self.fit
                 if (rows is None and settled and 2.0 * step_ms < fit.params.settle_px ** 2
                         and error > fit.params.probe_px and fit.may_probe(fit_memory)):
@@ -260,24 +260,24 @@ class PrecisionStage:
                 twist = -gain * damped_step(J, flat, q.noise_damping ** 2 * excess,
                                             q.noise_deadband * math.sqrt(excess))
             else:
-                twist = -gain * _linalg.solve(J.T @ J, J.T @ flat)
+                twist = -gain * _linalg.solve(J.T.dot(J), J.T.dot(flat))
         except (ValueError, np.linalg.LinAlgError) as error_:
             return zero, zero, RefineTick("image", error, "degenerate", str(error_),
                                           progress=progress)
-        step = self.period * (J @ twist)
+        step = self.period * J.dot(twist)
         ahead = e_f + step.reshape(e_f.shape)
         if fit_memory is not None:
             w_E, v_E = twist[:3], twist[3:]
         else:
             # w_E = R_EC_hat w_C and v_E = R_EC_hat v_C - w_E x p_EC_hat, in one product.
-            v_R, w_E = (self.R_EC_hat @ twist.reshape(2, 3).T).T
+            v_R, w_E = self.R_EC_hat.dot(twist.reshape(2, 3).T).T
             (a, b, c), (x, y, z) = w_E.tolist(), self._p_EC_list
             v_E = v_R - np.array([b * z - c * y, c * x - a * z, a * y - b * x])
-        if not math.isfinite(float(twist @ twist)):
+        if not math.isfinite(float(twist.dot(twist))):
             return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite",
                                           progress=progress)
         return w_E, v_E, RefineTick("image", error, "ok", "", ahead, noise_var,
-                                    float(step @ step) / step.size, progress, fit_memory)
+                                    float(step.dot(step)) / step.size, progress, fit_memory)
 
 
     def memory_size(self):
@@ -331,7 +331,7 @@ class PrecisionStage:
             p = np.asarray(pixels, dtype=float).reshape(-1, 2)
             p_star = np.asarray(p_star, dtype=float).reshape(-1, 2)
             rows = prediction = None
-            visible = yes_flags(valid).all()
+            visible = all_yes(valid)
             if not visible:
                 # The estimate is ok, so at least 4 are visible and they fix a homography: the
                 # same selection succeeds here.

@@ -8,7 +8,7 @@ which is exact for the plane the features lie on (docs/design.md section 13).
 
 import numpy as np
 
-from tbz_drake.signals import yes_flags
+from tbz_drake.signals import all_yes, yes_flags
 from tbz_drake.vision.homography import estimate_homography, fast_homography
 
 #: Fewest visible features a tick uses (a homography needs 4).
@@ -50,7 +50,7 @@ def features_for_tick(p, p_star, valid):
     With exactly 4 features there is nothing to drop: a hidden one stops the tick. With more,
     the visible ones are used (:func:`select_visible`)."""
     if len(p) <= MIN_VISIBLE:
-        if yes_flags(valid).all():
+        if all_yes(valid):
             return np.arange(len(p)), p, p_star
         return "features_lost"
     try:

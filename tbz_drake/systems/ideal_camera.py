@@ -9,12 +9,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.signals import is_yes
-from tbz_drake.vision.camera import (
-    check_intrinsics,
-    pinhole_rows,
-    project_directions,
-    projection_rows,
-)
+from tbz_drake.vision.camera import check_intrinsics, pinhole_rows, project_directions
 from tbz_drake.vision.faults import check_fault_kind
 
 _LAST_ROW = (0.0, 0.0, 0.0, 1.0)
@@ -102,11 +97,13 @@ class IdealPointCamera(LeafSystem):
         self._marker_index = int(marker_body)
         self._parent_index = None if parent_body is None else int(parent_body)
         X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
+        self._X_PC_rigid = X_PC
         self._X_PC = X_PC.GetAsMatrix34()  # (3, 4): [R_PC | p_PC]
         self._schedule = schedule
         # A zoom that does not zoom keeps the intrinsics its state starts with: never rewritten.
         self._fixed_A = (isinstance(schedule, ZoomSchedule)
                          and np.array_equal(schedule.A_f, schedule.A_star))
+        self._A_fixed = np.asarray(schedule(0.0), dtype=float) if self._fixed_A else None
         self._width, self._height = int(width), int(height)
         self._size = np.array([self._width, self._height], dtype=float)
         self._period = 1.0 / positive_scalar(rate_hz, "rate_hz")
@@ -146,18 +143,29 @@ class IdealPointCamera(LeafSystem):
         if self._parent_index is None:
             return self._X_PC  # the world's identity pose times X_PC
         X_WP = body_poses[self._parent_index].GetAsMatrix34()
-        X_WC = X_WP[:, :3] @ self._X_PC
+        X_WC = X_WP[:, :3].dot(self._X_PC)
         X_WC[:, 3] += X_WP[:, 3]
         return X_WC
 
     def project(self, body_poses, t):
         """``(pixels (N, 2), valid (N,), A)`` for the given body poses at time ``t``."""
-        X_WB = body_poses[self._marker_index].GetAsMatrix34()
-        X_WC = self._X_WC(body_poses)
-        A = np.asarray(self._schedule(t))
-        flat, depths = pinhole_rows(projection_rows(A, X_WC, X_WB), self._p_BM_rows)
-        pixels = np.array(flat).reshape(-1, 2)
+        pixels, valid, A = self._frame(body_poses, t)
+        return (np.asarray(pixels, dtype=float).reshape(-1, 2),
+                np.asarray(valid, dtype=float), np.array(A))
+
+    def _frame(self, body_poses, t):
+        """:meth:`project`'s ``(pixels, valid, A)``, the first two flat (2N, N) and, without
+        noise, faults or rounding, as lists: a frame's few markers cost more in numpy's calls
+        than in the arithmetic. The marker body's pose in the camera, ``X_CB = X_WC^-1 X_WB``,
+        is Drake's composition of the two poses (eq. 2's ``[R | p]``, one C++ call each)."""
+        X_WC = self._X_PC_rigid
+        if self._parent_index is not None:
+            X_WC = body_poses[self._parent_index].multiply(X_WC)
+        X_CB = X_WC.InvertAndCompose(body_poses[self._marker_index]).GetAsMatrix34()
+        A = self._A_fixed if self._fixed_A else np.asarray(self._schedule(t), dtype=float)
+        flat, depths = pinhole_rows(A.dot(X_CB).tolist(), self._p_BM_rows)
         if self._noise > 0.0 or self._quantize:
+            pixels = np.array(flat).reshape(-1, 2)
             if self._noise > 0.0:
                 frame = round(t / self._period)
                 rng = np.random.default_rng([self._seed, frame])
@@ -165,15 +173,20 @@ class IdealPointCamera(LeafSystem):
             if self._quantize:
                 pixels = np.round(pixels)
             inside = ((pixels >= 0.0) & (pixels <= self._size)).all(axis=1)
-            valid = (np.array(depths) > 1e-9) & inside
+            valid = ((np.array(depths) > 1e-9) & inside).astype(float)
+            pixels = pixels.ravel()
         else:  # the same test on the few pixels, in scalar arithmetic
             w, h = self._width, self._height
-            valid = [depth > 1e-9 and 0.0 <= u <= w and 0.0 <= v <= h
+            pixels = flat
+            valid = [float(depth > 1e-9 and 0.0 <= u <= w and 0.0 <= v <= h)
                      for depth, u, v in zip(depths, flat[0::2], flat[1::2], strict=True)]
-        valid = np.array(valid, dtype=float)
-        for k, start, end, kind in self._faults:
-            if start <= t < end:
-                kind.apply(pixels, valid, k)
+        if self._faults:
+            pixels = np.array(pixels, dtype=float).reshape(-1, 2)
+            valid = np.array(valid, dtype=float)
+            for k, start, end, kind in self._faults:
+                if start <= t < end:
+                    kind.apply(pixels, valid, k)
+            pixels = pixels.ravel()
         return pixels, valid, A
 
     def vanishing_points(self, body_poses, t):
@@ -190,8 +203,8 @@ class IdealPointCamera(LeafSystem):
             q = self.vanishing_points(poses, context.get_time())
             discrete_state.get_mutable_vector(self._q).SetFromVector(q.ravel())
         t = context.get_time()
-        pixels, valid, A = self.project(poses, t)
-        discrete_state.get_mutable_value(self._pixels)[:] = pixels.ravel()
+        pixels, valid, A = self._frame(poses, t)
+        discrete_state.get_mutable_value(self._pixels)[:] = pixels
         discrete_state.get_mutable_value(self._valid)[:] = valid
         if not self._fixed_A:
             discrete_state.get_mutable_value(self._A)[:] = A.ravel()

@@ -107,9 +107,9 @@ def projection_rows(A, X_WC, X_WB):
     ``A``: ``R_CB = R_WC^T R_WB``, ``p_CB = R_WC^T (p_WB - p_WC)``. The poses are ``[R | p]``
     arrays (3, 4) or homogeneous (4, 4); for world points ``X_WB`` is the identity."""
     X_WC = np.asarray(X_WC, dtype=float)[:3]
-    X_CB = X_WC[:, :3].T @ np.asarray(X_WB, dtype=float)[:3]
-    X_CB[:, 3] -= X_WC[:, 3] @ X_WC[:, :3]
-    return (np.asarray(A, dtype=float) @ X_CB).tolist()
+    X_CB = X_WC[:, :3].T.dot(np.asarray(X_WB, dtype=float)[:3])
+    X_CB[:, 3] -= X_WC[:, 3].dot(X_WC[:, :3])
+    return np.asarray(A, dtype=float).dot(X_CB).tolist()
 
 
 def pinhole_rows(P, points_B):

@@ -26,3 +26,14 @@ def test_a_singular_matrix_raises_linalgerror_and_array_likes_are_converted():
         _linalg.inv(np.ones((3, 3)))
     assert np.array_equal(_linalg.solve([[2.0, 0.0], [0.0, 4.0]], [2.0, 2.0]), [1.0, 0.5])
     assert np.array_equal(_linalg.inv(np.eye(2, dtype=int)), np.eye(2))
+
+
+def test_the_error_state_outside_a_call_is_left_as_it_was():
+    with np.errstate(invalid="raise", divide="warn"):
+        before = np.geterr()
+        with pytest.raises(np.linalg.LinAlgError):
+            _linalg.solve(np.zeros((3, 3)), np.ones(3))
+        _linalg.inv(2.0 * np.eye(3))
+        assert np.geterr() == before
+        with pytest.raises(FloatingPointError):  # the caller's own state still holds
+            np.sqrt(np.array([-1.0]))

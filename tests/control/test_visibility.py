@@ -6,6 +6,7 @@ import pytest
 from synthetic import plane_scene
 
 from tbz_drake.control.visibility import features_for_tick, select_visible
+from tbz_drake.signals import all_yes, count_yes, yes_flags
 
 
 def test_the_visible_features_and_a_predicted_point_1():
@@ -39,3 +40,12 @@ def test_what_a_tick_runs_on():
     assert features_for_tick(p, p_star, [1, 1, 1, 0, 0, 0, 0, 0]) == "features_lost"
     line = np.column_stack([np.linspace(100, 400, 8), np.linspace(50, 300, 8)])
     assert features_for_tick(line, line + 1.0, [0, 1, 1, 1, 1, 1, 1, 1]) == "degenerate"
+
+
+def test_all_yes_and_count_yes_are_yes_flags_all_and_sum():
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        values = rng.choice([0.0, 1.0, 0.4, 0.6, np.nan, np.inf, -np.inf], size=rng.integers(0, 6))
+        for given in (values, values.tolist()):
+            assert all_yes(given) == bool(yes_flags(values).all())
+            assert count_yes(given) == int(yes_flags(values).sum())

@@ -23,6 +23,7 @@ from tbz_drake.systems import (
     ZoomSchedule,
 )
 from tbz_drake.vision.camera import intrinsic_matrix, project_points
+from tbz_drake.vision.faults import Collinear, Hidden
 
 A = intrinsic_matrix(868.0, 878.0, 345.0, 245.0, 1.53)
 A_STAR = intrinsic_matrix(1596.0, 1597.0, 302.0, 272.0, 1.53)
@@ -93,6 +94,35 @@ def test_ideal_camera_flags_markers_outside_or_behind_and_adds_repeatable_noise(
     discrete_update(rounded, context)
     pixels = rounded.GetOutputPort("pixels").Eval(context).reshape(-1, 2)
     np.testing.assert_array_equal(pixels[[0, 3]], np.round(clean))
+
+
+def test_ideal_camera_on_a_moving_body_sees_what_project_points_gives_and_applies_faults():
+    # The camera on body 1 at X_PC, the markers on body 2: X_WC = X_WP X_PC, X_WB from the poses.
+    X_PC = pose(rotation_from_vector([0.05, -0.04, 0.05]), [0.01, 0.02, 0.05])
+    X_WP = look_at([0.1, -0.05, 0.5], [0.0, 0.0, 0.0], up_W=(0.0, 1.0, 0.0))
+    X_WB = pose(rotation_from_vector([0.0, 0.0, 0.3]), [0.02, 0.01, 0.0])
+    poses = [RigidTransform(), RigidTransform(X_WP), RigidTransform(X_WB)]
+    p_W = (X_WB[:3, :3] @ P_BM.T).T + X_WB[:3, 3]
+    expected, _ = project_points(p_W, X_WP @ X_PC, A)
+    for faults, hidden in (((), []), (((1, 0.0, 1.0, Hidden()),), [1])):
+        dut = IdealPointCamera(marker_body=2, p_BM=P_BM, schedule=ZoomSchedule(A, A),
+                               X_PC=X_PC, parent_body=1, faults=faults)
+        context = dut.CreateDefaultContext()
+        dut.GetInputPort("body_poses").FixValue(context, AbstractValue.Make(poses))
+        discrete_update(dut, context)
+        np.testing.assert_allclose(dut.GetOutputPort("pixels").Eval(context).reshape(-1, 2),
+                                   expected, rtol=0, atol=1e-9)
+        valid = np.ones(4)
+        valid[hidden] = 0.0
+        np.testing.assert_array_equal(dut.GetOutputPort("valid").Eval(context), valid)
+        pixels, flags, A_out = dut.project(poses, 0.0)  # the public form, as arrays
+        np.testing.assert_allclose(pixels, expected, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(flags, valid)
+        np.testing.assert_array_equal(A_out, A)
+    dut = IdealPointCamera(marker_body=2, p_BM=P_BM, schedule=ZoomSchedule(A, A), X_PC=X_PC,
+                           parent_body=1, faults=((0, 0.0, 1.0, Collinear()),))
+    pixels, _, _ = dut.project(poses, 0.5)
+    np.testing.assert_allclose(pixels[0], 0.5 * (expected[1] + expected[2]), rtol=0, atol=1e-9)
 
 
 def test_desired_image_recorder_holds_the_first_valid_frame_after_record_time():
