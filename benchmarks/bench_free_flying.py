@@ -10,9 +10,10 @@ over ``--repeats`` rounds, interleaved, best and median of each:
   Jacobian included), the body system and the logger;
 * **numpy**: the same controller's math, the very ``FusedTick`` object the diagram's controller
   system calls, looped over the same frames in plain Python: the camera projects the markers
-  as the ideal camera does (``tbz_drake.vision.camera.projection_rows`` and
-  ``pinhole_rows``), the desired image is held from the zoomed fixed camera's frame at the same
-  time, and the flange moves along the held twist for a frame
+  with the ideal camera's pinhole arithmetic (``tbz_drake.vision.camera.pinhole_rows``) on the
+  camera's pose composed in numpy (``projection_rows``; the system composes it with Drake's
+  ``RigidTransform``, the same to 1e-13 px), the desired image is held from the zoomed fixed
+  camera's frame at the same time, and the flange moves along the held twist for a frame
   (``tbz_drake.geometry.screw_step``, as the body system does); no Drake at all;
 * **mvtb** (when ``machinevision-toolbox-python`` is installed, ``pip install
   machinevision-toolbox-python``): its ``IBVS`` class, 4 points, 600 steps, the peer a user
