@@ -475,6 +475,33 @@ def test_at_2_px_the_damped_image_law_keeps_joint_6_off_its_limit():
     assert not final["converged"] and margin < AT_LIMIT and steady > 10.0 * floor
 
 
+@pytest.mark.slow
+def test_a_five_minute_hold_at_2_px_keeps_clear_of_the_joint_limits_and_does_not_drift():
+    """Teach by showing, 2 px, seed 5, held for 300 s. With the damping alone
+    (``noise_deadband: 0``) the law followed the desired image's noise along the plate's tilt
+    for minutes and joint 6 ended 0.020 rad from its limit, not converged; the deadband stops
+    it where the image's error along the tilt is within the noise: over the last 200 s every
+    joint stays 0.1 rad clear, and the noise-free image error of the last minute is at most
+    1.1x its value over 20-25 s (benchmarks/long_holds.py; docs/design.md section 19)."""
+    s = load_scenario(text="{teacher: !Showing {}, camera: !Ideal {noise_px: 2.0, seed: 5}, "
+                           "duration: 300}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        results = simulate(scenario=s)
+    t, q = np.asarray(results["t"]), np.asarray(results["q"])
+    kinematics = s.arm.kinematics()
+    window = q[t >= t[-1] - 200.0]
+    room = np.minimum(window - kinematics.lower, kinematics.upper - window).min()
+    assert room > 0.1, room
+
+    def rms(mask):
+        return float(np.sqrt((true_image_errors(s, q[mask]) ** 2).mean()))
+
+    early, late = rms((t >= 20.0) & (t <= 25.0)), rms(t >= t[-1] - 60.0)
+    assert late <= 1.1 * early, (early, late)
+    assert results["final"]["converged"], results["final"]["verdict"]
+
+
 def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_not_converged():
     from tbz_drake.evaluation import verdict
 

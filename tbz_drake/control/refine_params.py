@@ -60,12 +60,13 @@ class RefineParams:
     arm along it into a joint limit, and no direction answers a pixel of noise with more than
     ``gain / (2 noise_damping)`` of twist [rad/s, m/s]. 0 turns it off. It needs the measured
     Jacobian's noise estimate: with ``!ModelJacobian`` the law is undamped, as before."""
-    noise_deadband: float = 0.0
-    """An option (0, off, by default): along the directions the damping all but stops
-    (singular values under ``mu / 4``), an error within this many times the desired image's
-    noise (``sqrt(s^2 / K - floor^2)`` [px]) asks for no motion at all. The damped law creeps
-    after the desired image's noise along those directions over minutes; a band of 3 stops
-    that, at some cost in precision at low noise (docs/design.md section 19)."""
+    noise_deadband: float = 3.0
+    """Along the directions the damping all but stops (singular values under ``mu / 4``), an
+    error within this many times the desired image's noise (``sqrt(s^2 / K - floor^2)``
+    [px]) asks for no motion at all (soft thresholding). Without it (0) the damped law creeps
+    after the desired image's noise along those directions over minutes, into a joint limit in
+    some runs; with 3 no five-minute hold at 2 px creeps, at some cost in precision at 0.5 px
+    (docs/design.md section 19)."""
     noise_after_s: float = 1.0
     """The noise is estimated only after this long in the image stage [s], once the hand-over's
     transient (the arm still moving as the paper's laws drove it) has passed."""
