@@ -36,9 +36,14 @@ def intrinsic_matrix(l1, l2, u0, v0, phi):
         raise ValueError(f"focal terms must be positive, got l1={l1:g}, l2={l2:g}")
     if not 0.0 < phi < np.pi:
         raise ValueError(f"phi must lie in (0, pi), got {phi:g}")
+    with np.errstate(over="ignore", divide="ignore"):
+        skew, scale = -l1 / np.tan(phi), l2 / np.sin(phi)
+    if not (np.isfinite(skew) and np.isfinite(scale)):
+        raise ValueError(f"phi = {phi:g} is too close to 0 or pi: the skew -l1 cot(phi) is not "
+                         "finite")
     return np.array([
-        [l1, -l1 / np.tan(phi), u0],
-        [0.0, l2 / np.sin(phi), v0],
+        [l1, skew, u0],
+        [0.0, scale, v0],
         [0.0, 0.0, 1.0],
     ])
 

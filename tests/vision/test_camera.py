@@ -37,6 +37,7 @@ def test_intrinsic_parameters_round_trip():
     ((800.0, 800.0, 320.0, 240.0, 0.0), r"phi must lie in \(0, pi\)"),
     ((800.0, 800.0, 320.0, 240.0, np.pi), r"phi must lie in \(0, pi\)"),
     ((800.0, 800.0, 320.0, 240.0, -0.3), r"phi must lie in \(0, pi\)"),
+    ((800.0, 800.0, 320.0, 240.0, 1e-310), "phi = 1e-310 is too close to 0 or pi"),
     ((np.nan, 800.0, 320.0, 240.0, 1.5), "l1 contains a non-finite value"),
     ((800.0, 800.0, np.inf, 240.0, 1.5), "u0 contains a non-finite value"),
 ])
