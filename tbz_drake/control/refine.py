@@ -37,8 +37,8 @@ def damped_step(J, e, mu2, band):
     towards 0 by ``band max(0, 1 - 16 s_k^2 / mu2)`` [px] (soft thresholding), so that along
     the directions that the damping all but stops (singular value ``s_k`` well under
     ``mu / 4``) an error within ``band`` asks for no motion at all, and along the others
-    (``s_k >= mu / 4``) nothing changes. ``band = 0`` is Levenberg-Marquardt, solved through
-    the normal equations (no SVD: the default, once a noisy frame)."""
+    (``s_k >= mu / 4``) nothing changes (the default band, ``RefineParams.noise_deadband``, is
+    3). ``band = 0`` is Levenberg-Marquardt, solved through the normal equations (no SVD)."""
     if band <= 0.0:
         N = J.T.dot(J)
         N[np.diag_indices_from(N)] += mu2

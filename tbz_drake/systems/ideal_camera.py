@@ -12,8 +12,6 @@ from tbz_drake.signals import is_yes
 from tbz_drake.vision.camera import check_intrinsics, pinhole_rows, project_directions
 from tbz_drake.vision.faults import check_fault_kind
 
-_LAST_ROW = (0.0, 0.0, 0.0, 1.0)
-
 
 @dataclass(frozen=True)
 class ZoomSchedule:
@@ -96,14 +94,13 @@ class IdealPointCamera(LeafSystem):
         self._p_BM_rows = self._p_BM.tolist()
         self._marker_index = int(marker_body)
         self._parent_index = None if parent_body is None else int(parent_body)
-        X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
-        self._X_PC_rigid = X_PC
-        self._X_PC = X_PC.GetAsMatrix34()  # (3, 4): [R_PC | p_PC]
+        self._X_PC = X_PC if isinstance(X_PC, RigidTransform) else RigidTransform(np.asarray(X_PC))
         self._schedule = schedule
-        # A zoom that does not zoom keeps the intrinsics its state starts with: never rewritten.
-        self._fixed_A = (isinstance(schedule, ZoomSchedule)
-                         and np.array_equal(schedule.A_f, schedule.A_star))
-        self._A_fixed = np.asarray(schedule(0.0), dtype=float) if self._fixed_A else None
+        # A zoom that does not zoom: its intrinsics, which the state starts with and keeps
+        # (never rewritten); None for a schedule that changes them.
+        self._A_fixed = (np.asarray(schedule(0.0), dtype=float)
+                         if isinstance(schedule, ZoomSchedule)
+                         and np.array_equal(schedule.A_f, schedule.A_star) else None)
         self._width, self._height = int(width), int(height)
         self._size = np.array([self._width, self._height], dtype=float)
         self._period = 1.0 / positive_scalar(rate_hz, "rate_hz")
@@ -139,13 +136,10 @@ class IdealPointCamera(LeafSystem):
         return self._directions is not None
 
     def _X_WC(self, body_poses):
-        """``[R_WC | p_WC]`` (3, 4) for the given body poses."""
+        """The camera's pose ``X_WC`` (a ``RigidTransform``) for the given body poses."""
         if self._parent_index is None:
             return self._X_PC  # the world's identity pose times X_PC
-        X_WP = body_poses[self._parent_index].GetAsMatrix34()
-        X_WC = X_WP[:, :3].dot(self._X_PC)
-        X_WC[:, 3] += X_WP[:, 3]
-        return X_WC
+        return body_poses[self._parent_index].multiply(self._X_PC)
 
     def project(self, body_poses, t):
         """``(pixels (N, 2), valid (N,), A)`` for the given body poses at time ``t``."""
@@ -158,11 +152,10 @@ class IdealPointCamera(LeafSystem):
         noise, faults or rounding, as lists: a frame's few markers cost more in numpy's calls
         than in the arithmetic. The marker body's pose in the camera, ``X_CB = X_WC^-1 X_WB``,
         is Drake's composition of the two poses (eq. 2's ``[R | p]``, one C++ call each)."""
-        X_WC = self._X_PC_rigid
-        if self._parent_index is not None:
-            X_WC = body_poses[self._parent_index].multiply(X_WC)
-        X_CB = X_WC.InvertAndCompose(body_poses[self._marker_index]).GetAsMatrix34()
-        A = self._A_fixed if self._fixed_A else np.asarray(self._schedule(t), dtype=float)
+        X_CB = self._X_WC(body_poses).InvertAndCompose(
+            body_poses[self._marker_index]).GetAsMatrix34()
+        A = self._A_fixed if self._A_fixed is not None else np.asarray(self._schedule(t),
+                                                                        dtype=float)
         flat, depths = pinhole_rows(A.dot(X_CB).tolist(), self._p_BM_rows)
         if self._noise > 0.0 or self._quantize:
             pixels = np.array(flat).reshape(-1, 2)
@@ -192,8 +185,7 @@ class IdealPointCamera(LeafSystem):
     def vanishing_points(self, body_poses, t):
         """``(M, 3)`` vanishing points of the rig's directions for the given body poses."""
         d_W = self._directions @ body_poses[self._rig_index].rotation().matrix().T
-        return project_directions(d_W, np.vstack([self._X_WC(body_poses), _LAST_ROW]),
-                                  self._schedule(t))
+        return project_directions(d_W, self._X_WC(body_poses).GetAsMatrix4(), self._schedule(t))
 
     def _update(self, context, discrete_state):
         if self._recorded.HasValue(context) and is_yes(self._recorded.Eval(context)[0]):
@@ -206,6 +198,6 @@ class IdealPointCamera(LeafSystem):
         pixels, valid, A = self._frame(poses, t)
         discrete_state.get_mutable_value(self._pixels)[:] = pixels
         discrete_state.get_mutable_value(self._valid)[:] = valid
-        if not self._fixed_A:
+        if self._A_fixed is None:
             discrete_state.get_mutable_value(self._A)[:] = A.ravel()
         return EventStatus.Succeeded()
