@@ -177,7 +177,11 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
                "frame_time": lambda: onboard.frame_time}
     for name in controller.inputs:
         builder.Connect(sources[name](), controller.input(name))
+    if "stage" in controller.outputs:  # a controller with a precision stage
+        sources["stage"] = lambda: controller.output("stage")
     for name, port in arm.inputs.items():  # e.g. the QP mapper's view of the features
+        if name == "stage" and name not in sources:
+            continue  # without it the mapper stops a joint at its limit: nothing to connect
         builder.Connect(sources[name](), port)
 
     logged = [(name, controller.output(name)) for name in controller.outputs]

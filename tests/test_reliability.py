@@ -1,6 +1,7 @@
 """Faults and bad input get deliberate, tested behaviour: clear errors, lost features, degenerate
 geometry, arm limits, wrong calibration, noise, determinism, and fuzzed input."""
 
+import itertools
 import json
 import os
 import re
@@ -190,8 +191,14 @@ def test_an_unreachable_goal_is_reported_and_the_arm_stays_inside_its_limits():
     assert np.all(q >= plant.GetPositionLowerLimits() - 1e-3)
     assert np.all(q <= plant.GetPositionUpperLimits() + 1e-3)
     assert np.all(np.abs(qdot) <= plant.GetVelocityUpperLimits() * 1.05)
+    # The free joints take up the stopped joint's share, so the arm settles into the nearest
+    # pose it can reach: its speed falls from one half second to the next (no oscillation),
+    # and it is at rest at the end.
     t = np.asarray(results["t"])
-    assert np.abs(qdot[t > t[-1] - 3.0]).max() < 1e-3  # at rest: no oscillation
+    windows = [np.abs(qdot[(t > a) & (t <= a + 0.5)]).max()
+               for a in np.arange(t[-1] - 3.0, t[-1] - 1e-9, 0.5)]
+    assert all(b < a for a, b in itertools.pairwise(windows)), windows
+    assert windows[-1] < 1e-3, windows
 
 
 def test_a_start_next_to_the_wrist_singularity_is_damped_and_converges():

@@ -26,10 +26,54 @@ KP, KI, KD = 400.0, 0.0, 40.0
 
 
 @dataclass
+class Stop:
+    """At a limit, the hard stop: the joint's velocity is set to zero and the others keep
+    theirs, so the flange loses that joint's share of the twist (the only behaviour before
+    ``at_limit`` existed)."""
+
+
+@dataclass
+class Reroute:
+    """At a limit, the joint is taken out and the others solve for the whole twist without it
+    (:func:`~tbz_drake.control.joints.clamped_least_squares`), at every stage."""
+
+
+@dataclass
+class RerouteInImageStage:
+    """Reroute while the controller's precision stage runs its image law (its ``stage``
+    output is 1), where the twist aims at the desired image itself and a lost share moves the
+    image away from it; the hard stop while the paper's laws make the large motion, whose path
+    may bend at a limit (and, rerouted there, can pin a joint at its limit for the rest of the
+    run), and with a controller that has no precision stage (docs/design.md section 15)."""
+
+
+#: What ``!Dls`` does with a joint at its limit's margin that would move on towards it.
+AtLimit = RerouteInImageStage | Reroute | Stop
+
+
+@dataclass
 class Dls:
     """The hand-written mapper (the default): damped least squares with joint centering in the
-    null space, then a hard stop for a joint near its limit and a uniform scaling to the
-    velocity limits."""
+    null space; a joint at its limit's margin that would move on towards it is stopped, and
+    in the precision stage the others then solve for the twist without it (``at_limit``);
+    then a uniform scaling to the velocity limits."""
+
+    at_limit: AtLimit = field(default_factory=RerouteInImageStage)
+    """``!RerouteInImageStage {}`` (the default), ``!Reroute {}`` (always) or ``!Stop {}``
+    (the hard stop of earlier versions)."""
+    max_acceleration: float = 30.0
+    """[rad/s^2] how fast the free joints take up a stopped joint's share when rerouting:
+    their velocity changes by at most this over a control period from the measured one (a
+    re-solve near a singularity can ask for a large velocity at once)."""
+
+    def check(self, name):
+        """Raise ``ValueError`` naming the first invalid field."""
+        if not isinstance(self.at_limit, (Stop, Reroute, RerouteInImageStage)):
+            raise ValueError(f"{name}.at_limit: must be !RerouteInImageStage {{}}, !Reroute {{}} "
+                             f"or !Stop {{}}, got {self.at_limit!r}")
+        if not np.isfinite(self.max_acceleration) or self.max_acceleration <= 0:
+            raise ValueError(f"{name}.max_acceleration: must be a positive finite number, got "
+                             f"{self.max_acceleration}")
 
 
 @dataclass
@@ -96,8 +140,10 @@ class ArmPorts:
     velocity, so that they are those of the velocity the arm was given (and a logger reading
     them never solves the mapper again)."""
     inputs: dict = field(default_factory=dict)
-    """The mapper's inputs beyond the twist and the state, by name (``pixels`` and ``valid``
-    when the QP keeps the features in view): connect them to the on-board camera's."""
+    """The mapper's inputs beyond the twist and the state, by name: ``pixels`` and ``valid``
+    when the QP keeps the features in view (connect them to the on-board camera's), ``stage``
+    when ``!Dls`` reroutes in the image stage (connect it to the controller's ``stage``, where
+    it has one; left unconnected, the mapper stops a joint at its limit)."""
     desired_state: object = None
     """Output: the integrator's ``[q_d, qdot]``."""
     w_E: object = None
@@ -128,13 +174,16 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, q0, w_E=None, v_E=None,
     (``ArmPorts.inputs``). With ``torques`` false the chain ends at the integrator's
     ``desired_state`` (for an arm that takes joint positions: no inverse dynamics). Returns
     :class:`ArmPorts`."""
-    qp = None
+    qp, dls = None, mapper if isinstance(mapper, Dls) else Dls()
     if isinstance(mapper, Qp):
         qp = JointVelocityQp(max_acceleration=mapper.max_acceleration,
                              control_period=1.0 / control_rate_hz, solver=mapper.solver,
                              image=image if mapper.keep_in_view else None)
     mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
-        plant=control_plant, frame_E=frame_E, qp=qp))
+        plant=control_plant, frame_E=frame_E, qp=qp,
+        reroute=not isinstance(dls.at_limit, Stop),
+        reroute_in_stage=isinstance(dls.at_limit, RerouteInImageStage),
+        max_change=dls.max_acceleration / control_rate_hz))
     if w_E is not None:
         builder.Connect(w_E, mapper.GetInputPort("w_E"))
     if v_E is not None:
@@ -147,7 +196,7 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, q0, w_E=None, v_E=None,
     bound = builder.AddNamedSystem("mapper_bound", ZeroOrderHold(
         1.0 / control_rate_hz, len(CONSTRAINTS)))
     builder.Connect(mapper.GetOutputPort("bound"), bound.get_input_port())
-    inputs = {name: mapper.GetInputPort(name) for name in ("pixels", "valid")
+    inputs = {name: mapper.GetInputPort(name) for name in ("pixels", "valid", "stage")
               if mapper.HasInputPort(name)}
     common = dict(mapper=mapper, integrator=integrator, X_WE=mapper.GetOutputPort("X_WE"),
                   bound=bound.get_output_port(), inputs=inputs,
@@ -178,7 +227,7 @@ def check_chain_fields(arm, scenario, name):
         if not low <= value <= high:
             raise ValueError(f"{name}.{part}: must be between {low:g} and {high:g}{unit}, "
                              f"got {value:g}")
-    if isinstance(arm.mapper, Qp):
+    if isinstance(arm.mapper, (Dls, Qp)):
         arm.mapper.check(f"{name}.mapper")
     if arm.time_step > 1.0 / scenario.camera_rate_hz:
         raise ValueError(f"{name}.time_step: must not exceed the camera period "

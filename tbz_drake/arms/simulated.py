@@ -28,8 +28,9 @@ class Simulated(ArmConfig):
     control_rate_hz: float = 30.0
     """Rate of the joint-velocity integrator that feeds the arm's controller [Hz]."""
     mapper: MapperChoice = field(default_factory=Dls)
-    """From the twist to joint velocities: ``!Dls {}`` (damped least squares with a hard stop
-    at the limits, the default) or ``!Qp {...}`` (one QP per tick with the limits as bounds)."""
+    """From the twist to joint velocities: ``!Dls {}`` (damped least squares; a joint at its
+    limit is taken out and the others give the twist; the default) or ``!Qp {...}`` (one QP per
+    tick with the limits as bounds)."""
 
     order = 0
 

@@ -37,6 +37,65 @@ def stop_at_limits(qdot, q, q_lower, q_upper, margin):
     return qdot, blocked
 
 
+def clamped_least_squares(J, V, q, q_lower, q_upper, damping, margin, x_null=None, JJt=None,
+                          v=None, max_change=None):
+    """``(qdot, blocked)``: damped least squares for ``V`` (plus ``x_null``, the joint centering
+    of :func:`null_space_motion`) in which a joint within ``margin`` [rad] of a position limit
+    that would move towards it is taken out, and the others solve for the whole twist again
+    without it: ``qdot_free = J_f^T (J_f J_f^T + damping^2 I)^-1 V`` over the free joints'
+    columns ``J_f``, repeated until no free joint moves towards a limit it is at (at most once
+    per joint). Where no joint is at its margin this is :func:`damped_least_squares` plus
+    ``x_null`` to the last bit; at a limit the flange still gets the commanded twist whenever the
+    free joints can give it, where :func:`stop_at_limits` would take the stopped joint's share
+    out of it. ``blocked`` marks the joints taken out; ``JJt`` is ``J J^T`` when the caller has
+    it already.
+
+    With ``v`` (the measured joint velocity) and ``max_change`` [rad/s] the free joints take up
+    the stopped joints' share no faster than that change a tick (:func:`take_up`): a re-solve
+    near a singularity can ask them for a large new velocity at once, and the arm, which
+    tracks a step in its command with a lag, would overshoot its speed limits."""
+    J = np.asarray(J, dtype=float)
+    q = np.asarray(q, dtype=float)
+    V = np.asarray(V, dtype=float)
+    high, low = q >= np.asarray(q_upper) - margin, q <= np.asarray(q_lower) + margin
+    qdot = damped_least_squares(J, V, damping, JJt)
+    if x_null is not None:
+        qdot = qdot + x_null
+    first = qdot
+    blocked = np.zeros(len(q), dtype=bool)
+    for _ in range(len(q)):
+        towards = ~blocked & ((high & (qdot > 0.0)) | (low & (qdot < 0.0)))
+        if not towards.any():
+            break
+        blocked |= towards
+        qdot = np.zeros(len(q))
+        free = ~blocked
+        if free.any():  # the null space of the free columns is (nearly) empty: no centering
+            qdot[free] = damped_least_squares(J[:, free], V, damping)
+    if blocked.any() and v is not None and max_change is not None:
+        stopped = np.where(blocked, 0.0, first)
+        qdot = take_up(stopped, qdot, v, max_change)
+    return qdot, blocked
+
+
+def take_up(stopped, rerouted, v, max_change):
+    """``stopped + a (rerouted - stopped)`` with ``a`` in [0, 1] the largest for which no joint's
+    velocity moves further than ``max_change`` [rad/s] from the measured ``v`` (or than the
+    hard stop ``stopped`` itself does, for a joint that it already moves further): the joints
+    take up a stopped joint's share of the twist at a bounded acceleration, over a few ticks."""
+    stopped, rerouted = np.asarray(stopped, float), np.asarray(rerouted, float)
+    e = stopped - np.asarray(v, float)
+    room = np.maximum(float(max_change), np.abs(e))
+    d = rerouted - stopped
+    a = 1.0
+    up, down = d > 0.0, d < 0.0
+    if up.any():
+        a = min(a, float(np.min((room[up] - e[up]) / d[up])))
+    if down.any():
+        a = min(a, float(np.min((-room[down] - e[down]) / d[down])))
+    return stopped + max(a, 0.0) * d
+
+
 def scale_to_limits(qdot, v_max):
     """``(qdot, scaled)``: ``qdot`` scaled uniformly so that ``|qdot_i| <= v_max_i``, and
     whether it had to be."""

@@ -71,4 +71,6 @@ def add_tbz_controller(builder, *, control_plant, frame_E, markers_T, A_hat, R_E
                            control_rate_hz=control_rate_hz, time_step=time_step, kp=kp, kd=kd)
     if "X_WE" in socket.inputs:
         builder.Connect(arm.X_WE, socket.input("X_WE"))
+    if "stage" in arm.inputs and "stage" in socket.outputs:  # the mapper reroutes near the goal
+        builder.Connect(socket.output("stage"), arm.inputs["stage"])
     return TbzControllerPorts(**vars(arm), controller=socket)

@@ -20,6 +20,7 @@ from tbz_drake.control.joint_qp import (
     rows_binding,
 )
 from tbz_drake.control.joints import (
+    clamped_least_squares,
     damped_least_squares,
     null_space_motion,
     saturate_twist,
@@ -158,6 +159,7 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         - state
         - pixels (optional)
         - valid (optional)
+        - stage (optional)
         output_ports:
         - qdot
         - X_WE
@@ -167,8 +169,15 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
     the Jacobian ``CalcJacobianSpatialVelocity(kV, E, 0, W, E)`` (rows ``[w; v]``). With no
     ``qp`` (``mapper: !Dls``): damped least squares; the arm's redundancy keeps its joints away
     from their limits (joint centering in the Jacobian's null space, gain ``null_gain``
-    [rad/s]; 0 turns it off), which leaves the twist unchanged; then joints near a position
-    limit stop moving towards it and the vector is scaled to the speed limits. With ``qp`` (a
+    [rad/s]; 0 turns it off), which leaves the twist unchanged; a joint within ``margin`` of a
+    position limit that would move towards it is taken out and the others solve for the twist
+    without it (``reroute``, :func:`~tbz_drake.control.joints.clamped_least_squares`; false:
+    the stopped joint's share is simply lost; the others take it up changing their velocity by
+    at most ``max_change`` [rad/s] a tick from the measured one). With ``reroute_in_stage`` it
+    reroutes only while its ``stage`` input (the controller's precision stage) is 1, and stops
+    the joint otherwise or when the input is unconnected. Then the vector is scaled to the
+    speed limits.
+    With ``qp`` (a
     :class:`JointVelocityQp`, ``mapper: !Qp``): the same objective as one QP, the position,
     velocity and acceleration limits as bounds, so that a limit takes out only what it must,
     and, when the QP has :class:`ImageBounds`, rows that keep the features' predicted pixels
@@ -183,7 +192,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
     """
 
     def __init__(self, *, plant, frame_E, damping=0.02, max_angular=0.6, max_linear=0.3,
-                 margin=0.02, null_gain=0.2, qp=None):
+                 margin=0.02, null_gain=0.2, qp=None, reroute=True, reroute_in_stage=False,
+                 max_change=1.0):
         super().__init__()
         self._plant = plant
         self._outside = threading.local()  # a plant context per thread, for calls from outside
@@ -194,6 +204,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         self._margin = float(margin)
         self._null_gain = float(null_gain)
         self._qp = qp
+        self._reroute = bool(reroute)
+        self._max_change = float(max_change)
         self._lower = plant.GetPositionLowerLimits()
         self._upper = plant.GetPositionUpperLimits()
         self._v_max = plant.GetVelocityUpperLimits()
@@ -202,6 +214,10 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         self._state_in = self.DeclareVectorInputPort("state", 2 * self._nq)
         inputs = {self._w_in.ticket(), self._v_in.ticket(), self._state_in.ticket()}
         self._pixels_in = self._valid_in = None
+        self._stage_in = None
+        if qp is None and reroute and reroute_in_stage:
+            self._stage_in = self.DeclareVectorInputPort("stage", 1)
+            inputs.add(self._stage_in.ticket())
         if qp is not None and qp.image is not None:
             n = len(qp.image.layout)
             self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
@@ -237,11 +253,13 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         the twist is not finite, so nothing NaN ever reaches the arm."""
         return self.solve(q, w_E, v_E, v)[0]
 
-    def solve(self, q, w_E, v_E, v=None, pixels=None, valid=None, plant_context=None):
+    def solve(self, q, w_E, v_E, v=None, pixels=None, valid=None, plant_context=None,
+              reroute=None):
         """``(qdot, bound flags)``; see :meth:`joint_velocity`; ``pixels`` (2N) and ``valid`` (N)
         are the features now, for the QP's visibility rows. ``plant_context`` is the plant
         context to compute the Jacobian in (the system's own, per Context, in a simulation; by
-        default one per calling thread)."""
+        default one per calling thread). ``reroute`` overrides the system's own choice for a
+        joint at its limit (what its ``stage`` input says, in a simulation)."""
         if plant_context is None:
             plant_context = getattr(self._outside, "context", None)
             if plant_context is None:
@@ -262,8 +280,13 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
             return self._qp.solve(J, V, q, v, self._lower, self._upper, self._v_max, x_null,
                                   damping=self._damping, margin=self._margin, pixels=pixels,
                                   valid=valid)
-        qdot = damped_least_squares(J, V, self._damping, JJt) + x_null
-        qdot, blocked = stop_at_limits(qdot, q, self._lower, self._upper, self._margin)
+        if self._reroute if reroute is None else reroute:
+            qdot, blocked = clamped_least_squares(
+                J, V, q, self._lower, self._upper, self._damping, self._margin, x_null, JJt,
+                v=np.zeros(self._nq) if v is None else v, max_change=self._max_change)
+        else:
+            qdot = damped_least_squares(J, V, self._damping, JJt) + x_null
+            qdot, blocked = stop_at_limits(qdot, q, self._lower, self._upper, self._margin)
         qdot, scaled = scale_to_limits(qdot, self._v_max)
         flags[0], flags[1] = bool(blocked.any()), scaled
         return qdot, flags
@@ -274,9 +297,14 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         if self._pixels_in is not None and self._pixels_in.HasValue(context):
             pixels = self._pixels_in.Eval(context)
             valid = self._valid_in.Eval(context) if self._valid_in.HasValue(context) else None
+        reroute = None
+        if self._stage_in is not None:  # reroute only while the image law runs
+            reroute = (self._stage_in.HasValue(context)
+                       and self._stage_in.Eval(context)[0] >= 0.5)
         value.set_value(self.solve(state[: self._nq], self._w_in.Eval(context),
                                    self._v_in.Eval(context), state[self._nq:], pixels, valid,
-                                   plant_context=self._scratch.Eval(context).context))
+                                   plant_context=self._scratch.Eval(context).context,
+                                   reroute=reroute))
 
     def _calc(self, context, output):
         output.SetFromVector(self._solution.Eval(context)[0])

@@ -10,11 +10,13 @@ import pytest
 
 from tbz_drake.control.joint_qp import CONSTRAINTS, joint_bounds
 from tbz_drake.control.joints import (
+    clamped_least_squares,
     damped_least_squares,
     joint_centering_velocity,
     limit_joint_velocity,
     null_space_projector,
     redundant_joint_velocity,
+    take_up,
 )
 from tbz_drake.systems.twist_to_joint_velocity import Clarabel, JointVelocityQp, Osqp
 
@@ -61,6 +63,71 @@ def test_a_joint_at_its_limit_stops_there_and_the_others_take_up_the_twist():
     stopped, _ = limit_joint_velocity(damped_least_squares(J, V, DAMPING), q, LOWER, UPPER,
                                       V_MAX, MARGIN)
     assert np.linalg.norm(J @ x - V) < 0.5 * np.linalg.norm(J @ stopped - V)
+
+
+def test_the_default_mapper_takes_a_joint_at_its_limit_out_and_keeps_the_twist():
+    """``clamped_least_squares`` (``!Dls {}``): where no joint is at its margin it is damped
+    least squares plus the centering, bit for bit; with one at its margin and moving towards
+    the limit, that joint stops and the six others give the twist (to the damping's error, small
+    where their columns are well conditioned), where the hard stop loses the stopped joint's
+    share; a joint at its margin moving away is free."""
+    for seed in range(10):
+        J, q = problem(seed)
+        V = 0.1 * np.random.default_rng(200 + seed).normal(size=6)
+        x_null = 0.2 * null_space_projector(J) @ joint_centering_velocity(q, LOWER, UPPER, 0.2)
+        x, blocked = clamped_least_squares(J, V, q, LOWER, UPPER, DAMPING, MARGIN, x_null)
+        assert np.array_equal(x, damped_least_squares(J, V, DAMPING) + x_null)
+        assert not blocked.any()
+        free = damped_least_squares(J, V, DAMPING)
+        k = int(np.argmax(np.abs(free)))
+        at = q.copy()
+        at[k] = (UPPER[k] - 0.5 * MARGIN) if free[k] > 0 else (LOWER[k] + 0.5 * MARGIN)
+        x, blocked = clamped_least_squares(J, V, at, LOWER, UPPER, DAMPING, MARGIN)
+        assert x[k] == 0.0 and blocked[k] and blocked.sum() == 1
+        stopped, _ = limit_joint_velocity(free, at, LOWER, UPPER, V_MAX, MARGIN)
+        lost, kept = np.linalg.norm(J @ stopped - V), np.linalg.norm(J @ x - V)
+        assert kept < lost, seed
+        if np.linalg.svd(np.delete(J, k, axis=1), compute_uv=False).min() > 0.05:
+            assert kept < 0.1 * lost, seed  # six joints that span the twists: it is kept
+        away = q.copy()  # at the other limit's margin, moving away from it: nothing changes
+        away[k] = (LOWER[k] + 0.5 * MARGIN) if free[k] > 0 else (UPPER[k] - 0.5 * MARGIN)
+        x, blocked = clamped_least_squares(J, V, away, LOWER, UPPER, DAMPING, MARGIN)
+        assert np.array_equal(x, free) and not blocked.any()
+
+
+def test_the_free_joints_take_up_a_stopped_joints_share_at_a_bounded_acceleration():
+    stopped, v = np.r_[0.0, 0.2, -0.1], np.r_[0.8, 0.2, -0.1]  # joint 1 stopped from 0.8 rad/s
+    rerouted = np.r_[0.0, 1.7, -0.4]
+    x = take_up(stopped, rerouted, v, 0.5)
+    assert np.allclose(x, stopped + (0.5 / 1.5) * (rerouted - stopped))  # joint 2 sets the pace
+    assert abs(x[1] - v[1]) == pytest.approx(0.5) and x[0] == 0.0
+    assert np.array_equal(take_up(stopped, rerouted, v, 2.0), rerouted)  # within reach: all
+    # over the next ticks, with the arm following, the whole share is taken up
+    for _ in range(3):
+        v = take_up(stopped, rerouted, v, 0.5)
+    assert np.allclose(v, rerouted)
+    J, q = problem(5)
+    V = 0.1 * np.random.default_rng(5).normal(size=6)
+    free = damped_least_squares(J, V, DAMPING)
+    k = int(np.argmax(np.abs(free)))
+    q[k] = UPPER[k] if free[k] > 0 else LOWER[k]
+    full, _ = clamped_least_squares(J, V, q, LOWER, UPPER, DAMPING, MARGIN)
+    slow, blocked = clamped_least_squares(J, V, q, LOWER, UPPER, DAMPING, MARGIN, v=free,
+                                          max_change=0.01)
+    assert blocked[k] and slow[k] == 0.0
+    assert np.abs(np.delete(slow - free, k)).max() <= 0.01 + 1e-12
+    assert np.abs(full - free).max() > 0.01  # the bound did bind
+
+
+def test_with_every_joint_at_its_limit_the_default_mapper_stops_the_arm():
+    J, q = problem(4)
+    free = damped_least_squares(J, np.r_[0.1, 0.0, 0.0, 0.0, 0.1, 0.0], DAMPING)
+    V = J @ free
+    q = np.where(free > 0, UPPER, LOWER)  # every joint on the side it is asked to move to
+    x, blocked = clamped_least_squares(J, V, q, LOWER, UPPER, DAMPING, MARGIN)
+    # each re-solve may push the free joints on towards theirs; none ever moves into a limit
+    assert np.all((x == 0.0) | ((q == UPPER) & (x < 0)) | ((q == LOWER) & (x > 0)))
+    assert blocked.any()
 
 
 def test_a_joint_near_its_limit_slows_to_reach_the_margin_in_one_step():
@@ -135,15 +202,22 @@ def test_a_bad_mapper_is_refused_with_its_field_named():
                           ("{arm: !Simulated {mapper: !Qp {image_margin: 120}}}",
                            "arm.mapper.image_margin: must be from 0 to below 100 px"),
                           ("{arm: !Simulated {mapper: !Qp {view_horizon: 0}}}",
-                           "arm.mapper.view_horizon: must be above 0 and at most 5 s")):
+                           "arm.mapper.view_horizon: must be above 0 and at most 5 s"),
+                          ("{arm: !Simulated {mapper: !Dls {at_limit: !Halt {}}}}",
+                           "arm.mapper.at_limit: unknown type !Halt; choose from "
+                           "!RerouteInImageStage, !Reroute or !Stop"),
+                          ("{arm: !Simulated {mapper: !Dls {max_acceleration: -1}}}",
+                           "arm.mapper.max_acceleration: must be a positive finite number")):
         with pytest.raises(ValueError, match=message):
             load_scenario(text=text)
 
 
-def test_in_the_optical_axis_turn_the_qp_keeps_the_image_error_from_rising_after_the_hand_over():
-    """Issue: with !Dls, joint 6 reached its margin at the hand-over to the precision stage, the
-    mapper stopped it, and the RMS image error rose from 38 to 69 px. With !Qp it never rises
-    more than 1 px above its value at the hand-over, and the run converges."""
+def test_in_the_optical_axis_turn_the_image_error_never_rises_after_the_hand_over():
+    """Issue: with the hard stop (``!Dls {at_limit: !Stop {}}``), joint 6 reaches its margin at
+    the hand-over to the precision stage, the mapper stops it, and the RMS image error rises by
+    more than 20 px. With the default (in the image stage the stopped joint is taken out and
+    the twist solved again without it) and with !Qp it never rises more than 1 px above its
+    value at the hand-over, and the run converges."""
     from pathlib import Path
 
     from tbz_drake.control.refine import STAGES
@@ -153,7 +227,7 @@ def test_in_the_optical_axis_turn_the_qp_keeps_the_image_error_from_rising_after
 
     path = Path(__file__).resolve().parents[2] / "diagrams" / "optical_axis_rotation.yaml"
     rises = {}
-    for mapper in ("!Dls {}", "!Qp {}"):
+    for mapper in ("!Dls {}", "!Dls {at_limit: !Stop {}}", "!Qp {}"):
         s = merge_scenario(load_scenario(path), f"{{arm: !Simulated {{mapper: {mapper}}}}}")
         results = simulate(scenario=s)
         rms = np.sqrt(np.mean(true_image_errors(s, results["q"]) ** 2, axis=1))
@@ -161,7 +235,62 @@ def test_in_the_optical_axis_turn_the_qp_keeps_the_image_error_from_rising_after
         rises[mapper] = rms[k:].max() - rms[k]
         assert results["final"]["converged"], mapper
         assert results["mapper_bound_frames"]["position"] > 0, mapper
-    assert rises["!Qp {}"] <= 1.0 and rises["!Dls {}"] > 20.0, rises
+    assert rises["!Qp {}"] <= 1.0 and rises["!Dls {}"] <= 1.0, rises
+    assert rises["!Dls {at_limit: !Stop {}}"] > 20.0, rises
+
+
+def test_the_mapper_reroutes_only_where_its_at_limit_choice_says():
+    """The system alone, a joint at its margin: ``!Stop`` and an unconnected or 0 ``stage``
+    under ``!RerouteInImageStage`` give the hard stop; ``!Reroute`` and ``stage`` 1 give the
+    rerouted velocity, which keeps more of the twist."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+    from pydrake.systems.framework import DiagramBuilder
+
+    from tbz_drake.arms.chain import Dls, Reroute, Stop, add_twist_to_arm
+    from tbz_drake.kinematics import IIWA_FLANGE, iiwa_like
+
+    kinematics = iiwa_like()
+    plant = kinematics.plant
+    q = np.array([0.2, 0.5, -0.3, -1.2, 0.4, 1.0, 0.3])
+    w_E, v_E = np.array([0.0, 0.3, 0.1]), np.array([0.05, 0.0, -0.02])
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    frame = plant.GetFrameByName(IIWA_FLANGE)
+    J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame, np.zeros(3),
+                                          plant.world_frame(), frame)
+    free = damped_least_squares(J, np.r_[w_E, v_E], DAMPING)
+    k = int(np.argmax(np.abs(free)))
+    upper, lower = plant.GetPositionUpperLimits(), plant.GetPositionLowerLimits()
+    q[k] = upper[k] - 0.01 if free[k] > 0 else lower[k] + 0.01
+    plant.SetPositions(context, q)  # the Jacobian where the mapper sees the arm
+    J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame, np.zeros(3),
+                                          plant.world_frame(), frame)
+
+    def qdot(mapper, stage=None):
+        builder = DiagramBuilder()
+        ports = add_twist_to_arm(builder, control_plant=plant, frame_E=frame, q0=q,
+                                 mapper=mapper)
+        diagram = builder.Build()
+        root = diagram.CreateDefaultContext()
+        system = ports.mapper
+        ctx = system.GetMyContextFromRoot(root)
+        system.GetInputPort("w_E").FixValue(ctx, w_E)
+        system.GetInputPort("v_E").FixValue(ctx, v_E)
+        system.GetInputPort("state").FixValue(ctx, np.r_[q, np.zeros(7)])
+        if stage is not None:
+            ports.inputs["stage"].FixValue(ctx, [stage])
+        return system.GetOutputPort("qdot").Eval(ctx), ("stage" in ports.inputs)
+
+    stopped, has_stage = qdot(Dls(at_limit=Stop()))
+    assert not has_stage and stopped[k] == 0.0
+    default, has_stage = qdot(Dls())
+    assert has_stage and np.array_equal(default, stopped)  # unconnected: the hard stop
+    assert np.array_equal(qdot(Dls(), stage=0.0)[0], stopped)
+    rerouted = qdot(Dls(), stage=1.0)[0]
+    assert np.array_equal(qdot(Dls(at_limit=Reroute()))[0], rerouted)
+    V = np.r_[w_E, v_E]
+    assert rerouted[k] == 0.0
+    assert np.linalg.norm(J @ rerouted - V) < np.linalg.norm(J @ stopped - V)
 
 
 @pytest.mark.slow
