@@ -19,6 +19,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from tbz_drake.controllers.base import Calibration
 from tbz_drake.phases import Phase, phase_offset
+from tbz_drake.recovery import add_recovery
 from tbz_drake.scene import check_geometry
 from tbz_drake.signals import is_yes
 from tbz_drake.systems import DesiredImageRecorder, MeshcatOverlay
@@ -40,7 +41,8 @@ class TbzDiagram:
     log_slices: dict
     """Name -> slice of the logged vector: the controller's socket outputs (``e_w, w_E, e_v,
     v_E, status, features_in_use`` and its optional ones), ``pixels``, ``p_star``, ``state``
-    (the arm's ``[q, v]``) and ``mapper_bound``."""
+    (the arm's ``[q, v]``), ``mapper_bound`` and, with ``recovery: !BackOut``,
+    ``backing_out``."""
     controller: object = None
     """The controller's :class:`~tbz_drake.controllers.socket.ControllerSocket`."""
     visualizer: object = None
@@ -166,8 +168,11 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
     controller = s.controller.build(Calibration.of(s))
     builder.AddSystem(controller.diagram)
     arm = s.arm.add_to(builder, scene)
-    builder.Connect(controller.output("w_E"), arm.w_E)
-    builder.Connect(controller.output("v_E"), arm.v_E)
+    w_E, v_E, backing_out = add_recovery(builder, s.recovery, controller.output("w_E"),
+                                         controller.output("v_E"), controller.output("status"),
+                                         onboard.pixels, onboard.valid, s)
+    builder.Connect(w_E, arm.w_E)
+    builder.Connect(v_E, arm.v_E)
     sources = {"pixels": lambda: onboard.pixels, "valid": lambda: onboard.valid,
                "p_star": lambda: recorder.GetOutputPort("p_star"),
                "recorded": lambda: recorder.GetOutputPort("recorded"),
@@ -187,6 +192,8 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
     logged = [(name, controller.output(name)) for name in controller.outputs]
     logged += [("pixels", onboard.pixels), ("p_star", recorder.GetOutputPort("p_star")),
                ("state", arm.state), ("mapper_bound", arm.bound)]
+    if backing_out is not None:
+        logged.append(("backing_out", backing_out))
     logger, log_slices = _add_logger(builder, logged, 1.0 / rate)
     visualizer = None
     if meshcat is not None and scene.scene_graph is not None:

@@ -171,6 +171,23 @@ def status_intervals(t, codes):
     return out
 
 
+def flag_intervals(t, flags):
+    """``[[start, end], ...]``: the stretches where a yes/no series is yes (``end`` as in
+    :func:`status_intervals`)."""
+    flags = np.asarray(flags, dtype=float).reshape(-1) > 0.5
+    out, k = [], 0
+    while k < len(flags):
+        if not flags[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < len(flags) and flags[j + 1]:
+            j += 1
+        out.append([float(t[k]), float(t[j + 1] if j + 1 < len(t) else t[j])])
+        k = j + 1
+    return out
+
+
 #: A joint this close to a position limit [rad] counts as at the limit (the twist mapper stops
 #: joints within 0.02 rad of a limit from moving further).
 AT_LIMIT = 0.025
@@ -182,7 +199,8 @@ SINGULAR = 0.05
 def diagnose(scenario, q, converged, status, intervals=None):
     """Why a run ended where it did: ``converged``; a goal out of reach (a joint at its limit,
     or the arm at a singularity, whatever the final status); the final status if it is not
-    ``ok``; or simply not yet converged. ``q`` is the arm's final positions."""
+    ``ok`` (with how many times the arm backed out, for a feature lost for good); or simply
+    not yet converged. ``q`` is the arm's final positions."""
     if converged:
         return "converged"
     kinematics = scenario.arm.kinematics()
@@ -199,6 +217,9 @@ def diagnose(scenario, q, converged, status, intervals=None):
     if status != "ok":
         since = (intervals or {}).get(status, [[None]])[-1][0]
         ending = f"status {status}" + ("" if since is None else f" since {since:.2f} s")
+        backed = len((intervals or {}).get("backing_out", []))
+        if status == "features_lost" and backed:
+            ending += f", after backing out {backed} time{'s' if backed > 1 else ''}"
     if causes:
         return "goal unreachable: " + "; ".join(causes) + (f" ({ending})" if ending else "")
     if ending:

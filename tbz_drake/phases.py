@@ -4,8 +4,9 @@ Every periodic system of the loop runs once a frame, at the camera's rate. Drake
 that fall at the same time in no promised order, so each system's update is placed a small,
 named fraction of the frame after the one it reads: the camera takes the frame, the feature
 tracker reads the image, the recorder may hold the frame as the desired image, the estimator
-reads both, the adaptive depth reads the estimate, the laws read both, and the precision stage
-reads the laws' twist. The arm then holds that twist until the next frame (a kinematic arm,
+reads both, the adaptive depth reads the estimate, the laws read both, the precision stage
+reads the laws' twist, and backing out reads the controller's twist and status. The arm then
+holds that twist until the next frame (a kinematic arm,
 such as the free-flying camera, moves by it at the end of the frame, just before the next
 frame's camera, which sees it where the frame's twist took it).
 """
@@ -33,6 +34,8 @@ class Phase(Enum):
     """The rotation and translation laws (eqs. 42, 60) read the estimate."""
     REFINE = 4.0
     """The precision stage reads the laws' twist."""
+    RECOVER = 5.0
+    """Backing out (``recovery: !BackOut``) reads the controller's twist and status."""
     ARM = 999.0
     """A kinematic arm (``arm: !FreeFlying``) moves by the controller's twist of this frame, at
     the frame's end: one step before the next frame's camera."""

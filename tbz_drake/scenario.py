@@ -28,6 +28,7 @@ from tbz_drake.config import Intrinsics, Pose, check_positive
 from tbz_drake.controllers import ControllerChoice
 from tbz_drake.controllers.tbz import Tbz
 from tbz_drake.legacy import refuse_old_form
+from tbz_drake.recovery import BackOut, RecoveryChoice
 from tbz_drake.targets import Discs, TargetChoice
 from tbz_drake.teachers import TeacherChoice, Zooming
 
@@ -63,6 +64,10 @@ class Scenario:
     """The target plate: ``!Discs {}`` (models/target.sdf, 4 coloured discs), ``!Grid {}``
     (models/target_grid.sdf, 16 discs) or ``!Points {markers_T: [...]}`` (any coplanar layout,
     ideal cameras)."""
+    recovery: RecoveryChoice = field(default_factory=BackOut)
+    """What the loop does when a feature leaves the image: ``!BackOut {memory_s,
+    max_recoveries}`` (retrace the recent motion until every feature is seen again, then go
+    on; the default) or ``!Hold {}`` (stop the arm where it is)."""
     A: Intrinsics = field(default_factory=Intrinsics)
     """The on-board camera's true intrinsics (eq. 9)."""
     A_hat: Intrinsics = field(default_factory=lambda: Intrinsics(900.0, 850.0, 335.0, 255.0, 1.55))
@@ -124,6 +129,7 @@ class Scenario:
         # The parts, each with its own checks; the target first, which the others read.
         for name in ("target", "arm", "teacher", "camera", "controller"):
             getattr(self, name).check(self, name)
+        self.recovery.check("recovery")
         self._check_link()
         return self
 

@@ -19,6 +19,7 @@ from tbz_drake.evaluation import (
     CalibrationWarning,
     add_teach_floor,
     diagnose,
+    flag_intervals,
     jsonable,
     status_intervals,
     truth,
@@ -145,6 +146,8 @@ def simulate(scenario, *, meshcat=None, record=False, realtime_rate=0.0, monitor
     converged = bool(converged)
     status = status_name(status_code)
     intervals = status_intervals(t, series["status"])
+    if "backing_out" in series and series["backing_out"].any():
+        intervals["backing_out"] = flag_intervals(t, series["backing_out"])
     results = {
         "t": t, "e_w": series["e_w"], "e_v": series["e_v"], "e_p": e_p,
         "w_E": series["w_E"], "v_E": series["v_E"], "q": series["state"][:, :nq],

@@ -46,12 +46,21 @@ def test_the_builder_wires_and_logs_exactly_the_ports_the_controller_exports(tex
     built = build_diagram(scenario_of(text))
     socket = built.controller
     assert socket.outputs == (*SOCKET.outputs, *optional)
-    assert set(built.log_slices) == {*socket.outputs, "pixels", "p_star", "state", "mapper_bound"}
+    assert set(built.log_slices) == {*socket.outputs, "pixels", "p_star", "state", "mapper_bound",
+                                     "backing_out"}  # the default recovery's flag
     connected = {(system.get_name(), int(index))
                  for system, index in built.diagram.connection_map()}
     for name in socket.inputs:  # every input the controller exports is wired
         assert ("controller", int(socket.input(name).get_index())) in connected, name
     assert socket.diagram.num_input_ports() == len(socket.inputs)
+    # the mapper's stage input, where the controller has a stage (it reroutes in the image law)
+    stage = built.socket.inputs["stage"]
+    assert (("twist_to_joint_velocity", int(stage.get_index())) in connected) == (
+        "stage" in socket.outputs)
+    from tbz_drake.scenario import merge_scenario
+
+    held = build_diagram(merge_scenario(scenario_of(text), "{recovery: !Hold {}}"))
+    assert "backing_out" not in held.log_slices
 
 
 # The paper's controller (refine: !NoRefine): its errors e_w, e_v are what it drives to zero.

@@ -60,16 +60,17 @@ def test_no_library_module_imports_the_application(path):
 
 #: The library's layers, lowest first: a module may import from its own part and from the layers
 #: below it, never from one above (nor from a sibling of its own layer). The arm is a choice
-#: of the scenario like the camera and the teacher: above the systems and the scene it builds
-#: on, below the controllers (whose ``add_tbz_controller`` drives any arm's chain), the
-#: scenario that holds it and the builder that wires its socket.
+#: of the scenario like the camera, the teacher and the recovery from a lost feature: above
+#: the systems and the scene it builds on, below the controllers (whose
+#: ``add_tbz_controller`` drives any arm's chain), the scenario that holds it and the builder
+#: that wires its socket.
 LAYERS = [
     {"_checks", "geometry", "signals", "phases", "schema", "messages"},
     {"vision", "legacy"},
     {"control", "config", "targets", "kinematics"},
     {"scene"},
     {"systems"},
-    {"arms", "cameras", "teachers"},
+    {"arms", "cameras", "teachers", "recovery"},
     {"controllers"},
     {"scenario"},
     {"builder", "station", "evaluation", "provenance"},

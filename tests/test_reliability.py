@@ -116,6 +116,7 @@ def test_a_hidden_marker_stops_the_arm_and_the_loop_resumes_when_it_is_back():
     assert_all_finite(results)
     (lost,) = results["intervals"]["features_lost"]
     assert abs(lost[0] - 1.5) < 0.1 and abs(lost[1] - 3.0) < 0.1
+    assert "backing_out" not in results["intervals"]  # hidden inside the image: it waits
     t = np.asarray(results["t"])
     during = (t > lost[0] + 0.05) & (t < lost[1] - 0.05)
     # Zero twist while the marker is hidden, and the arm comes to rest.

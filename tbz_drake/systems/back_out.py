@@ -1,0 +1,97 @@
+"""The controller's twist, or, after a feature has left the image, its recent path played back
+(:mod:`tbz_drake.control.back_out`)."""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from tbz_drake._checks import positive_scalar
+from tbz_drake.control import back_out
+from tbz_drake.signals import STATUS
+
+
+class BackingOut(LeafSystem):
+    """Between a controller and the arm: passes the controller's twist through and, when the
+    controller reports ``features_lost`` because a feature left the image (its last seen
+    pixel within ``border`` [px] of the ``width`` x ``height`` image's edge; the on-board
+    camera's ``pixels`` and ``valid``), plays its last ``frames`` twists back, newest first and
+    negated, one a frame, until every feature is seen again (at most ``max_recoveries`` times a
+    run). A feature hidden further inside the image leaves the arm at rest, as before.
+
+    .. pydrake_system::
+
+        name: BackingOut
+        input_ports:
+        - w_E
+        - v_E
+        - status
+        - pixels
+        - valid
+        output_ports:
+        - w_E
+        - v_E
+        - backing_out
+
+    ``backing_out`` is 1 in the frames that play the path back. The update runs once a frame
+    at ``offset``, after the controller's own (it reads the twist and the status of the same
+    frame); the outputs pass the controller's twist through unchanged while nothing is played
+    back, so a run that never loses a feature is the same to the bit.
+    """
+
+    def __init__(self, *, frames, max_recoveries, num_markers, width, height, border=30.0,
+                 rate_hz=30.0, offset=0.0):
+        super().__init__()
+        self._frames = int(frames)
+        self._max = int(max_recoveries)
+        self._size = (float(width), float(height), float(border))
+        n = int(num_markers)
+        self._w_in = self.DeclareVectorInputPort("w_E", 3)
+        self._v_in = self.DeclareVectorInputPort("v_E", 3)
+        self._status_in = self.DeclareVectorInputPort("status", 1)
+        self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
+        self._valid_in = self.DeclareVectorInputPort("valid", n)
+        self._memory = self.DeclareDiscreteState(back_out.initial_memory(self._frames))
+        # The last frame's pixels and flags, to tell a feature that left through the edge.
+        self._last = self.DeclareDiscreteState(3 * n)
+        self._n = n
+        self.DeclareVectorOutputPort("w_E", 3, self._calc_w)
+        self.DeclareVectorOutputPort("v_E", 3, self._calc_v)
+        self.DeclareVectorOutputPort("backing_out", 1, self._calc_flag,
+                                     {self.xd_ticket()})
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
+                                                offset, self._update)
+
+    def _memory_of(self, context):
+        return context.get_discrete_state(self._memory).get_value()
+
+    def _calc_w(self, context, output):
+        memory = self._memory_of(context)
+        if back_out.is_backing(memory):
+            output.SetFromVector(back_out.command(memory, None)[:3])
+        else:
+            output.SetFromVector(self._w_in.Eval(context))
+
+    def _calc_v(self, context, output):
+        memory = self._memory_of(context)
+        if back_out.is_backing(memory):
+            output.SetFromVector(back_out.command(memory, None)[3:])
+        else:
+            output.SetFromVector(self._v_in.Eval(context))
+
+    def _calc_flag(self, context, output):
+        output.SetAtIndex(0, float(back_out.is_backing(self._memory_of(context))))
+
+    def _update(self, context, discrete_state):
+        twist = np.concatenate([self._w_in.Eval(context), self._v_in.Eval(context)])
+        status = float(self._status_in.Eval(context)[0])
+        pixels, valid = self._pixels_in.Eval(context), self._valid_in.Eval(context)
+        last = context.get_discrete_state(self._last).get_value()
+        memory = self._memory_of(context)
+        left = False
+        if status == STATUS["features_lost"] and not back_out.is_backing(memory):
+            width, height, border = self._size
+            left = back_out.left_the_image(last[:2 * self._n].reshape(-1, 2),
+                                           last[2 * self._n:], valid, width, height, border)
+        memory = back_out.step(memory, twist, status, self._max, left)
+        discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
+        discrete_state.get_mutable_vector(self._last).SetFromVector(
+            np.concatenate([pixels, valid]))
