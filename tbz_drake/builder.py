@@ -170,7 +170,7 @@ def build_diagram(scenario, meshcat=None, lcm=None, start=None, offline=False):
     arm = s.arm.add_to(builder, scene)
     w_E, v_E, backing_out = add_recovery(builder, s.recovery, controller.output("w_E"),
                                          controller.output("v_E"), controller.output("status"),
-                                         onboard.pixels, onboard.valid, s)
+                                         onboard.pixels, onboard.valid, arm.X_WE, s)
     builder.Connect(w_E, arm.w_E)
     builder.Connect(v_E, arm.v_E)
     sources = {"pixels": lambda: onboard.pixels, "valid": lambda: onboard.valid,

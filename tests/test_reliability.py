@@ -192,13 +192,13 @@ def test_an_unreachable_goal_is_reported_and_the_arm_stays_inside_its_limits():
     assert np.all(q >= plant.GetPositionLowerLimits() - 1e-3)
     assert np.all(q <= plant.GetPositionUpperLimits() + 1e-3)
     assert np.all(np.abs(qdot) <= plant.GetVelocityUpperLimits() * 1.05)
-    # The free joints take up the stopped joint's share, so the arm settles into the nearest
-    # pose it can reach: its speed falls from one half second to the next (no oscillation),
-    # and it is at rest at the end.
+    # The arm settles into the nearest pose it can reach (where a feature leaves the view it
+    # backs out and stops at last): its speed falls from one half second to the next, or it
+    # is at rest (no oscillation), and it is at rest at the end.
     t = np.asarray(results["t"])
     windows = [np.abs(qdot[(t > a) & (t <= a + 0.5)]).max()
                for a in np.arange(t[-1] - 3.0, t[-1] - 1e-9, 0.5)]
-    assert all(b < a for a, b in itertools.pairwise(windows)), windows
+    assert all(b < a or b < 1e-9 for a, b in itertools.pairwise(windows)), windows
     assert windows[-1] < 1e-3, windows
 
 

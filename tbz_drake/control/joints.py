@@ -38,7 +38,7 @@ def stop_at_limits(qdot, q, q_lower, q_upper, margin):
 
 
 def clamped_least_squares(J, V, q, q_lower, q_upper, damping, margin, x_null=None, JJt=None,
-                          v=None, max_change=None):
+                          v=None, max_change=None, max_miss=None):
     """``(qdot, blocked)``: damped least squares for ``V`` (plus ``x_null``, the joint centering
     of :func:`null_space_motion`) in which a joint within ``margin`` [rad] of a position limit
     that would move towards it is taken out, and the others solve for the whole twist again
@@ -50,10 +50,15 @@ def clamped_least_squares(J, V, q, q_lower, q_upper, damping, margin, x_null=Non
     out of it. ``blocked`` marks the joints taken out; ``JJt`` is ``J J^T`` when the caller has
     it already.
 
-    With ``v`` (the measured joint velocity) and ``max_change`` [rad/s] the free joints take up
-    the stopped joints' share no faster than that change a tick (:func:`take_up`): a re-solve
-    near a singularity can ask them for a large new velocity at once, and the arm, which
-    tracks a step in its command with a lag, would overshoot its speed limits."""
+    With ``max_miss``, where the free joints' twist misses ``V`` by more than that fraction of
+    its size (their columns nearly singular along it), the hard stop is returned instead: there
+    the re-solve would drive the arm along a path that needs the stopped joint past its limit,
+    slowly and far from the commanded twist, where the stop bends the path and lets the loop
+    choose another. With ``v`` (the measured joint velocity) and ``max_change`` [rad/s] the free
+    joints take up the stopped joints' share no faster than that change a tick
+    (:func:`take_up`): a re-solve near a singularity can ask them for a large new velocity at
+    once, and the arm, which tracks a step in its command with a lag, would overshoot its speed
+    limits."""
     J = np.asarray(J, dtype=float)
     q = np.asarray(q, dtype=float)
     V = np.asarray(V, dtype=float)
@@ -72,8 +77,14 @@ def clamped_least_squares(J, V, q, q_lower, q_upper, damping, margin, x_null=Non
         free = ~blocked
         if free.any():  # the null space of the free columns is (nearly) empty: no centering
             qdot[free] = damped_least_squares(J[:, free], V, damping)
-    if blocked.any() and v is not None and max_change is not None:
-        stopped = np.where(blocked, 0.0, first)
+    if not blocked.any():
+        return qdot, blocked
+    stopped = np.where(blocked, 0.0, first)
+    if max_miss is not None:
+        miss = J.dot(qdot) - V
+        if float(miss.dot(miss)) > max_miss * max_miss * float(V.dot(V)):
+            return stopped, blocked  # the free joints cannot give the twist: the hard stop
+    if v is not None and max_change is not None:
         qdot = take_up(stopped, qdot, v, max_change)
     return qdot, blocked
 

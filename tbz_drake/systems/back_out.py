@@ -13,9 +13,10 @@ class BackingOut(LeafSystem):
     """Between a controller and the arm: passes the controller's twist through and, when the
     controller reports ``features_lost`` because a feature left the image (its last seen
     pixel within ``border`` [px] of the ``width`` x ``height`` image's edge; the on-board
-    camera's ``pixels`` and ``valid``), plays its last ``frames`` twists back, newest first and
-    negated, one a frame, until every feature is seen again (at most ``max_recoveries`` times a
-    run). A feature hidden further inside the image leaves the arm at rest, as before.
+    camera's ``pixels`` and ``valid``), leads the flange back through its measured poses
+    ``X_WE`` of the last ``frames`` frames, newest first, ``speed`` poses a frame, until every
+    feature is seen again (at most ``max_recoveries`` times a run). A feature hidden further
+    inside the image leaves the arm at rest, as before.
 
     .. pydrake_system::
 
@@ -26,6 +27,7 @@ class BackingOut(LeafSystem):
         - status
         - pixels
         - valid
+        - X_WE
         output_ports:
         - w_E
         - v_E
@@ -38,17 +40,20 @@ class BackingOut(LeafSystem):
     """
 
     def __init__(self, *, frames, max_recoveries, num_markers, width, height, border=30.0,
-                 rate_hz=30.0, offset=0.0):
+                 speed=0.5, rate_hz=30.0, offset=0.0):
         super().__init__()
         self._frames = int(frames)
         self._max = int(max_recoveries)
         self._size = (float(width), float(height), float(border))
+        self._speed = float(speed)
+        self._period = 1.0 / positive_scalar(rate_hz, "rate_hz")
         n = int(num_markers)
         self._w_in = self.DeclareVectorInputPort("w_E", 3)
         self._v_in = self.DeclareVectorInputPort("v_E", 3)
         self._status_in = self.DeclareVectorInputPort("status", 1)
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
+        self._X_WE_in = self.DeclareVectorInputPort("X_WE", 16)
         self._memory = self.DeclareDiscreteState(back_out.initial_memory(self._frames))
         # The last frame's pixels and flags, to tell a feature that left through the edge.
         self._last = self.DeclareDiscreteState(3 * n)
@@ -63,25 +68,25 @@ class BackingOut(LeafSystem):
     def _memory_of(self, context):
         return context.get_discrete_state(self._memory).get_value()
 
-    def _calc_w(self, context, output):
+    def _twist(self, context):
         memory = self._memory_of(context)
-        if back_out.is_backing(memory):
-            output.SetFromVector(back_out.command(memory, None)[:3])
-        else:
-            output.SetFromVector(self._w_in.Eval(context))
+        if not back_out.is_backing(memory):
+            return None
+        return back_out.command(memory, None, self._X_WE_in.Eval(context).reshape(4, 4),
+                                self._period, self._speed)
+
+    def _calc_w(self, context, output):
+        twist = self._twist(context)
+        output.SetFromVector(self._w_in.Eval(context) if twist is None else twist[:3])
 
     def _calc_v(self, context, output):
-        memory = self._memory_of(context)
-        if back_out.is_backing(memory):
-            output.SetFromVector(back_out.command(memory, None)[3:])
-        else:
-            output.SetFromVector(self._v_in.Eval(context))
+        twist = self._twist(context)
+        output.SetFromVector(self._v_in.Eval(context) if twist is None else twist[3:])
 
     def _calc_flag(self, context, output):
         output.SetAtIndex(0, float(back_out.is_backing(self._memory_of(context))))
 
     def _update(self, context, discrete_state):
-        twist = np.concatenate([self._w_in.Eval(context), self._v_in.Eval(context)])
         status = float(self._status_in.Eval(context)[0])
         pixels, valid = self._pixels_in.Eval(context), self._valid_in.Eval(context)
         last = context.get_discrete_state(self._last).get_value()
@@ -91,7 +96,8 @@ class BackingOut(LeafSystem):
             width, height, border = self._size
             left = back_out.left_the_image(last[:2 * self._n].reshape(-1, 2),
                                            last[2 * self._n:], valid, width, height, border)
-        memory = back_out.step(memory, twist, status, self._max, left)
+        memory = back_out.step(memory, self._X_WE_in.Eval(context).reshape(4, 4), status,
+                               self._max, left, self._speed)
         discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
         discrete_state.get_mutable_vector(self._last).SetFromVector(
             np.concatenate([pixels, valid]))

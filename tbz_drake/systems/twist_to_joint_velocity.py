@@ -193,7 +193,7 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
 
     def __init__(self, *, plant, frame_E, damping=0.02, max_angular=0.6, max_linear=0.3,
                  margin=0.02, null_gain=0.2, qp=None, reroute=True, reroute_in_stage=False,
-                 max_change=1.0):
+                 max_change=1.0, max_miss=None):
         super().__init__()
         self._plant = plant
         self._outside = threading.local()  # a plant context per thread, for calls from outside
@@ -206,6 +206,7 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         self._qp = qp
         self._reroute = bool(reroute)
         self._max_change = float(max_change)
+        self._max_miss = None if max_miss is None else float(max_miss)
         self._lower = plant.GetPositionLowerLimits()
         self._upper = plant.GetPositionUpperLimits()
         self._v_max = plant.GetVelocityUpperLimits()
@@ -283,7 +284,8 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
         if self._reroute if reroute is None else reroute:
             qdot, blocked = clamped_least_squares(
                 J, V, q, self._lower, self._upper, self._damping, self._margin, x_null, JJt,
-                v=np.zeros(self._nq) if v is None else v, max_change=self._max_change)
+                v=np.zeros(self._nq) if v is None else v, max_change=self._max_change,
+                max_miss=self._max_miss)
         else:
             qdot = damped_least_squares(J, V, self._damping, JJt) + x_null
             qdot, blocked = stop_at_limits(qdot, q, self._lower, self._upper, self._margin)

@@ -10,51 +10,71 @@ from tbz_drake.signals import STATUS
 OK, LOST = STATUS["ok"], STATUS["features_lost"]
 
 
-def twist(k):
-    return np.full(6, float(k))
+def pose(k):
+    """The flange at x = k [m], turned k * 0.1 rad about z."""
+    c, s_ = np.cos(0.1 * k), np.sin(0.1 * k)
+    X = np.eye(4)
+    X[:3, :3] = [[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]
+    X[0, 3] = float(k)
+    return X
 
 
-def test_ok_frames_are_remembered_and_a_lost_one_plays_them_back_newest_first_negated():
+def test_ok_frames_are_remembered_and_a_lost_one_leads_back_through_them_newest_first():
     memory = back_out.initial_memory(3)
     for k in (1, 2, 3, 4):  # four ok frames into a memory of three: 1 is forgotten
-        assert np.array_equal(back_out.command(memory, twist(k)), twist(k))
-        memory = back_out.step(memory, twist(k), OK, max_recoveries=2)
-    played = []
+        assert np.array_equal(back_out.command(memory, np.ones(6), pose(k), 0.1, 1.0),
+                              np.ones(6))  # passing through
+        memory = back_out.step(memory, pose(k), OK, max_recoveries=2, speed=1.0)
+    targets = []
     for _ in range(4):
-        memory = back_out.step(memory, np.zeros(6), LOST, max_recoveries=2)
-        played.append(back_out.command(memory, np.zeros(6))[0])
-    # 4, 3, 2 retraced, then the memory is spent and the controller's (zero) twist passes
-    assert played == [-4.0, -3.0, -2.0, 0.0]
+        memory = back_out.step(memory, pose(5), LOST, max_recoveries=2, speed=1.0)
+        if back_out.is_backing(memory):
+            targets.append(back_out.target_pose(memory)[1][0])
+    assert targets == [4.0, 3.0, 2.0]  # then the memory is spent: the arm holds
     assert not back_out.is_backing(memory)
+
+
+def test_the_backing_twist_leads_the_flange_to_the_remembered_pose():
+    memory = back_out.initial_memory(2)
+    memory = back_out.step(memory, pose(1), OK, max_recoveries=1)
+    memory = back_out.step(memory, pose(2), LOST, max_recoveries=1, speed=0.5)
+    w_E, v_E = np.split(back_out.command(memory, None, pose(2), 0.1, 0.5), 2)
+    # from x = 2 (turned 0.2 rad) to x = 1 (0.1 rad) in 0.1 / 0.5 s, in E's coordinates
+    assert np.allclose(w_E, [0.0, 0.0, -0.5])
+    assert np.allclose(pose(2)[:3, :3] @ v_E, [-5.0, 0.0, 0.0])
+    # at half speed each remembered pose is the target for two frames
+    memory = back_out.step(memory, pose(2), LOST, max_recoveries=1, speed=0.5)
+    assert back_out.is_backing(memory) and back_out.target_pose(memory)[1][0] == 1.0
 
 
 def test_backing_ends_when_the_features_are_seen_again_and_the_path_is_forgotten():
     memory = back_out.initial_memory(5)
     for k in (1, 2, 3):
-        memory = back_out.step(memory, twist(k), OK, max_recoveries=2)
-    memory = back_out.step(memory, np.zeros(6), LOST, max_recoveries=2)
-    assert back_out.is_backing(memory) and back_out.command(memory, twist(9))[0] == -3.0
-    memory = back_out.step(memory, twist(7), OK, max_recoveries=2)  # every feature seen
-    assert np.array_equal(back_out.command(memory, twist(7)), twist(7))
+        memory = back_out.step(memory, pose(k), OK, max_recoveries=2)
+    memory = back_out.step(memory, pose(4), LOST, max_recoveries=2)
+    assert back_out.is_backing(memory)
+    memory = back_out.step(memory, pose(3), OK, max_recoveries=2)  # every feature seen
+    assert not back_out.is_backing(memory)
+    assert np.array_equal(back_out.command(memory, np.ones(6), pose(3), 0.1, 0.5), np.ones(6))
     # lost again at once: nothing of the old path is left to retrace, so the arm holds
-    memory = back_out.step(memory, np.zeros(6), LOST, max_recoveries=2)
+    memory = back_out.step(memory, pose(4), LOST, max_recoveries=2)
     assert not back_out.is_backing(memory)
 
 
 def test_after_max_recoveries_a_lost_feature_holds_the_arm():
     memory = back_out.initial_memory(4)
     for _ in range(2):
-        memory = back_out.step(memory, twist(1), OK, max_recoveries=1)
-        memory = back_out.step(memory, np.zeros(6), LOST, max_recoveries=1)
-        memory = back_out.step(memory, twist(1), OK, max_recoveries=1)
-    memory = back_out.step(memory, np.zeros(6), LOST, max_recoveries=1)
+        memory = back_out.step(memory, pose(1), OK, max_recoveries=1)
+        memory = back_out.step(memory, pose(2), LOST, max_recoveries=1)
+        memory = back_out.step(memory, pose(1), OK, max_recoveries=1)
+    memory = back_out.step(memory, pose(2), LOST, max_recoveries=1)
     assert not back_out.is_backing(memory) and memory[3] == 1.0
 
 
 def test_other_statuses_neither_start_backing_nor_are_remembered():
     memory = back_out.initial_memory(2)
     for status in (STATUS["waiting_for_desired_image"], STATUS["degenerate"]):
-        memory = back_out.step(memory, twist(5), status, max_recoveries=3)
+        memory = back_out.step(memory, pose(5), status, max_recoveries=3)
     assert memory[2] == 0.0 and not back_out.is_backing(memory)
 
 
@@ -66,14 +86,14 @@ def test_a_feature_has_left_the_image_only_if_it_was_last_seen_near_the_edge():
     assert back_out.left_the_image(p_last, seen_last, [1, 1, 0], 640, 480, 30)  # top edge
     assert not back_out.left_the_image(p_last, seen_last, [1, 1, 1], 640, 480, 30)  # all seen
     assert not back_out.left_the_image(p_last, [1, 0, 1], [1, 0, 1], 640, 480, 30)  # gone before
-    memory = back_out.step(back_out.initial_memory(3), twist(1), OK, max_recoveries=3)
-    assert not back_out.is_backing(back_out.step(memory, twist(0), LOST, 3, left=False))
+    memory = back_out.step(back_out.initial_memory(3), pose(1), OK, max_recoveries=3)
+    assert not back_out.is_backing(back_out.step(memory, pose(2), LOST, 3, left=False))
 
 
 def test_a_run_whose_markers_leave_the_view_backs_out_and_says_so():
     """A desired image turned by 170 deg: the markers leave the view on the way. Each time the
-    arm retraces its motion until they are all seen again (so each backing-out stretch ends
-    where a features_lost stretch does), three times, and then holds as before; the reason
+    flange is led back through its poses until they are all seen again (so each backing-out
+    stretch is a features_lost stretch), three times, and then it holds as before; the reason
     says so. With ``!Hold`` the first loss is the last."""
     from tbz_drake.scenario import load_scenario
     from tbz_drake.simulation import simulate
@@ -83,8 +103,8 @@ def test_a_run_whose_markers_leave_the_view_backs_out_and_says_so():
     held = simulate(scenario=load_scenario(text=text % ", recovery: !Hold {}"))
     spans, lost = backed["intervals"]["backing_out"], backed["intervals"]["features_lost"]
     assert len(spans) == 3 and len(lost) == 4
-    for (start, end), (lost_start, lost_end) in zip(spans, lost, strict=False):
-        assert start == lost_start and end <= lost_end + 1e-9
+    for span, lost_span in zip(spans, lost, strict=False):
+        assert span == lost_span
     assert backed["final"]["reason"].endswith("after backing out 3 times")
     assert len(held["intervals"]["features_lost"]) == 1
     assert "backing_out" not in held["intervals"]
@@ -100,6 +120,8 @@ def test_a_bad_recovery_is_refused_with_its_field_named():
                            "recovery.memory_s: must be above 0 and at most 60 s"),
                           ("{recovery: !BackOut {max_recoveries: -1}}",
                            "recovery.max_recoveries: must be an integer >= 0"),
+                          ("{recovery: !BackOut {speed: 2}}",
+                           "recovery.speed: must be above 0 and at most 1"),
                           ("{recovery: !Retry {}}", "recovery: unknown type !Retry")):
         with pytest.raises(ValueError, match=message):
             load_scenario(text=text)

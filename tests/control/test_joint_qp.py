@@ -119,6 +119,24 @@ def test_the_free_joints_take_up_a_stopped_joints_share_at_a_bounded_acceleratio
     assert np.abs(full - free).max() > 0.01  # the bound did bind
 
 
+def test_where_the_free_joints_miss_the_twist_the_joint_is_stopped_instead():
+    """``max_miss``: the rerouted velocity where the six free joints give the twist to within
+    that fraction of its size, the hard stop where they cannot."""
+    J, q = problem(0)  # seed 0: the six free columns nearly singular (0.0017)
+    V = 0.1 * np.random.default_rng(200).normal(size=6)
+    free = damped_least_squares(J, V, DAMPING)
+    k = int(np.argmax(np.abs(free)))
+    q[k] = (UPPER[k] - 0.5 * MARGIN) if free[k] > 0 else (LOWER[k] + 0.5 * MARGIN)
+    rerouted, _ = clamped_least_squares(J, V, q, LOWER, UPPER, DAMPING, MARGIN)
+    miss = np.linalg.norm(J @ rerouted - V) / np.linalg.norm(V)
+    assert 0.2 < miss < 1.0, miss
+    kept, _ = clamped_least_squares(J, V, q, LOWER, UPPER, DAMPING, MARGIN, max_miss=1.0)
+    assert np.array_equal(kept, rerouted)
+    stopped, blocked = clamped_least_squares(J, V, q, LOWER, UPPER, DAMPING, MARGIN,
+                                             max_miss=0.5 * miss)
+    assert blocked[k] and np.array_equal(stopped, np.where(blocked, 0.0, free))
+
+
 def test_with_every_joint_at_its_limit_the_default_mapper_stops_the_arm():
     J, q = problem(4)
     free = damped_least_squares(J, np.r_[0.1, 0.0, 0.0, 0.0, 0.1, 0.0], DAMPING)
