@@ -62,8 +62,7 @@ class BackingOut(LeafSystem):
         self.DeclareVectorOutputPort("v_E", 3, self._calc_v)
         self.DeclareVectorOutputPort("backing_out", 1, self._calc_flag,
                                      {self.xd_ticket()})
-        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / positive_scalar(rate_hz, "rate_hz"),
-                                                offset, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset, self._update)
 
     def _memory_of(self, context):
         return context.get_discrete_state(self._memory).get_value()
