@@ -152,40 +152,35 @@ class CalibrationWarning(UserWarning):
     """The scenario's calibration estimates void the paper's stability condition."""
 
 
+def _stretches(t, values):
+    """``(value, start, end)`` of each run of equal ``values`` (1-D) over the times ``t``;
+    ``end`` is the first sample with another value (or the last sample's time)."""
+    k = 0
+    while k < len(values):
+        j = k
+        while j + 1 < len(values) and values[j + 1] == values[k]:
+            j += 1
+        yield values[k], float(t[k]), float(t[j + 1] if j + 1 < len(t) else t[j])
+        k = j + 1
+
+
 def status_intervals(t, codes):
     """``{status name: [[start, end], ...]}`` of every stretch of a non-``ok`` status.
 
     ``end`` is the first sample with another status (or the last sample's time)."""
     out = {}
-    codes = np.asarray(codes, dtype=float).reshape(-1)
     names = {code: name for name, code in STATUS.items()}
-    k = 0
-    while k < len(codes):
-        j = k
-        while j + 1 < len(codes) and codes[j + 1] == codes[k]:
-            j += 1
-        if codes[k] != STATUS["ok"]:
-            end = t[j + 1] if j + 1 < len(t) else t[j]
-            out.setdefault(names[codes[k]], []).append([float(t[k]), float(end)])
-        k = j + 1
+    for code, start, end in _stretches(t, np.asarray(codes, dtype=float).reshape(-1)):
+        if code != STATUS["ok"]:
+            out.setdefault(names[code], []).append([start, end])
     return out
 
 
 def flag_intervals(t, flags):
     """``[[start, end], ...]``: the stretches where a yes/no series is yes (``end`` as in
     :func:`status_intervals`)."""
-    flags = np.asarray(flags, dtype=float).reshape(-1) > 0.5
-    out, k = [], 0
-    while k < len(flags):
-        if not flags[k]:
-            k += 1
-            continue
-        j = k
-        while j + 1 < len(flags) and flags[j + 1]:
-            j += 1
-        out.append([float(t[k]), float(t[j + 1] if j + 1 < len(t) else t[j])])
-        k = j + 1
-    return out
+    yes = np.asarray(flags, dtype=float).reshape(-1) > 0.5
+    return [[start, end] for value, start, end in _stretches(t, yes) if value]
 
 
 #: A joint this close to a position limit [rad] counts as at the limit (the twist mapper stops

@@ -32,43 +32,35 @@ class Stop:
     ``at_limit`` existed)."""
 
 
-#: The default ``max_miss`` of rerouting.
-MAX_MISS = 0.25
-
-
-def check_max_miss(value, name):
-    """Raise ``ValueError`` unless ``value`` is a fraction in (0, 1]."""
-    if not (np.isfinite(value) and 0.0 < value <= 1.0):
-        raise ValueError(f"{name}.max_miss: must be above 0 and at most 1, got {value}")
-
-
 @dataclass
-class Reroute:
-    """At a limit, the joint is taken out and the others solve for the whole twist without it
-    (:func:`~tbz_drake.control.joints.clamped_least_squares`), at every stage."""
+class Rerouting:
+    """What the two rerouting choices share: the gate on how well the free joints give the
+    twist."""
 
-    max_miss: float = MAX_MISS
+    max_miss: float = 0.25
     """Reroute only where the free joints give the twist to within this fraction of its size;
     where they cannot (their columns nearly singular along it), stop the joint instead."""
 
     def check(self, name):
-        check_max_miss(self.max_miss, name)
+        """Raise ``ValueError`` naming the first invalid field."""
+        if not (np.isfinite(self.max_miss) and 0.0 < self.max_miss <= 1.0):
+            raise ValueError(f"{name}.max_miss: must be above 0 and at most 1, got "
+                             f"{self.max_miss}")
 
 
 @dataclass
-class RerouteInImageStage:
+class Reroute(Rerouting):
+    """At a limit, the joint is taken out and the others solve for the whole twist without it
+    (:func:`~tbz_drake.control.joints.clamped_least_squares`), at every stage."""
+
+
+@dataclass
+class RerouteInImageStage(Rerouting):
     """Reroute while the controller's precision stage runs its image law (its ``stage``
     output is 1), where the twist aims at the desired image itself and a lost share moves the
     image away from it; the hard stop while the paper's laws make the large motion, whose path
     may bend at a limit (and, rerouted there, can pin a joint at its limit for the rest of the
     run), and with a controller that has no precision stage (docs/design.md section 15)."""
-
-    max_miss: float = MAX_MISS
-    """As for ``!Reroute``: where the free joints miss the twist by more than this fraction of
-    its size, the joint is stopped instead."""
-
-    def check(self, name):
-        check_max_miss(self.max_miss, name)
 
 
 #: What ``!Dls`` does with a joint at its limit's margin that would move on towards it.
@@ -95,7 +87,7 @@ class Dls:
         if not isinstance(self.at_limit, (Stop, Reroute, RerouteInImageStage)):
             raise ValueError(f"{name}.at_limit: must be !RerouteInImageStage {{}}, !Reroute {{}} "
                              f"or !Stop {{}}, got {self.at_limit!r}")
-        if not isinstance(self.at_limit, Stop):
+        if isinstance(self.at_limit, Rerouting):
             self.at_limit.check(f"{name}.at_limit")
         if not np.isfinite(self.max_acceleration) or self.max_acceleration <= 0:
             raise ValueError(f"{name}.max_acceleration: must be a positive finite number, got "
@@ -207,10 +199,10 @@ def add_twist_to_arm(builder, *, control_plant, frame_E, q0, w_E=None, v_E=None,
                              image=image if mapper.keep_in_view else None)
     mapper = builder.AddNamedSystem("twist_to_joint_velocity", EndEffectorTwistToJointVelocity(
         plant=control_plant, frame_E=frame_E, qp=qp,
-        reroute=not isinstance(dls.at_limit, Stop),
+        reroute=isinstance(dls.at_limit, Rerouting),
         reroute_in_stage=isinstance(dls.at_limit, RerouteInImageStage),
         max_change=dls.max_acceleration / control_rate_hz,
-        max_miss=None if isinstance(dls.at_limit, Stop) else dls.at_limit.max_miss))
+        max_miss=dls.at_limit.max_miss if isinstance(dls.at_limit, Rerouting) else None))
     if w_E is not None:
         builder.Connect(w_E, mapper.GetInputPort("w_E"))
     if v_E is not None:

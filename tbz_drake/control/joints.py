@@ -60,16 +60,14 @@ def clamped_least_squares(J, V, q, q_lower, q_upper, damping, margin, x_null=Non
     once, and the arm, which tracks a step in its command with a lag, would overshoot its speed
     limits."""
     J = np.asarray(J, dtype=float)
-    q = np.asarray(q, dtype=float)
     V = np.asarray(V, dtype=float)
-    high, low = q >= np.asarray(q_upper) - margin, q <= np.asarray(q_lower) + margin
     qdot = damped_least_squares(J, V, damping, JJt)
     if x_null is not None:
         qdot = qdot + x_null
     first = qdot
     blocked = np.zeros(len(q), dtype=bool)
     for _ in range(len(q)):
-        towards = ~blocked & ((high & (qdot > 0.0)) | (low & (qdot < 0.0)))
+        towards = stop_at_limits(qdot, q, q_lower, q_upper, margin)[1] & ~blocked
         if not towards.any():
             break
         blocked |= towards

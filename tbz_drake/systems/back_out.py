@@ -2,7 +2,8 @@
 (:mod:`tbz_drake.control.back_out`)."""
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from tbz_drake._checks import positive_scalar
 from tbz_drake.control import back_out
@@ -42,7 +43,6 @@ class BackingOut(LeafSystem):
     def __init__(self, *, frames, max_recoveries, num_markers, width, height, border=30.0,
                  speed=0.5, rate_hz=30.0, offset=0.0):
         super().__init__()
-        self._frames = int(frames)
         self._max = int(max_recoveries)
         self._size = (float(width), float(height), float(border))
         self._speed = float(speed)
@@ -54,12 +54,20 @@ class BackingOut(LeafSystem):
         self._pixels_in = self.DeclareVectorInputPort("pixels", 2 * n)
         self._valid_in = self.DeclareVectorInputPort("valid", n)
         self._X_WE_in = self.DeclareVectorInputPort("X_WE", 16)
-        self._memory = self.DeclareDiscreteState(back_out.initial_memory(self._frames))
+        self._memory = self.DeclareDiscreteState(back_out.initial_memory(int(frames)))
         # The last frame's pixels and flags, to tell a feature that left through the edge.
         self._last = self.DeclareDiscreteState(3 * n)
         self._n = n
-        self.DeclareVectorOutputPort("w_E", 3, self._calc_w)
-        self.DeclareVectorOutputPort("v_E", 3, self._calc_v)
+        # The twist to send, [w_E, v_E], once for both outputs.
+        self._twist = self.DeclareCacheEntry(
+            "twist", ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(6)),
+                                   calc=self._calc_twist),
+            {self.xd_ticket(), self._w_in.ticket(), self._v_in.ticket(),
+             self._X_WE_in.ticket()})
+        self.DeclareVectorOutputPort("w_E", 3, lambda context, output: output.SetFromVector(
+            self._twist.Eval(context)[:3]), {self._twist.ticket()})
+        self.DeclareVectorOutputPort("v_E", 3, lambda context, output: output.SetFromVector(
+            self._twist.Eval(context)[3:]), {self._twist.ticket()})
         self.DeclareVectorOutputPort("backing_out", 1, self._calc_flag,
                                      {self.xd_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, offset, self._update)
@@ -67,20 +75,15 @@ class BackingOut(LeafSystem):
     def _memory_of(self, context):
         return context.get_discrete_state(self._memory).get_value()
 
-    def _twist(self, context):
+    def _calc_twist(self, context, value):
         memory = self._memory_of(context)
-        if not back_out.is_backing(memory):
-            return None
-        return back_out.command(memory, None, self._X_WE_in.Eval(context).reshape(4, 4),
-                                self._period, self._speed)
-
-    def _calc_w(self, context, output):
-        twist = self._twist(context)
-        output.SetFromVector(self._w_in.Eval(context) if twist is None else twist[:3])
-
-    def _calc_v(self, context, output):
-        twist = self._twist(context)
-        output.SetFromVector(self._v_in.Eval(context) if twist is None else twist[3:])
+        if back_out.is_backing(memory):
+            value.set_value(back_out.command(
+                memory, None, self._X_WE_in.Eval(context).reshape(4, 4), self._period,
+                self._speed))
+        else:  # the controller's twist, to the bit
+            value.set_value(np.concatenate([self._w_in.Eval(context),
+                                            self._v_in.Eval(context)]))
 
     def _calc_flag(self, context, output):
         output.SetAtIndex(0, float(back_out.is_backing(self._memory_of(context))))

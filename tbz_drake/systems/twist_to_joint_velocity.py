@@ -169,15 +169,14 @@ class EndEffectorTwistToJointVelocity(LeafSystem):
     the Jacobian ``CalcJacobianSpatialVelocity(kV, E, 0, W, E)`` (rows ``[w; v]``). With no
     ``qp`` (``mapper: !Dls``): damped least squares; the arm's redundancy keeps its joints away
     from their limits (joint centering in the Jacobian's null space, gain ``null_gain``
-    [rad/s]; 0 turns it off), which leaves the twist unchanged; a joint within ``margin`` of a
-    position limit that would move towards it is taken out and the others solve for the twist
-    without it (``reroute``, :func:`~tbz_drake.control.joints.clamped_least_squares`; false:
-    the stopped joint's share is simply lost; the others take it up changing their velocity by
-    at most ``max_change`` [rad/s] a tick from the measured one). With ``reroute_in_stage`` it
-    reroutes only while its ``stage`` input (the controller's precision stage) is 1, and stops
-    the joint otherwise or when the input is unconnected. Then the vector is scaled to the
-    speed limits.
-    With ``qp`` (a
+    [rad/s]; 0 turns it off), which leaves the twist unchanged. A joint within ``margin`` of a
+    position limit that would move towards it is stopped; with ``reroute`` the others then
+    solve for the twist without it, taking up its share by at most ``max_change`` [rad/s] a
+    tick from the measured velocity, where they give the twist to within ``max_miss`` of its
+    size (:func:`~tbz_drake.control.joints.clamped_least_squares`); without, its share is
+    lost. With ``reroute_in_stage`` it reroutes only while its ``stage`` input (the
+    controller's precision stage) is 1, and stops the joint otherwise or when the input is
+    unconnected. Then the vector is scaled to the speed limits. With ``qp`` (a
     :class:`JointVelocityQp`, ``mapper: !Qp``): the same objective as one QP, the position,
     velocity and acceleration limits as bounds, so that a limit takes out only what it must,
     and, when the QP has :class:`ImageBounds`, rows that keep the features' predicted pixels
