@@ -510,6 +510,29 @@ def test_a_five_minute_hold_at_2_px_keeps_clear_of_the_joint_limits_and_does_not
     assert results["final"]["converged"], results["final"]["verdict"]
 
 
+@pytest.mark.slow
+def test_a_hold_with_many_teach_frames_averages_the_current_images_noise_down_to_the_floor():
+    """Teach by zooming, 30 teach frames at 0.5 px, seed 3 (one of the six of
+    docs/design.md section 10.7's table), 25 s: with the hold's falling gain and the current
+    image's damping the noise-free image error of the last 5 s is within 1.10x the teach floor;
+    with ``hold_average_s: 0`` (a constant gain near the goal, as before) it is 1.65x, the
+    loop following each frame's noise along the plate's tilt into the strong directions."""
+    def steady(controller):
+        s = load_scenario(text="{teacher: !Zooming {teach_frames: 30}, "
+                               "camera: !Ideal {noise_px: 0.5, seed: 3}, duration: 25, "
+                               f"controller: !Tbz {{refine: !ImageRefine {{{controller}}}}}}}")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            results = simulate(scenario=s)
+        t, q = np.asarray(results["t"]), np.asarray(results["q"])
+        error = float(np.sqrt((true_image_errors(s, q[t >= t[-1] - 5.0]) ** 2).mean()))
+        assert results["final"]["converged"], results["final"]["verdict"]
+        return error / results["truth"]["teach_floor_px"]
+
+    held, constant = steady(""), steady("hold_average_s: 0")
+    assert held <= 1.10 and constant >= 1.3, (held, constant)
+
+
 def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_not_converged():
     from tbz_drake.evaluation import verdict
 

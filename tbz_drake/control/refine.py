@@ -73,6 +73,9 @@ class RefineTick(NamedTuple):
     fit_memory: object = None
     """The measured Jacobian's memory after this frame (the probe started, or None: as it
     came), with ``jacobian`` at construction."""
+    hold_frames: int = 0
+    """The frames the image law has held after this one, for the next call's
+    ``hold_frames``: 0 out of the image stage or after a disturbance (``hold_reset_px``)."""
 
 
 class PrecisionStage:
@@ -156,6 +159,26 @@ class PrecisionStage:
             return "tbz", (image_error_px, 0, 0.0)
         return stage, (np.inf, 0, release)
 
+    def hold_gain(self, gain, hold_frames):
+        """The image law's gain ``gain`` [1/s] after ``hold_frames`` frames of a noisy hold:
+        unchanged for ``hold_after_s + hold_average_s``, then ``gain T / (t - hold_after_s)``
+        (``T = hold_average_s``, ``t`` the time held), at least ``hold_gain_min`` (and never
+        above ``gain``). With ``T / t`` the pose is a running average of the image law's
+        targets over the hold: its noise falls as ``1 / t`` in variance where a constant gain
+        ``lambda`` leaves it at ``lambda dt / 2`` of a frame's (docs/design.md section 10.7)."""
+        q = self.params
+        if not self.averaging(hold_frames):
+            return gain
+        held = hold_frames * self.period - q.hold_after_s
+        return min(gain, max(q.hold_gain_min, gain * q.hold_average_s / held))
+
+    def averaging(self, hold_frames):
+        """Whether a hold of ``hold_frames`` frames averages (with pixel noise): past
+        ``hold_after_s + hold_average_s``, with ``hold_average_s`` above 0."""
+        q = self.params
+        return (q.hold_average_s > 0.0
+                and hold_frames * self.period > q.hold_after_s + q.hold_average_s)
+
     def filter_gain(self, noise_var):
         """The filter's ``k`` for an estimated noise variance [px^2] (:class:`RefineParams`)."""
         q = self.params
@@ -166,7 +189,7 @@ class PrecisionStage:
 
     def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None,
              prediction=None, noise_var=0.0, step_ms=0.0, frames_in_stage=0,
-             progress=NO_PROGRESS, g_row=None, fit_memory=None):
+             progress=NO_PROGRESS, g_row=None, fit_memory=None, hold_frames=0):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57), from the
         stage of the last frame ``stage`` (:data:`STAGES`; ``"tbz"`` at the start). The tick's
@@ -184,7 +207,8 @@ class PrecisionStage:
         :func:`~tbz_drake.control.layout.layout_depths` of the current image). ``fit_memory`` is
         the :class:`~tbz_drake.control.measured_jacobian.JacobianFit`'s memory of this frame
         when the stage measures its Jacobian: the law then uses the measured one and commands
-        the flange's twist directly.
+        the flange's twist directly. ``hold_frames`` is the last tick's ``hold_frames``: the
+        hold's clock, which lowers the gain with pixel noise (:meth:`hold_gain`).
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -220,6 +244,7 @@ class PrecisionStage:
                 e_f = prediction + k * miss
         flat = e_f.ravel()
         filtered = math.sqrt(float(flat.dot(flat)) / len(e_f))
+        hold_frames = hold_frames + 1 if filtered <= q.hold_reset_px else 0
         try:
             layout_h = self._layout_h if rows is None else self._layout_h[rows]
             if len(p) != len(layout_h):
@@ -250,15 +275,25 @@ class PrecisionStage:
             # Jacobian and no noise the gain stays at its high value to the goal. With noise
             # the normal equations are damped by it (RefineParams.noise_damping).
             gain = q.gain if measured else self.gain(filtered)
-            excess = 0.0
-            if probe is None and fit_memory is not None and q.noise_damping > 0.0:
-                excess = (self.fit.white_noise_var(fit_memory) / self.teach_frames
-                          - q.noise_floor_px ** 2)
+            if not measured and noise_var > q.noise_floor_px ** 2:
+                gain = self.hold_gain(gain, hold_frames)
+            excess = excess_now = 0.0
+            if probe is None and fit_memory is not None:
+                white = self.fit.white_noise_var(fit_memory)
+                if q.noise_damping > 0.0:
+                    excess = white / self.teach_frames - q.noise_floor_px ** 2
+                if q.current_damping > 0.0 and self.averaging(hold_frames):
+                    excess_now = white - q.noise_floor_px ** 2
+            mu2 = q.noise_damping ** 2 * excess
+            mu2_now = q.current_damping ** 2 * excess_now
             if probe is not None:
                 twist = probe
-            elif excess > 0.0:
-                twist = -gain * damped_step(J, flat, q.noise_damping ** 2 * excess,
-                                            q.noise_deadband * math.sqrt(excess))
+            elif excess > 0.0 and mu2 >= mu2_now:
+                twist = -gain * damped_step(J, flat, mu2, q.noise_deadband * math.sqrt(excess))
+            elif excess_now > 0.0:
+                # The current image's noise damps the law where the desired image's does not
+                # (a desired image of many frames): no deadband, the desired image is sure.
+                twist = -gain * damped_step(J, flat, mu2_now, 0.0)
             else:
                 twist = -gain * _linalg.solve(J.T.dot(J), J.T.dot(flat))
         except (ValueError, np.linalg.LinAlgError) as error_:
@@ -277,12 +312,22 @@ class PrecisionStage:
             return zero, zero, RefineTick("image", error, "degenerate", "the twist is not finite",
                                           progress=progress)
         return w_E, v_E, RefineTick("image", error, "ok", "", ahead, noise_var,
-                                    float(step.dot(step)) / step.size, progress, fit_memory)
+                                    float(step.dot(step)) / step.size, progress, fit_memory,
+                                    hold_frames)
 
+
+    def fit_memory(self, memory):
+        """The measured Jacobian's part of :meth:`frame`'s ``memory`` (after the stage's own
+        ``2N + 9`` entries)."""
+        return memory[2 * len(self.layout) + 9:]
+
+    def hold_frames(self, memory):
+        """The frames of the hold in :meth:`frame`'s ``memory`` (:meth:`hold_gain`)."""
+        return int(memory[2 * len(self.layout) + 8])
 
     def memory_size(self):
         """The length of :meth:`frame`'s memory."""
-        return 2 * len(self.layout) + 8 + (0 if self.fit is None else self.fit.size)
+        return 2 * len(self.layout) + 9 + (0 if self.fit is None else self.fit.size)
 
     def initial_memory(self):
         """:meth:`frame`'s memory at the start: the paper's stage, no prediction, no noise
@@ -307,7 +352,8 @@ class PrecisionStage:
         ``memory`` is what the last frame returned (:meth:`initial_memory` at the start): the
         stage, the filter's prediction, the noise estimate and the stall detector, as one
         vector ``[stage, prediction (2N), held, noise_var, step_ms, frames, least, since,
-        release]``, so that a system can keep it in its Context. ``status`` is the estimate's
+        release, hold]`` (``hold``: the frames of the hold, :meth:`hold_gain`), so that a
+        system can keep it in its Context. ``status`` is the estimate's
         :data:`~tbz_drake.signals.STATUS` code for the frame: unless it is ok, the twist is
         zero and the stage holds. ``pixels``, ``p_star`` (2N) and ``valid`` (N) are the loop's
         signals; with some features hidden the visible ones are used, ``use`` (the
@@ -323,7 +369,7 @@ class PrecisionStage:
         n2 = 2 * len(self.layout)
         stage = STAGES[int(memory[0])]
         # Python floats: a tick's scalar arithmetic on numpy scalars costs several times more.
-        noise_var, step_ms, frames, least, since, release = memory[n2 + 2:n2 + 8].tolist()
+        noise_var, step_ms, frames, least, since, release, hold = memory[n2 + 2:n2 + 9].tolist()
         progress = (least, int(since), release)
         w_E = v_E = np.zeros(3)
         ahead = fit = None
@@ -339,33 +385,34 @@ class PrecisionStage:
             elif is_yes(memory[n2 + 1]):
                 prediction = memory[1:n2 + 1].reshape(-1, 2)
             if self.fit is not None and measure:
-                fit = self._fit_frame(memory[n2 + 8:], stage, p, visible, X_WE)
+                fit = self._fit_frame(self.fit_memory(memory), stage, p, visible, X_WE)
             w_E, v_E, tick = self.step(
                 p, p_star, w_tbz, v_tbz, alpha_1, stage=stage, Z1_star_hat=Z1_star_hat,
                 rows=rows, prediction=prediction, noise_var=noise_var, step_ms=step_ms,
                 frames_in_stage=int(frames), progress=progress, g_row=g_row,
-                fit_memory=fit)
+                fit_memory=fit, hold_frames=int(hold))
             progress = tick.progress
             if tick.fit_memory is not None:
                 fit = tick.fit_memory
             if tick.status == "ok":
                 noise_var, step_ms = tick.noise_var, tick.step_ms
+            hold = tick.hold_frames
             status, stage = STATUS[tick.status], tick.stage
             if rows is None and tick.prediction is not None:
                 ahead = np.asarray(tick.prediction).ravel()
         elif self.fit is not None and measure:
-            fit = self.fit.update(memory[n2 + 8:], None, None)
+            fit = self.fit.update(self.fit_memory(memory), None, None)
         frames = frames + 1 if stage == "image" else 0
         out = np.empty(len(memory))
         if fit is not None:
-            out[n2 + 8:] = fit
+            out[n2 + 9:] = fit
         elif self.fit is not None:
-            out[n2 + 8:] = memory[n2 + 8:]
+            out[n2 + 9:] = memory[n2 + 9:]
         out[0] = STAGES.index(stage)
         if ahead is not None:
             out[1:n2 + 1], out[n2 + 1] = ahead, YES
         else:
             out[1:n2 + 2] = 0.0
-        out[n2 + 2:n2 + 8] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
-                        progress[2])
+        out[n2 + 2:n2 + 9] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
+                        progress[2], hold)
         return w_E, v_E, status, out

@@ -70,6 +70,27 @@ class RefineParams:
     noise_after_s: float = 1.0
     """The noise is estimated only after this long in the image stage [s], once the hand-over's
     transient (the arm still moving as the paper's laws drove it) has passed."""
+    current_damping: float = 40.0
+    """While the hold averages (``hold_average_s``), the image law is damped by the current
+    image's noise too: ``mu = current_damping sqrt(s^2 - floor^2)`` (``s`` and ``floor`` as
+    for ``noise_damping``), wherever that is more than ``noise_damping``'s ``mu`` (a desired
+    image that averages many frames). It slows the two weak directions (the plate's tilts),
+    which a frame's noise turns by about 0.1 rad a pixel, and which a wrong depth guess turns
+    into image motion along the strong directions (docs/design.md section 10.7). 0 turns it
+    off."""
+    hold_average_s: float = 4.0
+    """The hold's averaging ``T`` [s]: with pixel noise (the filter's estimate above
+    ``noise_floor_px``), once the image law has held for ``hold_after_s + T``, its gain falls
+    as ``T / (t - hold_after_s)`` (``t`` the time held), never below ``hold_gain_min``: the
+    pose then follows a running average of what the current image says rather than each
+    frame's noise (docs/design.md section 10.7). 0 keeps the gain."""
+    hold_after_s: float = 2.0
+    """When the hold's clock starts counting towards its average [s in the image stage]."""
+    hold_gain_min: float = 0.05
+    """The least gain of a long hold [1/s]."""
+    hold_reset_px: float = 5.0
+    """An RMS filtered image error above this [px] (the target or the arm disturbed) starts
+    the hold again at the full gain; a smaller disturbance is taken out at the hold's gain."""
 
     stall_s: float = 1.0
     """Enter the image stage also when the paper's laws have not lowered the RMS image error
@@ -100,11 +121,13 @@ class RefineParams:
         if self.gain_near > self.gain:
             raise ValueError(f"{prefix}.gain_near: must not exceed gain ({self.gain:g}), got "
                              f"{self.gain_near:g}")
-        for name in ("noise_damping", "noise_deadband"):
+        for name in ("noise_damping", "noise_deadband", "current_damping", "hold_average_s",
+                     "hold_after_s"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"{prefix}.{name}: must be a finite number >= 0, got {value}")
-        for name in ("model_error_px", "noise_window_s", "model_miss", "noise_after_s"):
+        for name in ("model_error_px", "noise_window_s", "model_miss", "noise_after_s",
+                     "hold_gain_min", "hold_reset_px"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{prefix}.{name}: must be a positive finite number, got "

@@ -88,14 +88,14 @@ def probe_starts(scenario):
     built = build_diagram(scenario)
     system = built.controller.diagram.GetSubsystemByName("tbz_controller")
     tick = system.tick
-    fit, skip = tick.stage.fit, 2 * len(tick.stage.layout) + 8
+    stage = tick.stage
     simulator = Simulator(built.diagram)
     context = simulator.get_mutable_context()
     starts, rate = [], scenario.camera_rate_hz
     for k in range(1, int(scenario.duration * rate)):
         simulator.AdvanceTo((k + 0.5) / rate)
         state = system.get_output_port().Eval(system.GetMyContextFromRoot(context))
-        if fit.probe_frame(np.asarray(state)[tick._stage_memory][skip:]) == 1:
+        if stage.fit.probe_frame(stage.fit_memory(np.asarray(state)[tick._stage_memory])) == 1:
             starts.append(k / rate)
     return starts
 

@@ -29,6 +29,7 @@ from tbz_drake.geometry import inverse, look_at
 from tbz_drake.kinematics import iiwa_like
 from tbz_drake.scenario import Scenario
 from tbz_drake.scene import marker_positions, onboard_camera_pose, tilted_target
+from tbz_drake.signals import STATUS
 from tbz_drake.vision.camera import project_points
 from tbz_drake.vision.markers import plane_layout
 from tbz_drake.vision.realizability import best_camera_pose
@@ -350,7 +351,52 @@ def test_the_filter_starts_off_and_weighs_noise_against_the_model_once_settled()
     assert late[2].prediction.shape == p.shape and late[2].step_ms > 0.0
 
 
+def test_a_noisy_hold_lowers_the_gain_as_T_over_t_and_a_disturbance_starts_it_again():
+    """``hold_gain``: the gain as it is for ``hold_after_s + hold_average_s`` (2 + 4 s), then
+    ``gain T / (t - hold_after_s)``, never below ``hold_gain_min``. In the law: with the
+    filter's noise estimate above the floor, 8 s past ``hold_after_s`` the twist is half the
+    one at the start of the hold; with no noise, or ``hold_average_s: 0``, it is the same. The
+    tick counts the hold on, and a filtered error above ``hold_reset_px`` sets it to 0."""
+    dut = stage()
+
+    def frames(seconds):
+        return round(seconds * 30.0)
+
+    assert dut.hold_gain(2.0, frames(5.9)) == 2.0
+    assert dut.hold_gain(2.0, frames(10.0)) == pytest.approx(1.0)
+    assert dut.hold_gain(2.0, frames(1000.0)) == 0.05
+    assert dut.hold_gain(0.01, frames(1000.0)) == 0.01  # never above the gain it is given
+    rng = np.random.default_rng(6)
+    p, _, _, _ = plate_view(rng, Scenario().A.matrix())
+    p_star = p + 0.3
+    args = (p, p_star, np.zeros(3), np.zeros(3), 1.0)
+    twist = {}
+    ten = frames(10) - 1  # this frame counts too: 10 s held with it
+    for name, dut_, noise_var, held in (("start", dut, 0.25, 0), ("held", dut, 0.25, ten),
+                                         ("quiet", dut, 0.0, ten),
+                                         ("off", stage(hold_average_s=0.0), 0.25, ten)):
+        w, v, tick = dut_.step(*args, stage="image", noise_var=noise_var, hold_frames=held)
+        assert tick.status == "ok" and tick.hold_frames == held + 1
+        twist[name] = np.r_[w, v]
+    np.testing.assert_allclose(twist["held"], 0.5 * twist["start"], rtol=1e-12)
+    np.testing.assert_array_equal(twist["quiet"], twist["start"])
+    np.testing.assert_array_equal(twist["off"], twist["start"])
+    far = dut.step(p, p + 6.0, np.zeros(3), np.zeros(3), 1.0, stage="image", noise_var=0.25,
+                   hold_frames=frames(10))
+    assert far[2].image_error_px > 5.0 and far[2].hold_frames == 0
+    # frame() keeps the count in its memory: it grows by one a frame in the image stage.
+    memory = dut.initial_memory()
+    for k in range(3):
+        *_, memory = dut.frame(memory, STATUS["ok"], p.ravel(), np.ones(len(p)),
+                               p_star.ravel(), np.zeros(3), np.zeros(3), 1.0)
+        assert dut.hold_frames(memory) == k + 1
+
+
 @pytest.mark.parametrize("field, value, match", [
+    ("hold_average_s", -1.0, "hold_average_s: must be a finite number >= 0"),
+    ("hold_gain_min", 0.0, "hold_gain_min: must be a positive"),
+    ("hold_reset_px", float("inf"), "hold_reset_px: must be a positive"),
+    ("current_damping", -2.0, "current_damping: must be a finite number >= 0"),
     ("filter_gain_min", 0.0, "filter_gain_min: must be in"),
     ("model_error_px", -1.0, "model_error_px: must be a positive"),
     ("noise_floor_px", -0.1, "noise_floor_px: must be a finite number >= 0"),
@@ -374,19 +420,24 @@ def test_noise_damps_the_weak_directions_of_the_image_law_and_not_the_strong_one
     Jacobian's weakest direction (the plate's tilt) falls by the Levenberg-Marquardt factor
     ``s^2 / (s^2 + mu^2)``, ``mu = noise_damping sqrt(1 - floor^2)``; along the strongest it
     hardly changes. With 100 averaged teach frames (the desired image's noise under the floor)
-    or ``noise_damping: 0``, the law is the undamped one. (No deadband here: see the next
-    test.)"""
+    the current image's noise damps it instead once the hold averages, by
+    ``mu = current_damping sqrt(1 - floor^2)``;
+    with that off too, or with ``noise_damping: 0, current_damping: 0``, the law is the
+    undamped one. (No deadband here: see the next test.)"""
     rng = np.random.default_rng(5)
     p, _, _, _ = plate_view(rng, Scenario().A.matrix())
     p_star = p + rng.normal(0.0, 3.0, p.shape)
     twists = {}
-    for name, dut in (("undamped", damped_stage(noise_damping=0.0)),
+    for name, dut in (("undamped", damped_stage(noise_damping=0.0, current_damping=0.0)),
                       ("damped", damped_stage(noise_deadband=0.0)),
-                      ("averaged", damped_stage(teach_frames=100))):
+                      ("averaged", damped_stage(teach_frames=100, current_damping=0.0)),
+                      ("averaged, current", damped_stage(teach_frames=100))):
         memory = dut.fit.initial_memory()
         memory[dut.fit._white] = 1.0  # 1 px of white noise seen
+        # 10 s into a hold (the current image's damping applies while the hold averages; the
+        # filter's noise estimate, 0 here, leaves the gain as it is).
         w, v, tick = dut.step(p, p_star, np.zeros(3), np.zeros(3), 1.0, stage="image",
-                              fit_memory=memory)
+                              fit_memory=memory, hold_frames=300)
         assert tick.status == "ok" and tick.stage == "image"
         twists[name] = np.r_[w, v]
     np.testing.assert_array_equal(twists["averaged"], twists["undamped"])
@@ -403,6 +454,13 @@ def test_noise_damps_the_weak_directions_of_the_image_law_and_not_the_strong_one
     assert S[-1] ** 2 < 0.05 * mu2 and S[0] ** 2 > 100 * mu2
     assert abs(d @ Vt[-1]) < 0.1 * abs(u @ Vt[-1])
     assert abs(d @ Vt[0] - u @ Vt[0]) < 0.01 * abs(u @ Vt[0])
+    c, mu2_now = twists["averaged, current"], 40.0 ** 2 * (1.0 - 0.1 ** 2)
+    np.testing.assert_allclose(N @ (u - c), mu2_now * c, rtol=1e-6,
+                               atol=1e-9 * mu2_now * abs(c).max())
+    # The weak direction is slowed by its s^2 / (s^2 + mu^2), not stopped as with mu = 200.
+    slowed = S[-1] ** 2 / (S[-1] ** 2 + mu2_now)
+    np.testing.assert_allclose(c @ Vt[-1], slowed * (u @ Vt[-1]), rtol=0.05)
+    assert abs(c @ Vt[-1]) > 5.0 * abs(d @ Vt[-1])
 
 
 def test_the_deadband_stops_the_weak_directions_within_the_desired_images_noise():
