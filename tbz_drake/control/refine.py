@@ -75,7 +75,8 @@ class RefineTick(NamedTuple):
     came), with ``jacobian`` at construction."""
     hold_frames: int = 0
     """The frames the image law has held after this one, for the next call's
-    ``hold_frames``: 0 out of the image stage or after a disturbance (``hold_reset_px``)."""
+    ``hold_frames``: 0 out of the image stage, after a frame the law cannot use
+    (``degenerate``) or after a disturbance (``hold_reset_px``)."""
 
 
 class PrecisionStage:
@@ -113,6 +114,8 @@ class PrecisionStage:
         self.params = (params or RefineParams()).check()
         self._A_hat_inv = np.linalg.inv(self.A_hat)
         self._layout_h = np.column_stack([self.layout, np.ones(len(self.layout))])
+        # frame()'s memory: the stage's own 2N + 9 entries, then the measured Jacobian's.
+        self._fit_at = 2 * len(self.layout) + 9
         # A memo of a pure function of its key (the desired image's layout depths and the
         # Jacobian there): it changes no result, only saves recomputing them every frame.
         self._desired = (None, None, None)  # (key, Z*_i / Z*_1, J at the desired image)
@@ -275,14 +278,15 @@ class PrecisionStage:
             # Jacobian and no noise the gain stays at its high value to the goal. With noise
             # the normal equations are damped by it (RefineParams.noise_damping).
             gain = q.gain if measured else self.gain(filtered)
-            if not measured and noise_var > q.noise_floor_px ** 2:
+            averaging = self.averaging(hold_frames)
+            if averaging and not measured and noise_var > q.noise_floor_px ** 2:
                 gain = self.hold_gain(gain, hold_frames)
             excess = excess_now = 0.0
             if probe is None and fit_memory is not None:
                 white = self.fit.white_noise_var(fit_memory)
                 if q.noise_damping > 0.0:
                     excess = white / self.teach_frames - q.noise_floor_px ** 2
-                if q.current_damping > 0.0 and self.averaging(hold_frames):
+                if q.current_damping > 0.0 and averaging:
                     excess_now = white - q.noise_floor_px ** 2
             mu2 = q.noise_damping ** 2 * excess
             mu2_now = q.current_damping ** 2 * excess_now
@@ -315,19 +319,18 @@ class PrecisionStage:
                                     float(step.dot(step)) / step.size, progress, fit_memory,
                                     hold_frames)
 
-
     def fit_memory(self, memory):
         """The measured Jacobian's part of :meth:`frame`'s ``memory`` (after the stage's own
         ``2N + 9`` entries)."""
-        return memory[2 * len(self.layout) + 9:]
+        return memory[self._fit_at:]
 
     def hold_frames(self, memory):
         """The frames of the hold in :meth:`frame`'s ``memory`` (:meth:`hold_gain`)."""
-        return int(memory[2 * len(self.layout) + 8])
+        return int(memory[self._fit_at - 1])
 
     def memory_size(self):
         """The length of :meth:`frame`'s memory."""
-        return 2 * len(self.layout) + 9 + (0 if self.fit is None else self.fit.size)
+        return self._fit_at + (0 if self.fit is None else self.fit.size)
 
     def initial_memory(self):
         """:meth:`frame`'s memory at the start: the paper's stage, no prediction, no noise
@@ -369,7 +372,8 @@ class PrecisionStage:
         n2 = 2 * len(self.layout)
         stage = STAGES[int(memory[0])]
         # Python floats: a tick's scalar arithmetic on numpy scalars costs several times more.
-        noise_var, step_ms, frames, least, since, release, hold = memory[n2 + 2:n2 + 9].tolist()
+        head = self._fit_at
+        noise_var, step_ms, frames, least, since, release, hold = memory[n2 + 2:head].tolist()
         progress = (least, int(since), release)
         w_E = v_E = np.zeros(3)
         ahead = fit = None
@@ -405,14 +409,14 @@ class PrecisionStage:
         frames = frames + 1 if stage == "image" else 0
         out = np.empty(len(memory))
         if fit is not None:
-            out[n2 + 9:] = fit
+            out[head:] = fit
         elif self.fit is not None:
-            out[n2 + 9:] = memory[n2 + 9:]
+            out[head:] = memory[head:]
         out[0] = STAGES.index(stage)
         if ahead is not None:
             out[1:n2 + 1], out[n2 + 1] = ahead, YES
         else:
             out[1:n2 + 2] = 0.0
-        out[n2 + 2:n2 + 9] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
+        out[n2 + 2:head] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
                         progress[2], hold)
         return w_E, v_E, status, out
