@@ -116,3 +116,45 @@ def test_a_long_hold_reads_its_windows_from_the_run(monkeypatch):
         e = true_image_errors(s, q[window])
         assert value == math.sqrt((e ** 2).mean())
     assert s.camera.noise_px == 1.0 and r["converged"] == results["final"]["converged"]
+
+
+def test_the_perfect_averager_draws_the_cameras_noise_and_fits_its_mean():
+    """``noise_seeds.perfect_averager``: its draws are the on-board camera's (the pixels a run's
+    camera gives, less the noise-free projection at that frame's pose), and its error at the
+    last frame is, to first order, that of the pose whose mean image since the start (its true
+    image plus the mean noise) best fits the best fit to the desired image (a nonlinear fit,
+    here)."""
+    from pydrake.systems.analysis import Simulator
+
+    from tbz_drake.builder import build_diagram
+    from tbz_drake.scene import desired_pixels, marker_positions, onboard_camera_pose, teach_floor
+    from tbz_drake.systems.ideal_camera import pixel_noise
+    from tbz_drake.vision.camera import project_points
+    from tbz_drake.vision.realizability import best_camera_pose
+
+    bench = benchmark("noise_seeds")
+    s, r = bench.noisy_run("tbs", 0.5, 3, 30, 4.0, "default")
+    built = build_diagram(s)
+    simulator = Simulator(built.diagram)
+    simulator.AdvanceTo(0.11)  # past frame 3 (0.1 s); the arm waits for the desired image
+    context = simulator.get_context()
+    camera = built.diagram.GetSubsystemByName("onboard_camera")
+    pixels = camera.GetOutputPort("pixels").Eval(camera.GetMyContextFromRoot(context))
+    plant = built.diagram.GetSubsystemByName("plant")
+    q = plant.GetPositions(plant.GetMyContextFromRoot(context))
+    p_WM, A = marker_positions(s), s.A.matrix()
+    exact = project_points(p_WM, onboard_camera_pose(s, q), A)[0]
+    np.testing.assert_allclose(np.asarray(pixels).reshape(-1, 2) - exact,
+                               pixel_noise(s.camera.seed, 3, 0.5, (4, 2)), atol=1e-9)
+
+    start = 2.0
+    (last,) = bench.perfect_averager(s, r, [start], window_s=1e-6)
+    floor, X_best = teach_floor(s, r["desired_pixels"], onboard_camera_pose(s, r["q"][-1]))
+    p_best = project_points(p_WM, X_best, A)[0]
+    frames = range(round(start * s.camera_rate_hz), round(r["t"][-1] * s.camera_rate_hz) + 1)
+    mean = np.mean([pixel_noise(s.camera.seed, k, 0.5, (4, 2)) for k in frames], axis=0)
+    X_fit, _ = best_camera_pose(p_WM, A, p_best - mean, X_best)  # true + mean = p_best
+    error = project_points(p_WM, X_fit, A)[0] - desired_pixels(s)
+    fitted = float(np.sqrt(np.mean(np.sum(error * error, axis=1))))
+    assert abs(last - floor) > 1e-3  # the mean noise moves it off the floor
+    assert abs(last - fitted) < 0.02 * abs(last - floor)

@@ -42,6 +42,14 @@ class ZoomSchedule:
         return (1.0 - s) * np.asarray(self.A_f) + s * np.asarray(self.A_star)
 
 
+def pixel_noise(seed, frame, sigma_px, shape):
+    """The pixel noise [px] that an ideal camera seeded ``seed`` adds to frame ``frame`` (the
+    frame's time over the camera's period): zero-mean Gaussian of ``sigma_px``, from a generator
+    seeded by ``(seed, frame)``, of ``shape`` (N, 2). What a run's camera drew can be drawn
+    again from these alone."""
+    return np.random.default_rng([seed, frame]).normal(scale=sigma_px, size=shape)
+
+
 class IdealPointCamera(LeafSystem):
     """Projects marker points with the camera's true intrinsics at a frame rate.
 
@@ -160,9 +168,8 @@ class IdealPointCamera(LeafSystem):
         if self._noise > 0.0 or self._quantize:
             pixels = np.array(flat).reshape(-1, 2)
             if self._noise > 0.0:
-                frame = round(t / self._period)
-                rng = np.random.default_rng([self._seed, frame])
-                pixels = pixels + rng.normal(scale=self._noise, size=pixels.shape)
+                pixels = pixels + pixel_noise(self._seed, round(t / self._period),
+                                              self._noise, pixels.shape)
             if self._quantize:
                 pixels = np.round(pixels)
             inside = ((pixels >= 0.0) & (pixels <= self._size)).all(axis=1)
