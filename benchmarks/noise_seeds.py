@@ -16,8 +16,9 @@ With ``--bound 4 6 8`` each noise level and mode also gets the row of a perfect 
 starts at each of those times [s]: the camera held at the pose that best fits the run's desired
 image, moved by the exact image Jacobian to cancel the plain mean of every current image's noise
 since that time (the very draws of the run's on-board camera), with its error measured over the
-same last 5 s. No controller that lands first and then averages can end below it; the lower
-the time, the sooner the landing it assumes (docs/design.md section 10.7).
+same last 5 s. A controller that lands first and then averages cannot expect to end below it
+(one draw can, as the sign of the error's cross term with the floor's falls); the lower the
+time, the sooner the landing it assumes (docs/design.md section 10.7).
 
     python benchmarks/noise_seeds.py [--sigma 1 2] [--seeds 0-7] [--teach-frames 1]
                                      [--controllers default,ibvs] [--duration 25]
