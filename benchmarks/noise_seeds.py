@@ -22,7 +22,7 @@ time, the sooner the landing it assumes (docs/design.md section 10.7).
 
     python benchmarks/noise_seeds.py [--sigma 1 2] [--seeds 0-7] [--teach-frames 1]
                                      [--controllers default,ibvs] [--duration 25]
-                                     [--bound 4 6 8]
+                                     [--bound 4 6 8] [--scenario_text YAML]
 """
 
 import argparse
@@ -59,24 +59,28 @@ def seeds_of(text):
     return [int(s) for s in text.split(",")]
 
 
-def noisy_run(mode, sigma, seed, frames, duration, controller):
+def noisy_run(mode, sigma, seed, frames, duration, controller, scenario_text=None):
     """``(scenario, results)`` of one run: ``mode`` (a key of :data:`TEACHERS`) with ``frames``
     teach frames, ideal cameras with ``sigma`` px of noise from ``seed``, ``controller`` (a key
-    of :data:`CONTROLLERS`), ``duration`` s."""
+    of :data:`CONTROLLERS`), ``duration`` s; ``scenario_text`` (YAML) is merged into every
+    run's scenario before those (the calibration, say: every controller gets the same)."""
     data = {"teacher": Tagged(TEACHERS[mode], {"teach_frames": int(frames)}),
             "camera": Tagged("Ideal", {"noise_px": float(sigma), "seed": int(seed)}),
             "duration": float(duration)}
-    s = merge_scenario(load_scenario(text=CONTROLLERS[controller]), data, "noise_seeds.py")
+    s = load_scenario(text=CONTROLLERS[controller])
+    if scenario_text:
+        s = merge_scenario(s, scenario_text, "--scenario_text")
+    s = merge_scenario(s, data, "noise_seeds.py")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return s, simulate(scenario=s)
 
 
-def one_run(mode, sigma, seed, frames, duration, controller, bound=()):
+def one_run(mode, sigma, seed, frames, duration, controller, bound=(), scenario_text=None):
     """``(steady px, floor px, converged, at a limit, a feature lost at some time)`` of one
-    run, and with ``bound`` (start times [s]) a sixth entry: :func:`perfect_averager`'s steady
-    errors for them."""
-    s, r = noisy_run(mode, sigma, seed, frames, duration, controller)
+    run (:func:`noisy_run`), and with ``bound`` (start times [s]) a sixth entry:
+    :func:`perfect_averager`'s steady errors for them."""
+    s, r = noisy_run(mode, sigma, seed, frames, duration, controller, scenario_text)
     t, q = np.asarray(r["t"]), np.asarray(r["q"])
     steady = float(np.sqrt((true_image_errors(s, q[t >= t[-1] - 5.0]) ** 2).mean()))
     kinematics = s.arm.kinematics()
@@ -129,6 +133,8 @@ def main():
     parser.add_argument("--duration", type=float, default=25.0)
     parser.add_argument("--bound", type=float, nargs="*", default=[],
                         help="start times [s] of a perfect averager's rows (module docstring)")
+    parser.add_argument("--scenario_text", default=None,
+                        help="YAML merged into every run's scenario (every controller's alike)")
     args = parser.parse_args()
     if any(not 0.0 <= start < args.duration - 5.0 for start in args.bound):
         parser.error(f"--bound: start times must lie in [0, {args.duration - 5.0:g}) s "
@@ -143,7 +149,8 @@ def main():
             bounds = None
             for controller in args.controllers.split(","):
                 rows = [one_run(mode, sigma, seed, args.teach_frames, args.duration, controller,
-                                bound=args.bound if bounds is None else ())
+                                bound=args.bound if bounds is None else (),
+                                scenario_text=args.scenario_text)
                         for seed in seeds]
                 if bounds is None:
                     bounds = np.array([row[5] for row in rows]).T if args.bound else []
