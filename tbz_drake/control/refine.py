@@ -279,15 +279,20 @@ class PrecisionStage:
             # the normal equations are damped by it (RefineParams.noise_damping).
             gain = q.gain if measured else self.gain(filtered)
             averaging = self.averaging(hold_frames)
-            if averaging and not measured and noise_var > q.noise_floor_px ** 2:
+            floor2 = q.noise_floor_px ** 2
+            white = None if fit_memory is None else self.fit.white_noise_var(fit_memory)
+            # The filter's misses read a stop at a joint's margin as noise too; where the
+            # measured Jacobian's white-noise estimate (second differences) is at hand, the
+            # noise must show there as well.
+            if (averaging and not measured and noise_var > floor2
+                    and (white is None or white > floor2)):
                 gain = self.hold_gain(gain, hold_frames)
             excess = excess_now = 0.0
-            if probe is None and fit_memory is not None:
-                white = self.fit.white_noise_var(fit_memory)
+            if probe is None and white is not None:
                 if q.noise_damping > 0.0:
-                    excess = white / self.teach_frames - q.noise_floor_px ** 2
+                    excess = white / self.teach_frames - floor2
                 if q.current_damping > 0.0 and averaging:
-                    excess_now = white - q.noise_floor_px ** 2
+                    excess_now = white - floor2
             mu2 = q.noise_damping ** 2 * excess
             mu2_now = q.current_damping ** 2 * excess_now
             if probe is not None:

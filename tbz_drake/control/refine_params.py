@@ -80,7 +80,9 @@ class RefineParams:
     off."""
     hold_average_s: float = 4.0
     """The hold's averaging ``T`` [s]: with pixel noise (the filter's estimate above
-    ``noise_floor_px``), once the image law has held for ``hold_after_s + T``, its gain falls
+    ``noise_floor_px``, and the measured Jacobian's white-noise estimate too where the stage
+    measures it: the filter alone reads a joint stop's misses as noise), once the image law
+    has held for ``hold_after_s + T``, its gain falls
     as ``T / (t - hold_after_s)`` (``t`` the time held), never below ``hold_gain_min``: the
     pose then follows a running average of what the current image says rather than each
     frame's noise (docs/design.md section 10.7). 0 keeps the gain."""

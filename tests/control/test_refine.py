@@ -392,6 +392,37 @@ def test_a_noisy_hold_lowers_the_gain_as_T_over_t_and_a_disturbance_starts_it_ag
         assert dut.hold_frames(memory) == k + 1
 
 
+def test_the_holds_gain_needs_the_white_noise_to_show_too_where_it_is_measured():
+    """With the measured Jacobian's memory at hand, the hold lowers the gain only when its
+    white-noise estimate (second differences) is above the floor as well as the filter's: a
+    noise-free hold whose filter reads a joint stop's misses as noise keeps its gain. Without
+    that memory (``!ModelJacobian``) the filter's estimate alone decides."""
+    rng = np.random.default_rng(6)
+    p, _, _, _ = plate_view(rng, Scenario().A.matrix())
+    p_star = p + 0.3
+    args = (p, p_star, np.zeros(3), np.zeros(3), 1.0)
+    held = 299  # with this frame 10 s held: past hold_after_s + hold_average_s
+
+    def twist(dut, white, hold_frames):
+        memory = None
+        if white is not None:
+            memory = dut.fit.initial_memory()
+            memory[dut.fit._white] = white
+        w, v, tick = dut.step(*args, stage="image", noise_var=0.25, hold_frames=hold_frames,
+                              fit_memory=memory)
+        assert tick.status == "ok"
+        return np.r_[w, v]
+
+    dut = damped_stage(teach_frames=100, current_damping=0.0)
+    quiet_start, quiet = twist(dut, 0.0, 0), twist(dut, 0.0, held)
+    np.testing.assert_array_equal(quiet, quiet_start)  # white under the floor: full gain
+    noisy_start, noisy = twist(dut, 0.25, 0), twist(dut, 0.25, held)
+    np.testing.assert_allclose(noisy, 0.5 * noisy_start, rtol=1e-12)  # 4 / (10 - 2) of it
+    model = stage()
+    np.testing.assert_allclose(twist(model, None, held), 0.5 * twist(model, None, 0),
+                               rtol=1e-12)
+
+
 @pytest.mark.parametrize("field, value, match", [
     ("hold_average_s", -1.0, "hold_average_s: must be a finite number >= 0"),
     ("hold_gain_min", 0.0, "hold_gain_min: must be a positive"),
