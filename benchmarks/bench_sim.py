@@ -1,19 +1,20 @@
 """Real-time factor of the teach-by-zooming diagram, with ideal or rendered cameras.
 
-Ideal cameras (default): times a TBZ run (20 s of simulated time), with and without the precision
-stage, and, as a peer measured in the
-same run, the same diagram with the controllers' output held at zero (no desired image is ever
-recorded), so the ratio shows what servoing adds. Target: RTF >= 20. It also times the default
-run with the arm's QP mapper (``arm: !Simulated {mapper: !Qp {}}``) beside the default DLS
-mapper: target at most 1.10x. The runs are interleaved, a round of each in turn, and the QP's
-ratio is given best against best and per round. Whole runs vary by +-30% on a shared machine,
-so it also replays each mapper alone on the ticks of its own run (every ``solve`` call
+Ideal cameras (default): times a TBZ run (20 s of simulated time), with and without the
+precision stage, and, as a peer measured in the same run, the same diagram with the controllers'
+output held at zero (no desired image is ever recorded), so the ratio shows what servoing adds.
+Target: RTF >= 20. It also times the default run with the arm's QP mapper (``arm: !Simulated
+{mapper: !Qp {}}``) beside the default DLS mapper: target at most 1.10x. The runs are
+interleaved, a round of each in turn, and the QP's ratio, like the default's against the idle
+diagram, is given best against best and per round (a round's runs are seconds apart, so a slow
+spell of the machine tends to fall on all of them). Whole runs vary by +-30% on a shared
+machine, so it also replays each mapper alone on the ticks of its own run (every ``solve`` call
 recorded) and prints what the QP's extra time a tick adds to the DLS run. Last, the budget of
 the ideal path: timers around each Python system of the loop, in the default run and in the idle
 one, per control tick, with the rest (C++ and the framework) as the wall less the timed parts:
 where the default's extra cost over the idle diagram goes (target: at most 1.15x). Since whole
-runs vary, the fused controller's frame (``FusedTick.step``) is also replayed alone on the
-ticks of both runs, and its extra is given as a share of the idle run's wall time.
+runs vary, the fused controller's frame (``FusedTick.step``) is also replayed alone on the ticks
+of both runs, and its extra is given as a share of the idle run's wall time.
 
 Rendered cameras (``--camera rendered``): times the same TBZ run with Drake's VTK renderer at
 640x480 and 30 Hz (``--supersample`` to anti-alias), rendering the camera-in-hand in its own
@@ -342,6 +343,10 @@ def main():
         rows = [(name, min(w)) for name, w in zip(names, walls, strict=False)]
         print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")
+        idle_paired = np.array(walls[0]) / np.array(walls[2])
+        print(f"the default against the idle diagram, per round (seconds apart): "
+              f"{np.median(idle_paired):.2f}x median, {idle_paired.min():.2f}-"
+              f"{idle_paired.max():.2f}x (target: at most 1.15x)")
         paired = np.array(walls[3]) / np.array(walls[0])
         print("the QP mapper against DLS (the default) on the same run (target: at most 1.10x):")
         print(f"  {rows[3][1] / rows[0][1]:.2f}x best against best; per round "
