@@ -82,10 +82,10 @@ class RefineParams:
     """The hold's averaging ``T`` [s]: with pixel noise (the filter's estimate above
     ``noise_floor_px``, and the measured Jacobian's white-noise estimate too where the stage
     measures it: the filter alone reads a joint stop's misses as noise), once the image law
-    has held for ``hold_after_s + T``, its gain falls
-    as ``T / (t - hold_after_s)`` (``t`` the time held), never below ``hold_gain_min``: the
-    pose then follows a running average of what the current image says rather than each
-    frame's noise (docs/design.md section 10.7). 0 keeps the gain."""
+    has held for ``hold_after_s + T``, its gain falls as ``T / (t - hold_after_s)`` (``t`` the
+    time held), never below ``hold_gain_min``: the pose then follows a running average of what
+    the current image says rather than each frame's noise (docs/design.md section 10.7). 0
+    keeps the gain."""
     hold_after_s: float = 2.0
     """When the hold's clock starts counting towards its average [s in the image stage]."""
     hold_gain_min: float = 0.05
