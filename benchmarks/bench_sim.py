@@ -3,6 +3,8 @@
 Ideal cameras (default): times a TBZ run (20 s of simulated time), with and without the
 precision stage, and, as a peer measured in the same run, the same diagram with the controllers'
 output held at zero (no desired image is ever recorded), so the ratio shows what servoing adds.
+The ratios to trust are the lockstep ones: the runs advanced 0.1 s of simulated time each in
+turn (:func:`lockstep`), so that a slow spell of the machine falls on all of them alike.
 Target: RTF >= 20. It also times the default run with the arm's QP mapper (``arm: !Simulated
 {mapper: !Qp {}}``) beside the default DLS mapper: target at most 1.10x. The runs are
 interleaved, a round of each in turn, and the QP's ratio, like the default's against the idle
@@ -37,6 +39,7 @@ shared, and single runs vary by +-30%.
 """
 
 import argparse
+import math
 import os
 import resource
 import time
@@ -60,6 +63,32 @@ def wall_time(scenario):
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration)
     return time.perf_counter() - start
+
+
+#: The slice of simulated time [s] that :func:`lockstep` advances each diagram by in turn.
+LOCKSTEP_SLICE_S = 0.1
+
+
+def lockstep(scenarios, duration, slice_s=LOCKSTEP_SLICE_S):
+    """The wall time [s] of each of ``scenarios``' runs to ``duration``, advanced in lockstep:
+    ``slice_s`` of simulated time each in turn, the order rotated each slice. A slow spell of
+    the shared machine (seconds long) then falls on every run alike, so their ratio holds
+    where whole runs one after the other vary by +-30%. Also returns the simulators, at
+    ``duration`` (the slices change no run: a simulator's events are the same)."""
+    sims = []
+    for scenario in scenarios:
+        simulator = Simulator(build_diagram(scenario).diagram)
+        simulator.Initialize()
+        sims.append(simulator)
+    walls = [0.0] * len(sims)
+    slices = max(1, math.ceil(duration / slice_s - 1e-9))
+    for k in range(slices):
+        t = duration if k == slices - 1 else (k + 1) * slice_s
+        for i in np.roll(np.arange(len(sims)), -k).tolist():
+            start = time.perf_counter()
+            sims[i].AdvanceTo(t)
+            walls[i] += time.perf_counter() - start
+    return walls, sims
 
 
 def best(function, repeats):
@@ -346,7 +375,14 @@ def main():
         idle_paired = np.array(walls[0]) / np.array(walls[2])
         print(f"the default against the idle diagram, per round (seconds apart): "
               f"{np.median(idle_paired):.2f}x median, {idle_paired.min():.2f}-"
-              f"{idle_paired.max():.2f}x (target: at most 1.15x)")
+              f"{idle_paired.max():.2f}x")
+        locked = np.array([lockstep((tbz, idle, qp), args.duration)[0] for _ in range(repeats)])
+        print(f"in lockstep ({LOCKSTEP_SLICE_S:g} s of each run in turn), {repeats} runs each:")
+        for label, ratio, target in (
+                ("the default against the idle diagram", locked[:, 0] / locked[:, 1], 1.15),
+                ("the QP mapper against DLS (the default)", locked[:, 2] / locked[:, 0], 1.10)):
+            print(f"  {label} {np.median(ratio):.3f}x median, {ratio.min():.3f}-"
+                  f"{ratio.max():.3f}x (target: at most {target:.2f}x)")
         paired = np.array(walls[3]) / np.array(walls[0])
         print("the QP mapper against DLS (the default) on the same run (target: at most 1.10x):")
         print(f"  {rows[3][1] / rows[0][1]:.2f}x best against best; per round "

@@ -8,7 +8,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
 
+from tbz_drake.builder import build_diagram
 from tbz_drake.control.fused import FusedTick
 from tbz_drake.scenario import load_scenario
 from tbz_drake.systems.twist_to_joint_velocity import EndEffectorTwistToJointVelocity
@@ -158,3 +160,27 @@ def test_the_perfect_averager_draws_the_cameras_noise_and_fits_its_mean():
     fitted = float(np.sqrt(np.mean(np.sum(error * error, axis=1))))
     assert abs(last - floor) > 1e-3  # the mean noise moves it off the floor
     assert abs(last - fitted) < 0.02 * abs(last - floor)
+
+
+def discrete_state(simulator):
+    """Every discrete state group of ``simulator``'s Context, end to end."""
+    values = simulator.get_context().get_discrete_state()
+    return np.concatenate([values.get_vector(i).CopyToVector()
+                           for i in range(values.num_groups())])
+
+
+def test_lockstep_times_every_run_and_its_slices_change_none():
+    """``bench_sim.lockstep`` advances the runs by turns; each ends where a run advanced in
+    one call ends, to the bit, so the ratio it times is of the same runs."""
+    bench = benchmark("bench_sim")
+    scenario = load_scenario(text="{duration: 1.0}")
+    idle = load_scenario(text="{duration: 1.0, teacher: !Zooming {zoom_start: 2.0, "
+                              "zoom_end: 2.0}}")
+    walls, sims = bench.lockstep((scenario, idle), 1.0, slice_s=0.3)
+    assert len(walls) == 2 and all(math.isfinite(w) and w > 0.0 for w in walls)
+    alone = Simulator(build_diagram(scenario).diagram)
+    alone.Initialize()
+    alone.AdvanceTo(1.0)
+    assert sims[0].get_context().get_time() == sims[1].get_context().get_time() == 1.0
+    np.testing.assert_array_equal(discrete_state(sims[0]), discrete_state(alone))
+    assert not np.array_equal(discrete_state(sims[0]), discrete_state(sims[1]))
