@@ -91,6 +91,12 @@ def lockstep(scenarios, duration, slice_s=LOCKSTEP_SLICE_S):
     return walls, sims
 
 
+def spread(ratios, digits):
+    """``"<median>x median, <least>-<most>x"`` of ``ratios``."""
+    r = np.asarray(ratios)
+    return (f"{np.median(r):.{digits}f}x median, {r.min():.{digits}f}-{r.max():.{digits}f}x")
+
+
 def best(function, repeats):
     return min(function() for _ in range(repeats))
 
@@ -372,21 +378,18 @@ def main():
         rows = [(name, min(w)) for name, w in zip(names, walls, strict=False)]
         print_rows(rows, args.duration, rows[2][1])
         print("target: RTF >= 20 for the TBZ run")
-        idle_paired = np.array(walls[0]) / np.array(walls[2])
+        per_round = np.array(walls[0]) / np.array(walls[2])
         print(f"the default against the idle diagram, per round (seconds apart): "
-              f"{np.median(idle_paired):.2f}x median, {idle_paired.min():.2f}-"
-              f"{idle_paired.max():.2f}x")
+              f"{spread(per_round, 2)}")
+        per_round = np.array(walls[3]) / np.array(walls[0])
+        print(f"the QP mapper against DLS (the default): {rows[3][1] / rows[0][1]:.2f}x best "
+              f"against best; per round {spread(per_round, 2)}")
         locked = np.array([lockstep((tbz, idle, qp), args.duration)[0] for _ in range(repeats)])
         print(f"in lockstep ({LOCKSTEP_SLICE_S:g} s of each run in turn), {repeats} runs each:")
         for label, ratio, target in (
                 ("the default against the idle diagram", locked[:, 0] / locked[:, 1], 1.15),
                 ("the QP mapper against DLS (the default)", locked[:, 2] / locked[:, 0], 1.10)):
-            print(f"  {label} {np.median(ratio):.3f}x median, {ratio.min():.3f}-"
-                  f"{ratio.max():.3f}x (target: at most {target:.2f}x)")
-        paired = np.array(walls[3]) / np.array(walls[0])
-        print("the QP mapper against DLS (the default) on the same run (target: at most 1.10x):")
-        print(f"  {rows[3][1] / rows[0][1]:.2f}x best against best; per round "
-              f"{np.median(paired):.2f}x median, {paired.min():.2f}-{paired.max():.2f}x")
+            print(f"  {label} {spread(ratio, 3)} (target: at most {target:.2f}x)")
         dls_us, qp_us, ticks = mapper_cost(tbz, qp, repeats)
         added = (qp_us - dls_us) * 1e-6 * ticks / rows[0][1]
         print(f"the mapper alone, replayed on its run's {ticks} ticks: DLS {dls_us:.0f} us, QP "
