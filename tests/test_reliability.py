@@ -12,6 +12,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pydrake.systems.analysis import Simulator
 
 from tbz_drake import schema
 from tbz_drake.app.cli import main
@@ -531,6 +532,46 @@ def test_a_hold_with_many_teach_frames_averages_the_current_images_noise_down_to
 
     held, constant = steady(""), steady("hold_average_s: 0")
     assert held <= 1.10 and constant >= 1.3, (held, constant)
+
+
+def knocked_hold(refine):
+    """Teach by showing at 1 px (seed 5), the image law holding: 20 s in, joint 1's commanded
+    position is knocked by 3 mrad (the target's image moves by about 1 px RMS, under
+    ``hold_reset_px``); the noise-free image error's RMS over 19-20 s and over 22-23 s [px]."""
+    s = load_scenario(text="{teacher: !Showing {}, camera: !Ideal {noise_px: 1.0, seed: 5}, "
+                           "duration: 23, controller: !Tbz {refine: !ImageRefine {"
+                           f"{refine}}}}}}}")
+    built = build_diagram(s)
+    simulator = Simulator(built.diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    simulator.AdvanceTo(20.0)
+    integral = built.diagram.GetSubsystemByName("joint_velocity_integrator") \
+        .GetSubsystemByName("integral")
+    integral_context = integral.GetMyMutableContextFromRoot(context)
+    q_d = integral_context.get_discrete_state_vector().CopyToVector()
+    q_d[1] += 0.003
+    integral_context.SetDiscreteState(q_d)
+    simulator.AdvanceTo(23.0)
+    t, series = built.logs(context)
+    q = series["state"][:, :s.arm.kinematics().num_positions]
+    errors = true_image_errors(s, q)
+
+    def rms(start, end):
+        return float(np.sqrt((errors[(t >= start) & (t < end)] ** 2).mean()))
+
+    return rms(19.0, 20.0), rms(22.0, 23.0)
+
+
+def test_a_noisy_hold_takes_a_small_knock_out_in_seconds():
+    """The hold's falling gain averages the noise, and a knock under ``hold_reset_px`` would
+    wait on it: with ``hold_rise_px: 0`` the error 2-3 s after the knock is still 0.3 px above
+    where it was. The rise detector starts the hold again at the full gain, and the error is
+    back within 0.1 px (docs/design.md section 10.7)."""
+    before, after = knocked_hold("")
+    assert after < before + 0.1, (before, after)
+    before_off, after_off = knocked_hold("hold_rise_px: 0.0")
+    assert before_off == before and after_off > before + 0.3, (before_off, after_off)
 
 
 def test_the_noisy_verdict_reads_a_joint_at_its_limit_or_a_loop_still_moving_as_not_converged():

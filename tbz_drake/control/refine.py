@@ -30,6 +30,14 @@ STAGES = ("tbz", "image")
 #: least error yet, no frames counted, the parameters' own release error.
 NO_PROGRESS = (np.inf, 0, 0.0)
 
+#: The hold's rise detector (:meth:`PrecisionStage.rise`): the time constants of its fast
+#: and its slow mean of the image error [s], the frames of averaging before it tests, and its
+#: margin: how many times the two means' expected squared difference under the noise alone.
+RISE_WINDOW_S = 1.0
+RISE_LEVEL_S = 10.0
+RISE_AFTER_FRAMES = 60
+RISE_MARGIN = 6.0
+
 
 def damped_step(J, e, mu2, band):
     """The damped Gauss-Newton step ``(J^T J + mu2 I)^-1 J^T e'`` (docs/design.md section 19):
@@ -76,7 +84,10 @@ class RefineTick(NamedTuple):
     hold_frames: int = 0
     """The frames the image law has held after this one, for the next call's
     ``hold_frames``: 0 out of the image stage, after a frame the law cannot use
-    (``degenerate``) or after a disturbance (``hold_reset_px``)."""
+    (``degenerate``) or after a disturbance (``hold_reset_px``, ``hold_rise_px``)."""
+    rise: object = None
+    """The rise detector's statistics after this frame, for the next call's ``rise``
+    (:meth:`PrecisionStage.rise`; None out of a noisy hold's averaging)."""
 
 
 class PrecisionStage:
@@ -114,8 +125,8 @@ class PrecisionStage:
         self.params = (params or RefineParams()).check()
         self._A_hat_inv = np.linalg.inv(self.A_hat)
         self._layout_h = np.column_stack([self.layout, np.ones(len(self.layout))])
-        # frame()'s memory: the stage's own 2N + 9 entries, then the measured Jacobian's.
-        self._fit_at = 2 * len(self.layout) + 9
+        # frame()'s memory: the stage's own 6N + 11 entries, then the measured Jacobian's.
+        self._fit_at = 6 * len(self.layout) + 11
         # A memo of a pure function of its key (the desired image's layout depths and the
         # Jacobian there): it changes no result, only saves recomputing them every frame.
         self._desired = (None, None, None)  # (key, Z*_i / Z*_1, J at the desired image)
@@ -175,6 +186,38 @@ class PrecisionStage:
         held = hold_frames * self.period - q.hold_after_s
         return min(gain, max(q.hold_gain_min, gain * q.hold_average_s / held))
 
+    def rise(self, e, stats):
+        """``(risen, stats)`` for a frame of a noisy hold's averaging with the raw image error
+        ``e`` (2N) [px], from the last frame's ``stats`` (None at the averaging's first frame):
+        ``(frames, variance, slow, fast)``, the frames of the averaging so far, the noise's
+        variance per coordinate [px^2] and a slow mean of the error (both over the last
+        :data:`RISE_LEVEL_S`, exponential, and the plain mean before that: the landing's
+        tail is forgotten), and a fast mean over :data:`RISE_WINDOW_S`. ``risen``: after
+        :data:`RISE_AFTER_FRAMES` frames, the two means differ by more than ``hold_rise_px``
+        RMS over the features and by more than :data:`RISE_MARGIN` times what the noise alone
+        would make them differ (in mean square). A disturbance under ``hold_reset_px`` (the
+        target or the arm moved) then starts the hold again at the full gain, where the
+        hold's falling gain would take it out at ``hold_gain_min`` (docs/design.md section
+        10.7); the stats are then None."""
+        q = self.params
+        if stats is None:
+            return False, (1.0, 0.0, e.copy(), e.copy())
+        frames, variance, slow, fast = stats
+        frames += 1.0
+        a = min(1.0, self.period / RISE_WINDOW_S)
+        b = max(1.0 / frames, min(1.0, self.period / RISE_LEVEL_S))
+        miss = e - slow
+        variance += b * (float(miss.dot(miss)) / len(e) - variance)
+        slow = slow + b * miss
+        fast = fast + a * (e - fast)
+        if q.hold_rise_px > 0.0 and frames >= RISE_AFTER_FRAMES:
+            d = fast - slow
+            risen = float(d.dot(d)) / (len(e) // 2)  # mean square over the features
+            expected = 2.0 * variance * (a / (2.0 - a) + b)
+            if risen > max(q.hold_rise_px ** 2, RISE_MARGIN * expected):
+                return True, None
+        return False, (frames, variance, slow, fast)
+
     def averaging(self, hold_frames):
         """Whether a hold of ``hold_frames`` frames averages (with pixel noise): past
         ``hold_after_s + hold_average_s``, with ``hold_average_s`` above 0."""
@@ -192,7 +235,8 @@ class PrecisionStage:
 
     def step(self, p, p_star, w_tbz, v_tbz, alpha_1, *, stage, Z1_star_hat=None, rows=None,
              prediction=None, noise_var=0.0, step_ms=0.0, frames_in_stage=0,
-             progress=NO_PROGRESS, g_row=None, fit_memory=None, hold_frames=0):
+             progress=NO_PROGRESS, g_row=None, fit_memory=None, hold_frames=0,
+             rise=None):
         """``(w_E, v_E, RefineTick)`` for pixels ``p`` and ``p_star`` (N, 2), the paper's twist
         ``(w_tbz, v_tbz)`` of the same frame and its depth ratio ``alpha_1`` (eq. 57), from the
         stage of the last frame ``stage`` (:data:`STAGES`; ``"tbz"`` at the start). The tick's
@@ -211,7 +255,8 @@ class PrecisionStage:
         the :class:`~tbz_drake.control.measured_jacobian.JacobianFit`'s memory of this frame
         when the stage measures its Jacobian: the law then uses the measured one and commands
         the flange's twist directly. ``hold_frames`` is the last tick's ``hold_frames``: the
-        hold's clock, which lowers the gain with pixel noise (:meth:`hold_gain`).
+        hold's clock, which lowers the gain with pixel noise (:meth:`hold_gain`), and
+        ``rise`` its ``rise`` (:meth:`rise`).
 
         Never raises on finite input of matching shapes: a configuration the image law cannot
         use gives a zero twist and ``status == "degenerate"``.
@@ -284,9 +329,16 @@ class PrecisionStage:
             # The filter's misses read a stop at a joint's margin as noise too; where the
             # measured Jacobian's white-noise estimate (second differences) is at hand, the
             # noise must show there as well.
+            rise_in, rise = rise, None
             if (averaging and not measured and noise_var > floor2
                     and (white is None or white > floor2)):
-                gain = self.hold_gain(gain, hold_frames)
+                risen = False
+                if rows is None:  # the same features frame after frame
+                    risen, rise = self.rise(e.ravel(), rise_in)
+                if risen:
+                    hold_frames, averaging = 0, False
+                else:
+                    gain = self.hold_gain(gain, hold_frames)
             excess = excess_now = 0.0
             if probe is None and white is not None:
                 if q.noise_damping > 0.0:
@@ -322,16 +374,16 @@ class PrecisionStage:
                                           progress=progress)
         return w_E, v_E, RefineTick("image", error, "ok", "", ahead, noise_var,
                                     float(step.dot(step)) / step.size, progress, fit_memory,
-                                    hold_frames)
+                                    hold_frames, rise)
 
     def fit_memory(self, memory):
         """The measured Jacobian's part of :meth:`frame`'s ``memory`` (after the stage's own
-        ``2N + 9`` entries)."""
+        ``6N + 11`` entries)."""
         return memory[self._fit_at:]
 
     def hold_frames(self, memory):
         """The frames of the hold in :meth:`frame`'s ``memory`` (:meth:`hold_gain`)."""
-        return int(memory[self._fit_at - 1])
+        return int(memory[self._fit_at - 4 * len(self.layout) - 3])
 
     def memory_size(self):
         """The length of :meth:`frame`'s memory."""
@@ -360,8 +412,9 @@ class PrecisionStage:
         ``memory`` is what the last frame returned (:meth:`initial_memory` at the start): the
         stage, the filter's prediction, the noise estimate and the stall detector, as one
         vector ``[stage, prediction (2N), held, noise_var, step_ms, frames, least, since,
-        release, hold]`` (``hold``: the frames of the hold, :meth:`hold_gain`), so that a
-        system can keep it in its Context. ``status`` is the estimate's
+        release, hold, rise (4N + 2)]`` (``hold``: the frames of the hold,
+        :meth:`hold_gain`; ``rise``: its rise detector, :meth:`rise`, all 0 when it has none),
+        so that a system can keep it in its Context. ``status`` is the estimate's
         :data:`~tbz_drake.signals.STATUS` code for the frame: unless it is ok, the twist is
         zero and the stage holds. ``pixels``, ``p_star`` (2N) and ``valid`` (N) are the loop's
         signals; with some features hidden the visible ones are used, ``use`` (the
@@ -378,7 +431,12 @@ class PrecisionStage:
         stage = STAGES[int(memory[0])]
         # Python floats: a tick's scalar arithmetic on numpy scalars costs several times more.
         head = self._fit_at
-        noise_var, step_ms, frames, least, since, release, hold = memory[n2 + 2:head].tolist()
+        noise_var, step_ms, frames, least, since, release, hold = (
+            memory[n2 + 2:n2 + 9].tolist())
+        at = n2 + 9  # the rise detector's block: frames, variance, slow (2N), fast (2N)
+        rise = None if memory[at] < 1.0 else (
+            float(memory[at]), float(memory[at + 1]), memory[at + 2:at + 2 + n2],
+            memory[at + 2 + n2:head])
         progress = (least, int(since), release)
         w_E = v_E = np.zeros(3)
         ahead = fit = None
@@ -399,13 +457,13 @@ class PrecisionStage:
                 p, p_star, w_tbz, v_tbz, alpha_1, stage=stage, Z1_star_hat=Z1_star_hat,
                 rows=rows, prediction=prediction, noise_var=noise_var, step_ms=step_ms,
                 frames_in_stage=int(frames), progress=progress, g_row=g_row,
-                fit_memory=fit, hold_frames=int(hold))
+                fit_memory=fit, hold_frames=int(hold), rise=rise)
             progress = tick.progress
             if tick.fit_memory is not None:
                 fit = tick.fit_memory
             if tick.status == "ok":
                 noise_var, step_ms = tick.noise_var, tick.step_ms
-            hold = tick.hold_frames
+            hold, rise = tick.hold_frames, tick.rise
             status, stage = STATUS[tick.status], tick.stage
             if rows is None and tick.prediction is not None:
                 ahead = np.asarray(tick.prediction).ravel()
@@ -422,6 +480,11 @@ class PrecisionStage:
             out[1:n2 + 1], out[n2 + 1] = ahead, YES
         else:
             out[1:n2 + 2] = 0.0
-        out[n2 + 2:head] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
-                        progress[2], hold)
+        out[n2 + 2:at] = (noise_var, step_ms, frames, progress[0], float(progress[1]),
+                          progress[2], hold)
+        if rise is None:
+            out[at:head] = 0.0
+        else:
+            out[at], out[at + 1] = rise[0], rise[1]
+            out[at + 2:at + 2 + n2], out[at + 2 + n2:head] = rise[2], rise[3]
         return w_E, v_E, status, out

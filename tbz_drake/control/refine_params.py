@@ -92,7 +92,13 @@ class RefineParams:
     """The least gain of a long hold [1/s]."""
     hold_reset_px: float = 5.0
     """An RMS filtered image error above this [px] (the target or the arm disturbed) starts
-    the hold again at the full gain; a smaller disturbance is taken out at the hold's gain."""
+    the hold again at the full gain."""
+    hold_rise_px: float = 0.5
+    """While a noisy hold averages, the image error's mean over the last second moving off its
+    mean over the last 10 s by more than this [px] RMS over the features, and by more than the
+    noise explains, starts the hold again at the full gain too (``PrecisionStage.rise``): a
+    disturbance under ``hold_reset_px`` is taken out in seconds, not at ``hold_gain_min``. 0
+    turns it off (docs/design.md section 10.7)."""
 
     stall_s: float = 1.0
     """Enter the image stage also when the paper's laws have not lowered the RMS image error
@@ -124,7 +130,7 @@ class RefineParams:
             raise ValueError(f"{prefix}.gain_near: must not exceed gain ({self.gain:g}), got "
                              f"{self.gain_near:g}")
         for name in ("noise_damping", "noise_deadband", "current_damping", "hold_average_s",
-                     "hold_after_s"):
+                     "hold_after_s", "hold_rise_px"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"{prefix}.{name}: must be a finite number >= 0, got {value}")

@@ -1,6 +1,8 @@
 """The precision stage (refine: image): its pieces against ground truth, its switch, the
 null-space task of the redundant arm, and the closed loop on tilted targets."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -24,7 +26,12 @@ from tbz_drake.control.joints import (
 from tbz_drake.control.kinematic import simulate_kinematic
 from tbz_drake.control.layout import layout_depths, pixel_interaction_matrix
 from tbz_drake.control.measured_jacobian import MeasuredJacobianParams, flange_to_camera
-from tbz_drake.control.refine import NO_PROGRESS, PrecisionStage, RefineParams, damped_step
+from tbz_drake.control.refine import (
+    NO_PROGRESS,
+    PrecisionStage,
+    RefineParams,
+    damped_step,
+)
 from tbz_drake.geometry import inverse, look_at
 from tbz_drake.kinematics import iiwa_like
 from tbz_drake.scenario import Scenario
@@ -423,8 +430,57 @@ def test_the_holds_gain_needs_the_white_noise_to_show_too_where_it_is_measured()
                                rtol=1e-12)
 
 
+def test_a_rise_of_the_error_in_a_noisy_hold_starts_it_again_and_its_noise_does_not():
+    """``rise``: ten minutes of frames of a steady hold, four features with 2 px of noise
+    about a 1.5 px residual, never read as a rise; the same frames with the image moved by
+    2 px RMS after 20 s do within a second, and with ``hold_rise_px: 0`` never. In the law,
+    the frame that reads a rise starts the hold again: its gain is the full one, its count
+    0 and its statistics None."""
+    rng = np.random.default_rng(3)
+    residual = np.full(8, 1.5)
+    knock = np.full(8, math.sqrt(2.0))  # 2 px RMS over the four features
+
+    def first_rise(dut, frames, knock_at=None):
+        stats = None
+        for k in range(frames):
+            e = residual + rng.normal(0.0, 2.0, 8)
+            if knock_at is not None and k >= knock_at:
+                e = e + knock
+            risen, stats = dut.rise(e, stats)
+            if risen:
+                assert stats is None
+                return k
+        return None
+
+    assert first_rise(stage(), 30 * 600) is None
+    k = first_rise(stage(), 1200, knock_at=600)
+    assert k is not None and 600 <= k < 630, k
+    assert first_rise(stage(hold_rise_px=0.0), 1200, knock_at=600) is None
+    # In the law: a hold 10 s long, its statistics steady, or with the last second 1 px up.
+    p, _, _, _ = plate_view(np.random.default_rng(6), Scenario().A.matrix())
+    args = (p, p + 0.3, np.zeros(3), np.zeros(3), 1.0)
+    e = np.full(2 * len(p), -0.3)  # this frame's error
+    dut, held = stage(), 299
+    start = dut.step(*args, stage="image", noise_var=0.25, hold_frames=0)
+    kept = dut.step(*args, stage="image", noise_var=0.25, hold_frames=held,
+                    rise=(100.0, 0.25, e.copy(), e.copy()))
+    risen = dut.step(*args, stage="image", noise_var=0.25, hold_frames=held,
+                     rise=(100.0, 0.25, e - 1.0, e.copy()))
+    assert kept[2].hold_frames == held + 1 and kept[2].rise[0] == 101.0
+    np.testing.assert_allclose(np.r_[kept[0], kept[1]], 0.5 * np.r_[start[0], start[1]],
+                               rtol=1e-12)
+    assert risen[2].hold_frames == 0 and risen[2].rise is None
+    np.testing.assert_array_equal(np.r_[risen[0], risen[1]], np.r_[start[0], start[1]])
+    # frame() keeps the statistics in its memory, and none out of a noisy hold.
+    memory = dut.initial_memory()
+    *_, memory = dut.frame(memory, STATUS["ok"], p.ravel(), np.ones(len(p)),
+                           (p + 0.3).ravel(), np.zeros(3), np.zeros(3), 1.0)
+    assert not memory[2 * len(p) + 9:].any()
+
+
 @pytest.mark.parametrize("field, value, match", [
     ("hold_average_s", -1.0, "hold_average_s: must be a finite number >= 0"),
+    ("hold_rise_px", -1.0, "hold_rise_px: must be a finite number >= 0"),
     ("hold_gain_min", 0.0, "hold_gain_min: must be a positive"),
     ("hold_reset_px", float("inf"), "hold_reset_px: must be a positive"),
     ("current_damping", -2.0, "current_damping: must be a finite number >= 0"),
