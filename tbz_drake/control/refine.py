@@ -125,8 +125,11 @@ class PrecisionStage:
         self.params = (params or RefineParams()).check()
         self._A_hat_inv = np.linalg.inv(self.A_hat)
         self._layout_h = np.column_stack([self.layout, np.ones(len(self.layout))])
-        # frame()'s memory: the stage's own 6N + 11 entries, then the measured Jacobian's.
-        self._fit_at = 6 * len(self.layout) + 11
+        # frame()'s memory: the stage's own 2N + 9 entries (the last the hold's frames), the
+        # rise detector's 4N + 2, then the measured Jacobian's.
+        self._rise_at = 2 * len(self.layout) + 9
+        self._fit_at = self._rise_at + 4 * len(self.layout) + 2
+        self._rise_a = min(1.0, self.period / RISE_WINDOW_S)  # the fast mean's weight
         # A memo of a pure function of its key (the desired image's layout depths and the
         # Jacobian there): it changes no result, only saves recomputing them every frame.
         self._desired = (None, None, None)  # (key, Z*_i / Z*_1, J at the desired image)
@@ -204,7 +207,7 @@ class PrecisionStage:
             return False, (1.0, 0.0, e.copy(), e.copy())
         frames, variance, slow, fast = stats
         frames += 1.0
-        a = min(1.0, self.period / RISE_WINDOW_S)
+        a = self._rise_a
         b = max(1.0 / frames, min(1.0, self.period / RISE_LEVEL_S))
         miss = e - slow
         variance += b * (float(miss.dot(miss)) / len(e) - variance)
@@ -383,7 +386,7 @@ class PrecisionStage:
 
     def hold_frames(self, memory):
         """The frames of the hold in :meth:`frame`'s ``memory`` (:meth:`hold_gain`)."""
-        return int(memory[self._fit_at - 4 * len(self.layout) - 3])
+        return int(memory[self._rise_at - 1])
 
     def memory_size(self):
         """The length of :meth:`frame`'s memory."""
@@ -431,9 +434,8 @@ class PrecisionStage:
         stage = STAGES[int(memory[0])]
         # Python floats: a tick's scalar arithmetic on numpy scalars costs several times more.
         head = self._fit_at
-        noise_var, step_ms, frames, least, since, release, hold = (
-            memory[n2 + 2:n2 + 9].tolist())
-        at = n2 + 9  # the rise detector's block: frames, variance, slow (2N), fast (2N)
+        at = self._rise_at  # the rise detector's block: frames, variance, slow, fast
+        noise_var, step_ms, frames, least, since, release, hold = memory[n2 + 2:at].tolist()
         rise = None if memory[at] < 1.0 else (
             float(memory[at]), float(memory[at + 1]), memory[at + 2:at + 2 + n2],
             memory[at + 2 + n2:head])
